@@ -3,6 +3,8 @@
 Every fading law describes the small-scale power gain ``g = |rho|^2`` with unit
 mean, E[g] = 1, and offers ``cdf(g)``, ``ppf(p)`` (the inverse cdf ``F^{-1}``)
 and ``sample(rng, size)`` drawing from an explicit `numpy.random.Generator`.
+The laws use `scipy.special` (the functions `scipy.stats` wraps, the same
+values) so that the simulator never pays for importing `scipy.stats`.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 __all__ = [
     "FadingLaw",
@@ -101,15 +103,16 @@ class RicianFading:
         return 2.0 * (self.k_factor + 1.0)
 
     def cdf(self, g: np.ndarray | float) -> np.ndarray:
-        g = np.asarray(g, float) * self._scale
-        if self.k_factor == 0:
-            return stats.chi2.cdf(g, 2)
-        return stats.ncx2.cdf(g, 2, 2.0 * self.k_factor)
+        x = np.maximum(np.asarray(g, float), 0.0) * self._scale
+        if self.k_factor == 0:  # chi^2(2): exponential of mean 2
+            return -np.expm1(-x / 2.0)
+        return special.chndtr(x, 2.0, 2.0 * self.k_factor)
 
     def ppf(self, p: np.ndarray | float) -> np.ndarray:
+        p = np.asarray(p, float)
         if self.k_factor == 0:
-            return stats.chi2.ppf(p, 2) / self._scale
-        return stats.ncx2.ppf(p, 2, 2.0 * self.k_factor) / self._scale
+            return -2.0 * np.log1p(-p) / self._scale
+        return special.chndtrix(p, 2.0, 2.0 * self.k_factor) / self._scale
 
     def sample(self, rng: np.random.Generator, size: int | tuple[int, ...]) -> np.ndarray:
         # LoS amplitude sqrt(K/(K+1)) plus complex Gaussian scatter of power 1/(K+1):
@@ -142,10 +145,10 @@ class NakagamiFading:
     m: float
 
     def cdf(self, g: np.ndarray | float) -> np.ndarray:
-        return stats.gamma.cdf(g, self.m, scale=1.0 / self.m)
+        return special.gammainc(self.m, self.m * np.maximum(np.asarray(g, float), 0.0))
 
     def ppf(self, p: np.ndarray | float) -> np.ndarray:
-        return stats.gamma.ppf(p, self.m, scale=1.0 / self.m)
+        return special.gammaincinv(self.m, np.asarray(p, float)) / self.m
 
     def sample(self, rng: np.random.Generator, size: int | tuple[int, ...]) -> np.ndarray:
         return rng.standard_gamma(self.m, size) / self.m

@@ -105,3 +105,53 @@ def test_samplers_use_the_given_generator() -> None:
     b = law.sample(np.random.default_rng(1), 10)
     c = law.sample(np.random.default_rng(2), 10)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("k", [0.5, 3.0, 30.0])
+def test_rician_ppf_inverts_marcum_q(k: float) -> None:
+    """F^{-1}(p) against a root of the integrated Marcum Q (an independent path)."""
+    from scipy.optimize import brentq
+
+    law = RicianFading(k)
+    for p in (1e-3, 1e-2, 0.2):
+
+        def cdf(z: float, p: float = p) -> float:
+            return 1 - marcum_q1(np.sqrt(2 * k), np.sqrt(2 * (k + 1) * z)) - p
+
+        expected = brentq(cdf, 1e-9, 5.0, xtol=1e-14, rtol=1e-12)
+        assert law.ppf(p) == pytest.approx(expected, rel=1e-7)
+
+
+def test_nakagami_integer_m_is_erlang() -> None:
+    """Gamma(m, 1/m) with integer m: cdf 1 - exp(-mz) sum_{n<m} (mz)^n / n!."""
+    from math import factorial
+
+    from scipy.optimize import brentq
+
+    m = 3
+    law = NakagamiFading(float(m))
+
+    def erlang(z: float) -> float:
+        x = m * z
+        return 1 - np.exp(-x) * sum(x**n / factorial(n) for n in range(m))
+
+    for z in (0.05, 0.4, 1.0, 3.0):
+        assert law.cdf(z) == pytest.approx(erlang(z), rel=1e-12)
+    for p in (1e-4, 1e-2, 0.5):
+        expected = brentq(lambda z: erlang(z) - p, 1e-9, 10.0, xtol=1e-15)  # noqa: B023
+        assert law.ppf(p) == pytest.approx(expected, rel=1e-9)
+
+
+def test_cdf_is_zero_below_zero() -> None:
+    for law in LAWS:
+        assert law.cdf(-1.0) == 0.0 and law.cdf(0.0) == 0.0
+
+
+def test_channel_does_not_import_scipy_stats() -> None:
+    """The simulator's channel costs scipy.special only (scipy.stats takes ~0.4 s to import)."""
+    import subprocess
+    import sys
+
+    code = "import sys, wsnsim.channel; print('scipy.stats' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
