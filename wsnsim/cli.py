@@ -10,11 +10,13 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from tqdm import tqdm
+if TYPE_CHECKING:  # imported where used: `--help` and bad arguments need neither
+    from tqdm import tqdm
 
-from wsnsim.config import Config, ConfigError, load_config
-from wsnsim.plan import Plan
+    from wsnsim.config import Config
+    from wsnsim.plan import Plan
 
 __all__ = ["main"]
 
@@ -26,6 +28,8 @@ def _progress(scheme: str, total: int) -> Callable[[int, float], None] | None:
     """
     if scheme != "optimized":
         return None
+    from tqdm import tqdm
+
     bar = tqdm(
         desc=f"plan {scheme} (at most {total} it)",
         unit="it",
@@ -43,6 +47,8 @@ def _progress(scheme: str, total: int) -> Callable[[int, float], None] | None:
 
 
 def _config(args: argparse.Namespace) -> Config:
+    from wsnsim.config import load_config
+
     return load_config(args.config, args.set)
 
 
@@ -59,9 +65,9 @@ def _plan(config: Config, folder: Path) -> list[Plan]:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    config = _config(args)  # before the heavy imports: a bad config fails fast
     from wsnsim.pipeline import staged_output
 
-    config = _config(args)
     with staged_output(args.out, config, "plan", args.force) as tmp:
         _plan(config, tmp)
     return 0
@@ -69,6 +75,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def _mission_bar(config: Config, n_plans: int) -> tqdm:
     """A tqdm bar over simulated missions (open-ended when the run stops on deaths)."""
+    from tqdm import tqdm
+
     missions = config.simulation.missions
     total = missions * n_plans if missions and not config.simulation.until else None
     return tqdm(total=total, desc="simulate", unit="mission", file=sys.stderr, disable=None)
@@ -96,9 +104,9 @@ def _simulate(config: Config, plans, out: Path) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    config = _config(args)
     from wsnsim.pipeline import load_plans, staged_output
 
-    config = _config(args)
     saved = load_plans(args.plan) if args.plan else None
     with staged_output(args.out, config, "simulate", args.force) as tmp:
         _simulate(config, saved or _plan(config, tmp), tmp)
@@ -106,18 +114,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    config = _config(args)
     from wsnsim.pipeline import staged_output
 
-    config = _config(args)
     with staged_output(args.out, config, "run", args.force) as tmp:
         _simulate(config, _plan(config, tmp), tmp)
     return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    config = _config(args)
+    from tqdm import tqdm
+
     from wsnsim.sweep import run_sweep
 
-    config = _config(args)
     with tqdm(desc="sweep", unit="cell", file=sys.stderr, disable=None) as bar:
 
         def progress(done: int, total: int, left_s: float | None) -> None:
@@ -239,6 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `wsnsim` console script."""
     args = build_parser().parse_args(argv)
+    from wsnsim.config import ConfigError
+
     try:
         return args.func(args)
     except ConfigError as err:

@@ -26,7 +26,6 @@ from wsnsim import __version__
 from wsnsim.config import Config, ConfigError
 from wsnsim.plan import Plan, load_plan, save_plan
 from wsnsim.planning import plan_scheme
-from wsnsim.plots import plot_schedule, plot_trajectories
 from wsnsim.results import plan_summary, schedule_table, trajectory_table
 from wsnsim.scenario import build
 
@@ -62,6 +61,9 @@ def write_plans(plans: Sequence[Plan], out: Path, figures: bool = True) -> None:
 
     `figures=False` skips the PNGs (about 0.6 s for three schemes), as sweeps do by default.
     """
+    if figures:  # matplotlib only when drawing: sweep cells and workers never import it
+        from wsnsim.plots import plot_schedule, plot_trajectories
+
     plan_summary(plans).to_csv(out / "plan_summary.csv", index=False)
     for plan in plans:
         d = out / plan.scheme
