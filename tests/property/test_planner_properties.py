@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.conftest import paper_config
 from wsnsim.planning import plan_scheme
+from wsnsim.planning.errors import InfeasibleError
+from wsnsim.planning.schedule import block_schedule
 from wsnsim.scenario import build
 
 layouts = st.fixed_dictionaries(
@@ -59,3 +64,40 @@ def test_optimized_plan_properties(p: dict) -> None:
             assert plan.blocks.min() >= 0
             assert np.all(plan.blocks.sum(axis=0) <= s.blocks_per_slot)
             assert np.all(plan.node_bits() >= s.data_bits * (1 - 1e-9))
+
+
+def _any_block_schedule(rates: np.ndarray, required: np.ndarray, blocks: int) -> bool:
+    """Brute force: is there an integer N (K, M), 0 <= N, sum_k N <= L, meeting every target?"""
+    k_n, m_n = rates.shape
+    # every way of splitting one slot's L blocks among the K nodes (some may stay free)
+    splits = [c for c in itertools.product(range(blocks + 1), repeat=k_n) if sum(c) <= blocks]
+    for choice in itertools.product(splits, repeat=m_n):
+        n = np.array(choice).T  # (K, M)
+        if np.all((n * rates).sum(axis=1) >= required * blocks * (1 - 1e-9)):
+            return True
+    return False
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.integers(1, 4), min_size=4, max_size=4),
+    st.lists(st.integers(0, 3), min_size=4, max_size=4),
+)
+def test_block_schedule_exists_exactly_when_an_integer_schedule_does(
+    rate_list: list[int], share_list: list[int]
+) -> None:
+    # K = 2 nodes, M = 2 slots, L = 3 blocks: x fills every slot (the case greedy rounding
+    # cannot repair); targets are what x delivers, so the relaxed design is exactly tight
+    blocks = 3
+    rates = np.array(rate_list, float).reshape(2, 2)
+    share = np.array(share_list, float).reshape(2, 2) + 0.5
+    x = share / share.sum(axis=0)
+    required = (x * rates).sum(axis=1)
+    exists = _any_block_schedule(rates, required, blocks)
+    if exists:
+        n = block_schedule(x, rates, required, blocks)
+        assert n.min() >= 0 and np.all(n.sum(axis=0) <= blocks)
+        assert np.all((n * rates).sum(axis=1) >= required * blocks * (1 - 1e-9))
+    else:
+        with pytest.raises(InfeasibleError, match="no whole-block schedule"):
+            block_schedule(x, rates, required, blocks)

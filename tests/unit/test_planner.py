@@ -174,3 +174,53 @@ def test_best_start_keeps_the_lower_theta() -> None:
     }
     assert thetas["best"] == min(thetas["straight"], thetas["tour"])
     assert thetas["tour"] != thetas["straight"]
+
+
+def test_block_schedule_when_the_relaxed_schedule_fills_every_slot() -> None:
+    # issue 7: x fills both slots, so greedy rounding has no free block to repair with;
+    # N = [[1, 2], [2, 1]] meets both targets exactly (A: 3 blocks at 1, B: 3 blocks at 4)
+    x = np.full((2, 2), 0.5)
+    rates = np.array([[1.0, 1.0], [4.0, 4.0]])
+    n = block_schedule(x, rates, required=np.array([1.0, 4.0]), blocks=3)
+    assert n.sum(axis=0).tolist() == [3, 3]
+    assert (n * rates).sum(axis=1).tolist() == [3.0, 12.0]
+    # A needs 5.5 -> 6 blocks, B 14.5 -> 15, 21 > 20: no whole-block schedule exists
+    x = np.array([[0.55, 0.0], [0.45, 1.0]])
+    with pytest.raises(InfeasibleError, match="fills 2 of 2 slots"):
+        block_schedule(x, np.ones((2, 2)), required=np.array([0.55, 1.45]), blocks=10)
+
+
+def test_full_slots_scenario_gives_every_scheme_a_row() -> None:
+    # issue 7's example: (P2) succeeds with sum_k x_k[m] = 1 in every slot
+    from wsnsim.pipeline import make_plans
+
+    cfg = paper_config(
+        **{
+            "sensors.random": {"count": 12, "side_m": 1886.0, "seed": 559972},
+            "sensors.data_bits": 9.0e6,
+            "mission.duration_s": 64.0,
+            "link.outage_target": 0.1,
+            "link.fading.k_factor": 1.0,
+        }
+    )
+    plans = {p.scheme: p for p in make_plans(cfg)}
+    assert set(plans) == {"optimized", "straight", "static"}
+    opt = plans["optimized"]
+    assert opt.feasible and np.all(opt.blocks.sum(axis=0) <= 100)
+    assert np.all(opt.node_bits() >= opt.config.per_node("data_bits") * (1 - 1e-9))
+    assert opt.theta_block_j <= opt.theta_j * 1.01
+    assert not plans["straight"].feasible and "straight" in plans["straight"].reason
+
+
+def test_one_scheme_failing_leaves_the_others(monkeypatch) -> None:
+    import wsnsim.planning.design as design
+    from wsnsim.pipeline import make_plans
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("injected")
+
+    monkeypatch.setattr(design, "optimize", broken)
+    plans = {p.scheme: p for p in make_plans(paper_config())}
+    assert not plans["optimized"].feasible
+    assert "ZeroDivisionError: injected" in plans["optimized"].reason
+    assert plans["straight"].feasible and plans["static"].feasible

@@ -127,39 +127,33 @@ def _lp_on(scenario: Scenario, trajectory_m: np.ndarray) -> Design:
 def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = None) -> Plan:
     """Design one scheme and return its Plan (feasible or with the reason it is not)."""
     t0 = time.perf_counter()
-    k, m = scenario.n_nodes, scenario.slots
-    base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
+    if scheme != "optimized" and scheme not in trajectories:
+        raise ValueError(f"unknown scheme {scheme!r}")
+    base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     reason = scenario.infeasibility()
     try:
         if reason:
             raise InfeasibleError(reason)
         if scheme == "optimized":
             d = optimize(scenario, progress=progress)
-        elif scheme in trajectories:
+        else:
             try:
                 d = _lp_on(scenario, trajectories[scheme]())
             except InfeasibleError:
                 raise InfeasibleError(f"(P2) is infeasible on the {scheme} trajectory") from None
-        else:
-            raise ValueError(f"unknown scheme {scheme!r}")
         rates = scenario.rates(d.trajectory_m)
-        blocks = block_schedule(d.x, rates, scenario.required_bps_hz, scenario.blocks_per_slot)
-    except PlanningError as err:
-        fallback = trajectories.get(scheme, scenario.straight_trajectory)()
-        return Plan(
-            **base,
-            feasible=False,
-            reason=str(err),
-            trajectory_m=fallback,
-            x=np.zeros((k, m)),
-            blocks=np.zeros((k, m), np.int64),
-            rate_bps_hz=scenario.rates(fallback),
-            theta_j=np.nan,
-            theta_block_j=np.nan,
-            converged=False,
-            solve_s=time.perf_counter() - t0,
+        blocks = block_schedule(
+            d.x,
+            rates,
+            scenario.required_bps_hz,
+            scenario.blocks_per_slot,
+            weights=scenario.slot_energy_j,
         )
+    except PlanningError as err:
+        return _failed(scenario, scheme, base, str(err), t0)
+    except Exception as err:  # one scheme's failure must not take the others down
+        return _failed(scenario, scheme, base, f"planner error ({type(err).__name__}: {err})", t0)
     energy = scenario.slot_energy_j * blocks.sum(axis=1) / scenario.blocks_per_slot
     return Plan(
         **base,
@@ -178,4 +172,24 @@ def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = Non
         eta_outer=np.asarray(d.eta_outer, dtype=np.int64),
         solve_s=time.perf_counter() - t0,
         solver_s=d.solver_s,
+    )
+
+
+def _failed(scenario: Scenario, scheme: str, base: dict, reason: str, t0: float) -> Plan:
+    """The Plan of a scheme that could not be designed: feasible=False and the reason."""
+    k, m = scenario.n_nodes, scenario.slots
+    trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
+    fallback = trajectories.get(scheme, scenario.straight_trajectory)()
+    return Plan(
+        **base,
+        feasible=False,
+        reason=reason,
+        trajectory_m=fallback,
+        x=np.zeros((k, m)),
+        blocks=np.zeros((k, m), np.int64),
+        rate_bps_hz=scenario.rates(fallback),
+        theta_j=np.nan,
+        theta_block_j=np.nan,
+        converged=False,
+        solve_s=time.perf_counter() - t0,
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+from scipy.optimize import Bounds, LinearConstraint, milp
 
 from wsnsim.planning.errors import InfeasibleError
 from wsnsim.planning.solve import LP_SOLVERS, solve
@@ -121,15 +122,95 @@ def solve_throughput(
 
 
 def block_schedule(
-    x: np.ndarray, rates: np.ndarray, required: np.ndarray, blocks: int
+    x: np.ndarray,
+    rates: np.ndarray,
+    required: np.ndarray,
+    blocks: int,
+    weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Whole fading blocks N_k[m] from a relaxed schedule, every data target still met.
 
-    N = round(L x); slots over L blocks lose their smallest rounding-ups; then
-    each node short of r_k takes free blocks in its best-rate slots, and each
-    node over it gives back blocks from its worst-rate slots while it still
-    meets it. `x`, `rates` (K, M); `required` r_k (K,); returns int (K, M).
-    Raises ValueError if a target cannot be met with the free blocks left.
+    First a greedy rounding (`_greedy_blocks`); when it cannot meet a target
+    (a relaxed schedule that fills every slot leaves no free block to repair
+    a rounding-down), the exact integer program
+
+        min max_k w_k sum_m N_k[m]  s.t.  sum_m N_k[m] R_k[m] >= r_k L,
+        sum_k N_k[m] <= L,  N integer >= 0
+
+    is solved with HiGHS (scipy.optimize.milp), first over the relaxed
+    schedule's support and its neighbouring slots, then over every pair
+    (k, m) with R_k[m] > 0. `x`, `rates` (K, M); `required` r_k (K,);
+    `weights` w_k (K,) of the objective (default 1: fewest blocks for the
+    busiest node); returns int (K, M). Raises InfeasibleError, naming the
+    reason, when no whole-block schedule meets every target.
+    """
+    x, rates = np.asarray(x, float), np.asarray(rates, float)
+    try:
+        return _greedy_blocks(x, rates, required, blocks)
+    except ValueError:
+        pass
+    w = np.ones(len(required)) if weights is None else np.asarray(weights, float)
+    support = x > 1e-9
+    near = (support | np.roll(support, 1, axis=1) | np.roll(support, -1, axis=1)) & (rates > 0)
+    for mask, limit_s in ((near, 10.0), (rates > 0, 20.0)):
+        n = _exact_blocks(mask, rates, required, blocks, w, limit_s)
+        if n is not None:
+            return n
+    full = int(np.sum(x.sum(axis=0) >= 1.0 - 1e-6))
+    raise InfeasibleError(
+        f"no whole-block schedule meets every data target on this trajectory: the relaxed "
+        f"schedule fills {full} of {x.shape[1]} slots, leaving no slack for {blocks} blocks "
+        "per slot"
+    )
+
+
+def _exact_blocks(
+    mask: np.ndarray,
+    rates: np.ndarray,
+    required: np.ndarray,
+    blocks: int,
+    weights: np.ndarray,
+    limit_s: float,
+) -> np.ndarray | None:
+    """The integer block program over the pairs in `mask`, or None (infeasible / no answer)."""
+    k_n, m_n = rates.shape
+    k_idx, m_idx = np.nonzero(mask)
+    n = len(k_idx)
+    cols = np.arange(n)
+    scale = weights / weights.max()
+    data = sp.csr_array((rates[k_idx, m_idx], (k_idx, cols)), shape=(k_n, n + 1))
+    slot = sp.csr_array((np.ones(n), (m_idx, cols)), shape=(m_n, n + 1))
+    energy = sp.hstack(
+        [sp.csr_array((scale[k_idx], (k_idx, cols)), shape=(k_n, n)), -np.ones((k_n, 1))]
+    )
+    res = milp(
+        np.r_[np.zeros(n), 1.0],
+        integrality=np.r_[np.ones(n), 0.0],
+        bounds=Bounds(0.0, np.r_[np.full(n, float(blocks)), np.inf]),
+        constraints=[
+            LinearConstraint(data, np.asarray(required, float) * blocks * (1 - 1e-9), np.inf),
+            LinearConstraint(slot, -np.inf, float(blocks)),
+            LinearConstraint(energy, -np.inf, 0.0),
+        ],
+        options={"time_limit": limit_s, "mip_rel_gap": 1e-3, "disp": False},
+    )
+    if res.x is None:
+        return None
+    out = np.zeros((k_n, m_n), np.int64)
+    out[k_idx, m_idx] = np.round(res.x[:n]).astype(np.int64)
+    # integrality is to HiGHS's tolerance: accept only what meets the targets exactly
+    ok = (out * rates).sum(axis=1) >= np.asarray(required) * blocks * (1 - 1e-9)
+    return out if ok.all() and out.sum(axis=0).max() <= blocks else None
+
+
+def _greedy_blocks(
+    x: np.ndarray, rates: np.ndarray, required: np.ndarray, blocks: int
+) -> np.ndarray:
+    """Greedy rounding: N = round(L x), then repairs; ValueError when free blocks run out.
+
+    Slots over L blocks lose their smallest rounding-ups; then each node short
+    of r_k takes free blocks in its best-rate slots, and each node over it
+    gives back blocks from its worst-rate slots while it still meets it.
     """
     L = blocks
     n = np.floor(L * np.asarray(x) + 0.5).astype(np.int64)
