@@ -179,6 +179,10 @@ class Planner(_Frozen):
     # escapes the poor local optima straight flight leads to with many SNs but is not
     # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); or the best of both
     initial_trajectory: Literal["straight", "tour", "best"] = "straight"
+    # the optimised design's objective: the paper's min max_k E_k ("energy"), or
+    # min max_k E_k / B_k with B_k each node's usable battery energy ("lifetime": all
+    # nodes run out together); straight and static always keep the paper's
+    objective: Literal["energy", "lifetime"] = "energy"
 
     @field_validator("schemes")
     @classmethod

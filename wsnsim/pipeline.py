@@ -47,13 +47,21 @@ _DEPENDENCIES = (
 )
 
 
-def make_plans(config: Config, progress: ProgressFactory | None = None) -> list[Plan]:
-    """One Plan per configured scheme; `progress(scheme, max_iterations)` may give a callback."""
+def make_plans(
+    config: Config,
+    progress: ProgressFactory | None = None,
+    battery_j: Sequence[float] | None = None,
+) -> list[Plan]:
+    """One Plan per configured scheme; `progress(scheme, max_iterations)` may give a callback.
+
+    `battery_j` (K,), J: the nodes' remaining usable energy for the lifetime
+    objective (`planner.objective: lifetime`, scheme adaptive); see `plan_scheme`.
+    """
     scenario = build(config)
     plans = []
     for scheme in config.planner.schemes:
         callback = progress(scheme, config.planner.max_outer_iterations) if progress else None
-        plans.append(plan_scheme(scenario, scheme, progress=callback))
+        plans.append(plan_scheme(scenario, scheme, progress=callback, battery_j=battery_j))
     return plans
 
 

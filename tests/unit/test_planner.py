@@ -8,6 +8,7 @@ import pytest
 from tests.conftest import paper_config
 from wsnsim.plan import load_plan, save_plan
 from wsnsim.planning import plan_scheme
+from wsnsim.planning.design import lifetime_weights
 from wsnsim.planning.errors import InfeasibleError
 from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
 from wsnsim.planning.trajectory import sca_step, taylor_terms
@@ -224,3 +225,59 @@ def test_one_scheme_failing_leaves_the_others(monkeypatch) -> None:
     assert not plans["optimized"].feasible
     assert "ZeroDivisionError: injected" in plans["optimized"].reason
     assert plans["straight"].feasible and plans["static"].feasible
+
+
+def _full_weighted_lp(s, rates: np.ndarray, battery_j: np.ndarray) -> float:
+    """min max_k E_k sum_m x_k[m] / B_k over the full (K, M) LP, written directly (J per J)."""
+    import cvxpy as cp
+
+    x = cp.Variable(rates.shape, nonneg=True)
+    phi = cp.Variable()
+    cons = [
+        cp.multiply(s.slot_energy_j / battery_j, cp.sum(x, axis=1)) <= phi,
+        cp.sum(cp.multiply(rates / s.required_bps_hz[:, None], x), axis=1) >= 1,
+        cp.sum(x, axis=0) <= 1,
+    ]
+    cp.Problem(cp.Minimize(phi), cons).solve(solver=cp.HIGHS)
+    return float(phi.value)
+
+
+def test_weighted_lp_on_equal_batteries_is_the_papers_lp(paper_scenario) -> None:
+    s = paper_scenario
+    rates = s.rates(s.straight_trajectory())
+    theta, x, _ = solve_schedule(s, rates)
+    w = lifetime_weights(np.full(s.n_nodes, 7.5))
+    assert w.tolist() == [1.0] * s.n_nodes
+    theta_w, x_w, _ = solve_schedule(s, rates, weights=w)
+    assert theta_w == pytest.approx(theta, rel=1e-9)
+    assert np.allclose(x_w, x, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_weighted_lp_is_min_max_energy_over_battery(paper_scenario, seed: int) -> None:
+    s = paper_scenario
+    rng = np.random.default_rng(seed)
+    rates = rng.uniform(0.2, 3.0, (s.n_nodes, s.slots))
+    battery = rng.uniform(0.3, 1.0, s.n_nodes) * 20.0
+    theta, x, _ = solve_schedule(s, rates, weights=lifetime_weights(battery))
+    # theta is in joules of the largest battery: phi = theta / max B
+    assert theta / battery.max() == pytest.approx(_full_weighted_lp(s, rates, battery), rel=1e-6)
+    assert np.max(s.slot_energy_j * x.sum(axis=1) / battery) <= theta / battery.max() * (1 + 1e-6)
+
+
+def test_lifetime_objective_gives_a_weak_battery_less_energy() -> None:
+    s = build(paper_config(**{"mission.duration_s": 50.0, "planner.tolerance": 1e-3}))
+    battery = np.array([0.5, 1.0, 1.0, 1.0]) * 100.0
+    paper = plan_scheme(s, "optimized", battery_j=battery, objective="energy")
+    life = plan_scheme(s, "optimized", battery_j=battery, objective="lifetime")
+    straight = plan_scheme(s, "straight", battery_j=battery, objective="lifetime")
+    assert straight.theta_j == pytest.approx(plan_scheme(s, "straight").theta_j, rel=1e-9)
+    first_dead = [np.min(battery / p.node_energy_j()) for p in (paper, life)]
+    # the paper's design spends alike on every node: the half battery dies first
+    assert np.ptp(paper.node_energy_j()) <= 0.01 * paper.theta_j
+    # the weighted one spends half as much on it (all run out together) and lives longer
+    e = life.node_energy_j()
+    assert e[0] == pytest.approx(0.5 * e[1:].max(), rel=0.02)
+    assert first_dead[1] > 1.3 * first_dead[0]
+    with pytest.raises(ValueError, match="battery_j"):
+        plan_scheme(s, "optimized", battery_j=np.array([1.0, 0.0, 1.0, 1.0]), objective="lifetime")

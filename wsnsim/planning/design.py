@@ -18,7 +18,7 @@ from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throu
 from wsnsim.planning.trajectory import run_sca
 from wsnsim.scenario import Scenario
 
-__all__ = ["Design", "Progress", "optimize", "plan_scheme"]
+__all__ = ["Design", "Progress", "lifetime_weights", "optimize", "plan_scheme"]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
 
@@ -63,7 +63,10 @@ def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[n
 
 
 def optimize(
-    scenario: Scenario, start_m: np.ndarray | None = None, progress: Progress | None = None
+    scenario: Scenario,
+    start_m: np.ndarray | None = None,
+    progress: Progress | None = None,
+    weights: np.ndarray | None = None,
 ) -> Design:
     """Algorithm 2 from `start_m` (default: `planner.initial_trajectory`), with a feasibility phase.
 
@@ -73,6 +76,9 @@ def optimize(
     theta^{r+1} <= theta^r / eta^r, eta^r - 1 < kappa means no further
     block-coordinate step can lower theta by more than that fraction: the
     design is at a fixed point of Algorithm 2, not stopped by a lull in theta.
+
+    `weights` w_k (K,) weigh each node's energy in (P2) (see `solve_schedule`):
+    None is the paper's objective; `lifetime_weights(B)` the lifetime one.
     """
     cfg = scenario.config.planner
     tol = cfg.tolerance
@@ -80,7 +86,7 @@ def optimize(
         tour = scenario.tour_trajectory() if cfg.initial_trajectory != "straight" else None
         straight = scenario.straight_trajectory()
         if cfg.initial_trajectory == "best" and tour is not None:
-            designs = [optimize(scenario, q0, progress) for q0 in (straight, tour)]
+            designs = [optimize(scenario, q0, progress, weights) for q0 in (straight, tour)]
             best = min(designs, key=lambda d: d.theta_j)
             best.solver_s = sum(d.solver_s for d in designs)
             return best
@@ -88,11 +94,11 @@ def optimize(
     q = np.asarray(start_m, float)
     seconds = 0.0
     try:
-        theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver)
+        theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t
     except InfeasibleError:
         q, t = find_feasible_trajectory(scenario, q)
-        theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver)
+        theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
     if progress:
@@ -103,7 +109,7 @@ def optimize(
         )
         d.eta_history += etas
         d.eta_outer += [r] * len(etas)
-        theta, x, t2 = solve_schedule(scenario, scenario.rates(q_new), cfg.lp_solver)
+        theta, x, t2 = solve_schedule(scenario, scenario.rates(q_new), cfg.lp_solver, weights)
         d.solver_s += t + t2
         step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j
@@ -124,19 +130,55 @@ def _lp_on(scenario: Scenario, trajectory_m: np.ndarray) -> Design:
     return Design(trajectory_m, x, theta, theta_history_j=[theta], solver_s=t)
 
 
-def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = None) -> Plan:
-    """Design one scheme and return its Plan (feasible or with the reason it is not)."""
+def lifetime_weights(battery_j: np.ndarray) -> np.ndarray:
+    """(P2) weights w_k = max_j B_j / B_k of the lifetime objective min max_k E_k / B_k, (K,).
+
+    `battery_j` B_k: each node's usable energy, J (> 0). Equal batteries give
+    w = 1, the paper's objective.
+    """
+    b = np.asarray(battery_j, float)
+    if b.ndim != 1 or not np.all(np.isfinite(b)) or np.any(b <= 0):
+        raise ValueError("battery_j must be one finite positive energy (J) per node")
+    return b.max() / b
+
+
+def plan_scheme(
+    scenario: Scenario,
+    scheme: str,
+    progress: Progress | None = None,
+    battery_j: np.ndarray | None = None,
+    objective: str | None = None,
+) -> Plan:
+    """Design one scheme and return its Plan (feasible or with the reason it is not).
+
+    The optimised design uses `objective` (default `planner.objective`):
+    "energy" is the paper's min max_k E_k, "lifetime" min max_k E_k / B_k with
+    B_k = `battery_j` (K,), J, the nodes' remaining usable energy (default: the
+    configured `battery.capacity_j`). Scheme "adaptive" is the optimised design
+    with the lifetime objective (the closed loop calls it with the state's B_k).
+    Straight and static keep the paper's objective whatever is asked.
+    """
     t0 = time.perf_counter()
     trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
-    if scheme != "optimized" and scheme not in trajectories:
+    if scheme not in ("optimized", "adaptive") and scheme not in trajectories:
         raise ValueError(f"unknown scheme {scheme!r}")
+    objective = objective or scenario.config.planner.objective
+    weights = None
+    if scheme == "adaptive" or (scheme == "optimized" and objective == "lifetime"):
+        if battery_j is None:
+            battery_j = np.broadcast_to(
+                np.asarray(scenario.config.battery.capacity_j, float), scenario.n_nodes
+            )
+        weights = lifetime_weights(np.asarray(battery_j, float).reshape(-1))
+        if len(weights) != scenario.n_nodes:
+            raise ValueError(f"battery_j has {len(weights)} values for {scenario.n_nodes} nodes")
     base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     reason = scenario.infeasibility()
     try:
         if reason:
             raise InfeasibleError(reason)
-        if scheme == "optimized":
-            d = optimize(scenario, progress=progress)
+        if scheme in ("optimized", "adaptive"):
+            d = optimize(scenario, progress=progress, weights=weights)
         else:
             try:
                 d = _lp_on(scenario, trajectories[scheme]())
@@ -148,7 +190,7 @@ def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = Non
             rates,
             scenario.required_bps_hz,
             scenario.blocks_per_slot,
-            weights=scenario.slot_energy_j,
+            weights=scenario.slot_energy_j * (1.0 if weights is None else weights),
         )
     except PlanningError as err:
         return _failed(scenario, scheme, base, str(err), t0)
@@ -163,7 +205,10 @@ def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = Non
         x=d.x,
         blocks=blocks,
         rate_bps_hz=rates,
-        theta_j=d.theta_j,
+        # the relaxed design's max_k E_k, J, whatever the objective (= d.theta_j for "energy")
+        theta_j=float(np.max(scenario.slot_energy_j * d.x.sum(axis=1)))
+        if weights is not None
+        else d.theta_j,
         theta_block_j=float(energy.max()),
         converged=d.converged,
         outer_iterations=len(d.theta_history_j) - 1,

@@ -25,13 +25,18 @@ def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
 
 
 def solve_schedule(
-    scenario: Scenario, rates: np.ndarray, solver: str = "piqp"
+    scenario: Scenario,
+    rates: np.ndarray,
+    solver: str = "piqp",
+    weights: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray, float]:
     """(P2) for rates R_k[m] (K, M) bps/Hz: (theta J, x (K, M), seconds in the solver).
 
-    min theta s.t. E_k sum_m x_k[m] <= theta, sum_m x_k[m] R_k[m] >= r_k,
+    min theta s.t. w_k E_k sum_m x_k[m] <= theta, sum_m x_k[m] R_k[m] >= r_k,
     sum_k x_k[m] <= 1, x >= 0 (x <= 1 follows). Raises InfeasibleError or
-    SolverError.
+    SolverError. `weights` w_k (K,) default to 1 (the paper's min max_k E_k);
+    w_k = max_j B_j / B_k gives the lifetime objective min max_k E_k / B_k,
+    theta then in joules of the largest battery.
 
     Solved by column generation: an optimal x uses a few slots per node (71
     of 100,000 at K=50, M=2000), so the LP is solved over candidate (k, m)
@@ -44,8 +49,9 @@ def solve_schedule(
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
-    unit_j = float(scenario.slot_energy_j.max())
-    energy = scenario.slot_energy_j / unit_j
+    weighted_j = scenario.slot_energy_j * (1.0 if weights is None else np.asarray(weights, float))
+    unit_j = float(weighted_j.max())
+    energy = weighted_j / unit_j
     order = np.argsort(-rho, axis=1, kind="stable")
     # per node, the fewest best slots that could carry twice its data
     need = 1 + np.argmax(np.cumsum(np.take_along_axis(rho, order, axis=1), axis=1) >= 2.0, axis=1)
