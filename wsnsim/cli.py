@@ -7,6 +7,7 @@ Exit codes: 0 done; 2 bad config or arguments (one line naming the key);
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -100,7 +101,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     config = _config(args)
     saved = load_plans(args.plan) if args.plan else None
-    with staged_output(args.out, config, "simulate", args.force) as tmp:
+    inputs = [args.plan] if args.plan else []
+    with staged_output(args.out, config, "simulate", args.force, inputs) as tmp:
         _simulate(config, saved or _plan(config, tmp), tmp)
     return 0
 
@@ -238,15 +240,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `wsnsim` console script."""
+    from wsnsim.pipeline import terminate_like_interrupt
+
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with terminate_like_interrupt():
+            return args.func(args)
     except ConfigError as err:
         print(f"wsnsim: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("wsnsim: interrupted", file=sys.stderr)
-        return 1
+    except KeyboardInterrupt as err:
+        signum = getattr(err, "signum", signal.SIGINT)
+        print(f"wsnsim: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":
