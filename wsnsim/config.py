@@ -8,11 +8,13 @@ dB values stay in dB in the config and are converted once, by the builder
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import re
+import reprlib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args, get_origin
 
 import numpy as np
 import yaml
@@ -28,6 +30,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from pydantic_core import PydanticCustomError
 
 __all__ = [
     "Config",
@@ -42,8 +45,80 @@ class ConfigError(ValueError):
     """A bad config value or key; the message is one line naming the key."""
 
 
+# --------------------------------------------------------------------------- limits
+# Checked at validation, before anything is allocated; each error names the key and the limit.
+MAX_MAGNITUDE = 1.0e15  # |value| of any float key (1e308 overflows squares and sums)
+MAX_DB = 400.0  # |value| of any *_db / *_dbm key
+MAX_NODES = 1_000  # sensors
+MAX_SLOTS = 100_000  # mission.duration_s / mission.slot_s
+MAX_BLOCKS_PER_SLOT = 100_000
+MAX_NODE_SLOTS = 2_000_000  # K M: the planner's arrays
+MAX_SLOT_BLOCKS = 10_000_000  # M L: fading draws per mission
+MAX_PERIOD_SLOTS = 1.0e9  # simulation.period_s / mission.slot_s (timing resolution)
+MAX_NODE_MISSIONS = 5_000_000  # K x missions: rows of the rounds table
+MAX_SWEEP_CELLS = 100_000  # axes combinations x replicates
+MAX_AXIS_VALUES = 10_000  # values of one sweep axis (list or Range num)
+MAX_ITERATIONS = 1_000_000  # planner iteration caps
+
+
+def _numeric(annotation: Any) -> bool:
+    """Whether a field annotation takes numbers (float or int, possibly in a tuple or union)."""
+    if annotation is bool:
+        return False
+    if annotation in (float, int):
+        return True
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return False
+    if get_origin(annotation) is Literal:
+        return False
+    return any(_numeric(a) for a in get_args(annotation) if a is not Ellipsis and a is not Any)
+
+
+def _has_bool(value: Any) -> bool:
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, list | tuple) and any(_has_bool(v) for v in value)
+
+
+def _floats(value: Any) -> Iterable[float]:
+    if isinstance(value, float):
+        yield value
+    elif isinstance(value, tuple):
+        for v in value:
+            yield from _floats(v)
+
+
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    """Base of every config section: frozen, unknown keys rejected, and for every numeric
+    field (also those added later): no NaN or infinity, no booleans, magnitude bounded."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_booleans(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            for name, field in cls.model_fields.items():
+                if name in data and _numeric(field.annotation) and _has_bool(data[name]):
+                    raise PydanticCustomError(
+                        "bool_number",
+                        "must be a number, not a boolean (got {got})",
+                        {"key": name, "got": repr(data[name])[:40]},
+                    )
+        return data
+
+    @model_validator(mode="after")
+    def _bounded(self) -> Any:
+        for name in type(self).model_fields:
+            limit = MAX_DB if name.endswith(("_db", "_dbm")) else MAX_MAGNITUDE
+            for x in _floats(getattr(self, name)):
+                if abs(x) > limit:
+                    raise PydanticCustomError(
+                        "too_large",
+                        "must be at most {limit} in magnitude (got {got})",
+                        {"key": name, "limit": f"{limit:g}", "got": f"{x:g}"},
+                    )
+        return self
 
 
 Point = tuple[float, float]
@@ -54,9 +129,9 @@ PerNode = float | tuple[float, ...]
 class RandomLayout(_Frozen):
     """SNs drawn uniformly in a square centred on the origin."""
 
-    count: PositiveInt
+    count: PositiveInt = Field(le=MAX_NODES)
     side_m: PositiveFloat = 1600.0
-    seed: int | None = None  # None: spawned from the scenario seed
+    seed: int | None = Field(None, ge=0)  # None: spawned from the scenario seed
 
 
 class Sensors(_Frozen):
@@ -71,6 +146,10 @@ class Sensors(_Frozen):
             raise ValueError("give exactly one of sensors.positions_m or sensors.random")
         if self.positions_m is not None and len(self.positions_m) == 0:
             raise ValueError("sensors.positions_m needs at least one node")
+        if self.positions_m is not None and len(self.positions_m) > MAX_NODES:
+            raise ValueError(
+                f"sensors.positions_m has {len(self.positions_m)} nodes; at most {MAX_NODES}"
+            )
         n = self.count
         for key in ("data_bits", "tx_power_w"):
             v = getattr(self, key)
@@ -116,11 +195,16 @@ class Uav(_Frozen):
 class Mission(_Frozen):
     duration_s: PositiveFloat = 100.0
     slot_s: PositiveFloat = 0.5
-    blocks_per_slot: PositiveInt = 100
+    blocks_per_slot: PositiveInt = Field(100, le=MAX_BLOCKS_PER_SLOT)
 
     @model_validator(mode="after")
     def _whole_slots(self) -> Mission:
         m = self.duration_s / self.slot_s
+        if m > MAX_SLOTS:
+            raise ValueError(
+                f"mission.duration_s / mission.slot_s is {m:.3g} slots; at most {MAX_SLOTS} "
+                "(memory grows with the slots)"
+            )
         if abs(m - round(m)) > 1e-9 * m or round(m) < 2:
             raise ValueError("mission.duration_s must be a whole number (>= 2) of mission.slot_s")
         return self
@@ -172,8 +256,8 @@ class Planner(_Frozen):
     lp_solver: Literal["piqp", "highs", "clarabel"] = "piqp"
     qcqp_solver: Literal["clarabel", "scs"] = "clarabel"
     tolerance: float = Field(1.0e-5, gt=0, lt=1)  # kappa, outer and inner (see design.optimize)
-    max_outer_iterations: PositiveInt = 2000
-    max_inner_iterations: PositiveInt = 50
+    max_outer_iterations: PositiveInt = Field(2000, le=MAX_ITERATIONS)
+    max_inner_iterations: PositiveInt = Field(50, le=MAX_ITERATIONS)
     # Algorithm 2's starting trajectory: the paper's straight flight; a tour over every SN
     # at V_max hovering above each (straight when the tour does not fit in T), which
     # escapes the poor local optima straight flight leads to with many SNs but is not
@@ -194,7 +278,7 @@ class Range(_Frozen):
 
     start: float
     stop: float
-    num: PositiveInt
+    num: PositiveInt = Field(le=MAX_AXIS_VALUES)
     log: bool = False
 
     @model_validator(mode="after")
@@ -239,7 +323,7 @@ class Sweep(_Frozen):
     """
 
     axes: dict[str, Range | tuple[Any, ...]] = {}  # dotted key -> values; the last varies fastest
-    replicates: PositiveInt = 1
+    replicates: PositiveInt = Field(1, le=MAX_SWEEP_CELLS)
     simulate: bool = False  # plan only, or plan and simulate each cell
     cell_figures: bool = False  # also draw each cell's plan figures (~0.6 s a cell)
     figures: tuple[SweepFigure, ...] | None = None  # None: theta (and lifetime) against each axis
@@ -257,6 +341,16 @@ class Sweep(_Frozen):
 
     @model_validator(mode="after")
     def _check(self) -> Sweep:
+        cells = self.replicates
+        for key, axis in self.axes.items():
+            n = axis.num if isinstance(axis, Range) else len(axis)
+            if n > MAX_AXIS_VALUES:
+                raise ValueError(f"sweep.axes.{key} has {n} values; at most {MAX_AXIS_VALUES}")
+            cells *= n
+        if cells > MAX_SWEEP_CELLS:
+            raise ValueError(
+                f"sweep: {cells} cells (axes combinations x replicates); at most {MAX_SWEEP_CELLS}"
+            )
         for key in self.axes:
             values = self.values(key)
             if key.split(".")[0] == "sweep":
@@ -419,7 +513,7 @@ Traffic = Annotated[
 class Simulation(_Frozen):
     """How missions are executed and when the run stops (whichever limit comes first)."""
 
-    missions: PositiveInt | None = 1  # stop after this many missions
+    missions: PositiveInt | None = Field(1, le=MAX_NODE_MISSIONS)  # stop after this many
     duration_s: Positive | None = None  # stop at this simulated time
     until: Literal["first_dead", "half_dead", "all_dead"] | None = None  # stop at these deaths
     period_s: Positive = 3600.0  # one mission starts every period_s (hourly by default)
@@ -439,7 +533,7 @@ class Simulation(_Frozen):
 class Config(_Frozen):
     """A whole scenario. Sections beyond the paper's are optional with defaults."""
 
-    seed: int = 2018
+    seed: int = Field(2018, ge=0)  # numpy SeedSequence entropy: a non-negative integer
     sensors: Sensors
     uav: Uav = Uav()
     mission: Mission = Mission()
@@ -460,6 +554,31 @@ class Config(_Frozen):
             raise ValueError(
                 "simulation.period_s must be >= mission.duration_s + radio.wakeup_s "
                 "(missions may not overlap)"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _resources(self) -> Config:
+        k, m = self.sensors.count, self.mission.slots
+        limits = (
+            (k * m, MAX_NODE_SLOTS, "sensors x mission slots"),
+            (m * self.mission.blocks_per_slot, MAX_SLOT_BLOCKS, "mission slots x blocks_per_slot"),
+            (self.simulation.period_s / self.mission.slot_s, MAX_PERIOD_SLOTS,
+             "simulation.period_s / mission.slot_s"),
+        )  # fmt: skip
+        for value, limit, what in limits:
+            if value > limit:
+                raise ValueError(f"{what} is {value:.3g}; at most {limit:.3g}")
+        sim = self.simulation
+        missions = [
+            n
+            for n in (sim.missions, sim.duration_s and math.ceil(sim.duration_s / sim.period_s))
+            if n
+        ]
+        if missions and k * min(missions) > MAX_NODE_MISSIONS:
+            raise ValueError(
+                f"simulation: {min(missions)} missions x {k} sensors is {k * min(missions):.3g} "
+                f"node-rounds; at most {MAX_NODE_MISSIONS:.3g} (simulation.missions, duration_s)"
             )
         return self
 
@@ -491,8 +610,67 @@ class Config(_Frozen):
 
 
 # --------------------------------------------------------------------------- loading
+MAX_FILE_BYTES = 1 << 20  # a config file; the shipped ones are a few kB
+MAX_YAML_NODES = 100_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
+MAX_YAML_DEPTH = 64
+MAX_ERROR_CHARS = 300
+
+
 class _Loader(yaml.SafeLoader):
-    """The safe loader, reading `1e-3` as a float as YAML 1.2 does (1.1 wants `1.0e-3`)."""
+    """The safe loader, reading `1e-3` as a float as YAML 1.2 does (1.1 wants `1.0e-3`),
+    refusing duplicate keys and documents whose aliases expand past MAX_YAML_NODES nodes."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, yaml.Node] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = self.construct_object(key_node, deep=True)
+            try:
+                first = seen.setdefault(key, key_node)
+            except TypeError:
+                continue  # unhashable: the base class says so
+            if first is not key_node:
+                raise yaml.constructor.ConstructorError(
+                    None,
+                    None,
+                    f"duplicate key {str(key)[:40]!r} (first at line {first.start_mark.line + 1})",
+                    key_node.start_mark,
+                )
+        return super().construct_mapping(node, deep)
+
+    def compose_document(self) -> yaml.Node | None:
+        node = super().compose_document()
+        _expanded_size(node)
+        return node
+
+
+def _expanded_size(root: yaml.Node | None) -> int:
+    """Nodes of the document with every alias expanded, computed without expanding them."""
+    sizes: dict[int, int] = {}
+    open_: set[int] = set()
+
+    def size(node: yaml.Node, depth: int) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in open_:
+            raise yaml.YAMLError("a recursive alias (a node that contains itself)")
+        if depth > MAX_YAML_DEPTH:
+            raise yaml.YAMLError(f"nested deeper than {MAX_YAML_DEPTH} levels")
+        open_.add(key)
+        n = 1
+        if isinstance(node, yaml.SequenceNode):
+            n += sum(size(child, depth + 1) for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            n += sum(size(k, depth + 1) + size(v, depth + 1) for k, v in node.value)
+        open_.discard(key)
+        if n > MAX_YAML_NODES:
+            raise yaml.YAMLError(f"more than {MAX_YAML_NODES} nodes with its aliases expanded")
+        sizes[key] = n
+        return n
+
+    return 0 if root is None else size(root, 0)
 
 
 _Loader.add_implicit_resolver(
@@ -500,6 +678,23 @@ _Loader.add_implicit_resolver(
     re.compile(r"^[-+]?(?:\d[\d_]*)?(?:\.\d*)?[eE][-+]?\d+$"),
     list("-+0123456789."),
 )
+
+
+def _yaml_problem(err: BaseException) -> str:
+    """One short line for a YAML error: its problem and line."""
+    if isinstance(err, RecursionError):
+        return f"nested deeper than {MAX_YAML_DEPTH} levels"
+    if isinstance(err, yaml.MarkedYAMLError) and err.problem:
+        mark = err.problem_mark
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        return f"{where}{err.problem}"
+    return (str(err).splitlines() or ["invalid"])[0]
+
+
+def _load_yaml(text: str) -> Any:
+    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError)."""
+    return yaml.load(text, _Loader)
+
 
 # tags of the tagged unions (fading model, battery kind, traffic model): never key names
 _UNION_TAGS = (
@@ -515,31 +710,131 @@ _UNION_TAGS = (
 )
 
 
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation can hold (union members, optional, tuples)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for a in get_args(annotation) for m in _models_in(a)]
+
+
+def _union_tag(members: list[type[BaseModel]]) -> tuple[str, tuple[str, ...]] | None:
+    """The tag key (a Literal field every member has) and all its values."""
+    for name in members[0].model_fields:
+        choices: list[str] = []
+        for m in members:
+            f = m.model_fields.get(name)
+            if f is None or get_origin(f.annotation) is not Literal:
+                break
+            choices.extend(get_args(f.annotation))
+        else:
+            return name, tuple(choices)
+    return None
+
+
+@functools.cache
+def _unions(model: type[BaseModel] | None = None, prefix: str = "") -> dict:
+    """Dotted key -> (tag key, choices) of every tagged union in the config (fading, battery,
+    traffic and any added later)."""
+    out: dict[str, tuple[str, tuple[str, ...]]] = {}
+    for name, f in (model or Config).model_fields.items():
+        if get_origin(f.annotation) in (tuple, dict):
+            continue  # sweep figures and axes: indexed locations
+        members = _models_in(f.annotation)
+        tag = _union_tag(members) if len(members) > 1 else None
+        if tag:
+            out[prefix + name] = tag
+        for m in members:
+            out |= _unions(m, f"{prefix}{name}.")
+    return out
+
+
+_UNION_ERRORS = (
+    "union_tag_not_found",
+    "union_tag_invalid",
+    "invalid_tag",
+    "model_type",
+    "model_attributes_type",
+    "dict_type",
+)
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+_REPR.maxlevel = 3
+
+
+def _union_message(loc: str, tag: tuple[str, tuple[str, ...]], got: Any) -> str:
+    key, choices = tag
+    msg = (
+        f"{loc}: needs {key}: one of {', '.join(choices)}, e.g. "
+        f"--set '{loc}={{{key}: {choices[min(1, len(choices) - 1)]}}}'"
+    )
+    colon = [k for k in got if isinstance(k, str) and ":" in k] if isinstance(got, dict) else []
+    if colon:
+        a, _, b = colon[0].partition(":")
+        msg += (
+            f"; YAML reads {colon[0][:40]!r} as one key because there is no space after the "
+            f"colon: write {{{a}: {b.strip()}}}"
+        )
+    elif isinstance(got, str) and got in choices:
+        msg += f"; {got!r} alone is not a section: write {loc}={{{key}: {got}}}"
+    elif isinstance(got, dict) and key in got:
+        msg += f" (got {key}: {_REPR.repr(got[key])})"
+    elif not isinstance(got, dict):
+        msg += f" (got {_REPR.repr(got)})"
+    return msg
+
+
 def _is_type_name(part: object) -> bool:
     """A union member's type in an error location (`float`, `tuple[float, ...]`)."""
     return isinstance(part, str) and (part in ("float", "int", "str", "bool") or "[" in part)
 
 
+def _bounded(msg: str) -> str:
+    msg = " ".join(msg.split())
+    return msg if len(msg) <= MAX_ERROR_CHARS else msg[: MAX_ERROR_CHARS - 3] + "..."
+
+
+_KEY_FIRST = re.compile(r"^[a-z_][a-z0-9_]*(\.[a-z0-9_]+)+\b")
+
+
 def _format_error(err: ValidationError) -> str:
-    e = err.errors()[0]
+    """One line naming the key: the most specific of pydantic's errors."""
+    errors = err.errors()
+    e = max(errors, key=lambda e: len(e["loc"]))
     # drop pydantic's union tags (`fading.rician.k_factor` -> `fading.k_factor`)
-    loc = ".".join(
+    parts = [
         str(p)
         for p in e["loc"]
         if not str(p).startswith("function-") and p not in _UNION_TAGS and not _is_type_name(p)
-    )
+    ]
+    ctx = e.get("ctx") or {}
+    if e["type"] in ("bool_number", "too_large"):
+        parts.append(str(ctx["key"]))
+    got = e.get("input")
+    unions = _unions()
+    if e["type"] == "extra_forbidden" and ":" in parts[-1] and ".".join(parts[:-1]) in unions:
+        loc = ".".join(parts[:-1])
+        return _bounded(_union_message(loc, unions[loc], {parts[-1]: None}))
+    loc = ".".join(parts)
+    if loc in unions and e["type"] in _UNION_ERRORS:
+        return _bounded(_union_message(loc, unions[loc], got))
     msg = e["msg"].removeprefix("Value error, ")
     if e["type"] == "extra_forbidden":
         msg = "unknown key"
+        if ":" in parts[-1]:
+            a, _, b = parts[-1].partition(":")
+            msg += f" (YAML needs a space after the colon: write {a}: {b.strip()})"
     elif e["type"] == "missing":
         msg = "required key is missing"
-    got = e.get("input")
     tail = (
         ""
-        if e["type"] in ("extra_forbidden", "missing") or isinstance(got, dict)
-        else f" (got {got!r})"
+        if e["type"] in ("extra_forbidden", "missing", "bool_number", "too_large")
+        or isinstance(got, dict)
+        else f" (got {_REPR.repr(got)})"
     )
-    return f"{loc or 'config'}: {msg}{tail}"
+    if _KEY_FIRST.match(msg) and e["type"] == "value_error":
+        return _bounded(f"{msg}{tail}")  # the message names its keys
+    return _bounded(f"{loc or 'config'}: {msg}{tail}")
 
 
 def validate(data: Mapping[str, Any]) -> Config:
@@ -558,9 +853,13 @@ def parse_overrides(items: Iterable[str]) -> list[tuple[str, Any]]:
         if not sep or not key.strip():
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. mission.duration_s=50")
         try:
-            value = yaml.load(raw, _Loader) if raw.strip() else None
-        except yaml.YAMLError:
-            raise ConfigError(f"--set {key}: value {raw!r} is not valid YAML") from None
+            value = _load_yaml(raw) if raw.strip() else None
+        except (yaml.YAMLError, RecursionError) as err:
+            raise ConfigError(
+                _bounded(
+                    f"--set {key}: value {_REPR.repr(raw)} is not valid YAML ({_yaml_problem(err)})"
+                )
+            ) from None
         out.append((key.strip(), value))
     return out
 
@@ -588,15 +887,25 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[tuple[str, Any]
 
 
 def read_yaml(path: str | Path) -> dict:
-    """Read a YAML mapping with the safe loader."""
+    """Read a YAML mapping with the safe loader: UTF-8, at most MAX_FILE_BYTES, no duplicate
+    keys, aliases expanding to at most MAX_YAML_NODES nodes."""
     try:
-        text = Path(path).read_text()
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except OSError as err:
         raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ConfigError(f"{path}: larger than {MAX_FILE_BYTES >> 20} MB; not a config file")
     try:
-        data = yaml.load(text, _Loader)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start})"
+        ) from None
+    try:
+        data = _load_yaml(text)
+    except (yaml.YAMLError, RecursionError) as err:
+        raise ConfigError(_bounded(f"{path}: not valid YAML ({_yaml_problem(err)})")) from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping of sections")
     return data
