@@ -348,21 +348,59 @@ class Radio(_Frozen):
 
 
 # Battery defaults are those of wsnsim.energy (sources there): 18720 J is Castalia's "two AA".
-class BatteryLinear(_Frozen):
+Chemistry = Literal["ideal", "alkaline", "li_ion", "lead_acid", "nimh"]
+
+
+class _Battery(_Frozen):
+    """Keys shared by every battery kind. `capacity_j` and `initial_soc` are one value
+    for every node or one per node (like sensors.data_bits); self-discharge is
+    `self_discharge_per_month` (a fraction of the held charge, exponential) if given,
+    else the default of `chemistry` (wsnsim.energy.SELF_DISCHARGE_PER_MONTH)."""
+
+    capacity_j: PerNode = 18720.0
+    initial_soc: PerNode = 1.0  # fraction of capacity_j held at the start
+    self_discharge_per_month: Annotated[float, Field(ge=0, lt=1)] | None = None
+
+    @field_validator("capacity_j", "initial_soc")
+    @classmethod
+    def _values(cls, v: Any, info: Any) -> Any:
+        vals = v if isinstance(v, tuple) else (v,)
+        if not vals:
+            raise ValueError("give one value, or one per node")
+        if info.field_name == "capacity_j" and not all(0 < x < math.inf for x in vals):
+            raise ValueError("every capacity must be positive and finite (J)")
+        if info.field_name == "initial_soc" and not all(0 < x <= 1 for x in vals):
+            raise ValueError("every initial state of charge must be in (0, 1]")
+        return v
+
+    def per_node(self, key: Literal["capacity_j", "initial_soc"], n: int) -> np.ndarray:
+        """`capacity_j` or `initial_soc` broadcast to shape (n,)."""
+        return np.broadcast_to(np.asarray(getattr(self, key), float), n).copy()
+
+    def model_params(self, node: int = 0) -> dict[str, Any]:
+        """Keyword arguments of `wsnsim.energy.make_battery` for one node."""
+        params = self.model_dump()
+        for key in ("capacity_j", "initial_soc"):
+            v = params[key]
+            params[key] = float(v[node] if isinstance(v, tuple) else v)
+        return params
+
+
+class BatteryLinear(_Battery):
     kind: Literal["linear"] = "linear"
-    capacity_j: Positive = 18720.0
+    chemistry: Chemistry = "ideal"  # an ideal tank by default, as in Castalia and ns-3
 
 
-class BatteryPeukert(_Frozen):
+class BatteryPeukert(_Battery):
     kind: Literal["peukert"] = "peukert"
-    capacity_j: Positive = 18720.0
+    chemistry: Chemistry = "alkaline"  # the default capacity's two AA cells
     exponent: Annotated[float, Field(ge=1, allow_inf_nan=False)] = 1.2
-    rated_power_w: Positive = 0.006
+    rated_power_w: Positive = 0.006  # Peukert's law applies at and above it; linear below
 
 
-class BatteryKiBaM(_Frozen):
+class BatteryKiBaM(_Battery):
     kind: Literal["kibam"] = "kibam"
-    capacity_j: Positive = 18720.0
+    chemistry: Chemistry = "li_ion"  # the default c, k are a Li-ion cell's
     c: float = Field(0.625, gt=0, le=1)
     k_per_s: NonNegative = 4.5e-5
 
@@ -461,6 +499,15 @@ class Config(_Frozen):
                 "simulation.period_s must be >= mission.duration_s + radio.wakeup_s "
                 "(missions may not overlap)"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _battery_per_node(self) -> Config:
+        n = self.sensors.count
+        for key in ("capacity_j", "initial_soc"):
+            v = getattr(self.battery, key)
+            if isinstance(v, tuple) and len(v) != n:
+                raise ValueError(f"battery.{key} has {len(v)} values for {n} nodes")
         return self
 
     @model_validator(mode="after")

@@ -5,16 +5,33 @@ import math
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery
+from wsnsim.energy import MONTH_S, KiBaM, LinearBattery, PeukertBattery
 
 capacities = st.floats(1.0, 1e5)
 powers = st.floats(1e-4, 10.0)
 durations = st.floats(0.0, 1e6)
 
+self_discharge = st.one_of(st.just(0.0), st.floats(1e-4, 0.5))
+socs = st.one_of(st.just(1.0), st.floats(0.05, 1.0))
+
 models = st.one_of(
-    st.builds(LinearBattery, capacities),
-    st.builds(PeukertBattery, capacities, st.floats(1.0, 1.5), st.floats(1e-3, 1.0)),
-    st.builds(KiBaM, capacities, st.floats(0.05, 1.0), st.floats(0.0, 1e-2)),
+    st.builds(LinearBattery, capacities, initial_soc=socs, self_discharge_per_month=self_discharge),
+    st.builds(
+        PeukertBattery,
+        capacities,
+        st.floats(1.0, 1.5),
+        st.floats(1e-3, 1.0),
+        initial_soc=socs,
+        self_discharge_per_month=self_discharge,
+    ),
+    st.builds(
+        KiBaM,
+        capacities,
+        st.floats(0.05, 1.0),
+        st.floats(0.0, 1e-2),
+        initial_soc=socs,
+        self_discharge_per_month=self_discharge,
+    ),
 )
 
 # A load history (watts, seconds), rests included, to reach realistic states.
@@ -81,13 +98,14 @@ def test_not_empty_slightly_before_time_to_empty(ms, p):
 
 
 @settings(max_examples=200, deadline=None)
-@given(model_and_state())
-def test_zero_power_never_empties(ms):
+@given(model_and_state(), durations)
+def test_rest_only_self_discharges(ms, t):
     model, s = ms
     assert model.time_to_empty_s(s, 0.0) == math.inf
+    keep = (1.0 - model.self_discharge_per_month) ** (t / MONTH_S)
     assert math.isclose(
-        model.remaining_j(model.drain(s, 0.0, 1e6)),
-        model.remaining_j(s),
+        model.remaining_j(model.drain(s, 0.0, t)),
+        model.remaining_j(s) * keep,
         rel_tol=1e-12,
         abs_tol=1e-12 * model.capacity_j,
     )

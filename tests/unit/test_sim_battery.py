@@ -8,7 +8,19 @@ import pytest
 from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
 
-BATTERIES = [LinearBattery(3.0), PeukertBattery(3.0), KiBaM(5.0), KiBaM(1332.0), KiBaM(5.0, c=1.0)]
+BATTERIES = [
+    LinearBattery(3.0),
+    PeukertBattery(3.0),
+    KiBaM(5.0),
+    KiBaM(1332.0),
+    KiBaM(5.0, c=1.0),
+    # strong self-discharge (lambda ~ 5e-6 /s), so that its terms show at the tolerance
+    LinearBattery(3.0, self_discharge_per_month=0.999999),
+    PeukertBattery(3.0, self_discharge_per_month=0.999999),
+    KiBaM(5.0, self_discharge_per_month=0.999999),
+    KiBaM(5.0, k_per_s=0.0, self_discharge_per_month=0.999999),
+    KiBaM(5.0, c=1.0, self_discharge_per_month=0.999999),
+]
 
 
 def _sequential(battery, state, power, duration, until=math.inf):
@@ -63,3 +75,60 @@ def test_empties_within_horizon_only():
 def test_load_start_times():
     load = Load(np.ones(3), np.array([1.0, 2.0, 3.0]), np.array([1.0, 3.0, 6.0]))
     np.testing.assert_array_equal(load.start_s, [0, 1, 3])
+
+
+# --- per-node batteries and initial state of charge ----------------------------------
+
+PAPER = "configs/paper.yaml"
+
+
+def test_per_node_capacity_and_soc_reach_the_nodes():
+    from wsnsim.config import load_config
+    from wsnsim.planning import plan_scheme
+    from wsnsim.scenario import build
+    from wsnsim.sim import simulate
+
+    caps, socs = [5.0, 10.0, 20.0, 40.0], [1.0, 0.5, 0.25, 1.0]
+    config = load_config(
+        PAPER,
+        [f"battery.capacity_j={caps}", f"battery.initial_soc={socs}", "simulation.missions=1"],
+    )
+    plan = plan_scheme(build(config), "straight")
+    rounds = simulate(config, [plan]).rounds.sort_values("node")
+    # paper radio, ideal linear tank: what is left is the initial charge less the TX energy
+    want = np.array(caps) * np.array(socs) - rounds["energy_j"].to_numpy()
+    np.testing.assert_allclose(rounds["battery_j"], want, rtol=1e-12)
+    assert set(rounds["battery_capacity_j"]) == {"5,10,20,40"}
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("battery.capacity_j=[1, 2, 3]", "battery.capacity_j has 3 values for 4 nodes"),
+        ("battery.initial_soc=[1, 0.5]", "battery.initial_soc has 2 values for 4 nodes"),
+        ("battery.initial_soc=[1, 0.5, 0, 1]", "battery.initial_soc"),
+        ("battery.capacity_j=[]", "battery.capacity_j"),
+        ("battery.self_discharge_per_month=1.0", "battery.self_discharge_per_month"),
+        ("battery.chemistry=plutonium", "battery.chemistry"),
+    ],
+)
+def test_per_node_battery_keys_are_checked(override, message):
+    from wsnsim.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[")):
+        load_config(PAPER, [override])
+
+
+def test_node_batteries_resolve_chemistry_and_share_equal_models():
+    from wsnsim.config import load_config
+    from wsnsim.sim.battery import node_batteries
+
+    section = load_config(PAPER, ["battery.kind=kibam", "battery.capacity_j=[1, 2, 1, 1]"]).battery
+    models = node_batteries(section, 4)
+    assert [m.capacity_j for m in models] == [1, 2, 1, 1]
+    assert models[0] is models[2] and models[0] is not models[1]
+    assert models[0].self_discharge_per_month == 0.02  # li_ion, KiBaM's default chemistry
+    nimh = load_config(PAPER, ["battery.chemistry=nimh"]).battery
+    assert node_batteries(nimh, 1)[0] == LinearBattery(self_discharge_per_month=0.3)
+    own = load_config(PAPER, ["battery.chemistry=nimh", "battery.self_discharge_per_month=0.1"])
+    assert node_batteries(own.battery, 1)[0].self_discharge_per_month == 0.1

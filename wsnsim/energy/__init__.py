@@ -2,17 +2,22 @@
 
 from wsnsim.energy.battery import (
     DEFAULT_CAPACITY_J,
+    MONTH_S,
+    SELF_DISCHARGE_PER_MONTH,
     BatteryModel,
     KiBaM,
     KiBaMState,
     LinearBattery,
     PeukertBattery,
     make_battery,
+    reported_energy_j,
 )
 from wsnsim.energy.propulsion import FixedWing, PropulsionModel, RotaryWing, mission_energy_j
 
 __all__ = [
     "DEFAULT_CAPACITY_J",
+    "MONTH_S",
+    "SELF_DISCHARGE_PER_MONTH",
     "BatteryModel",
     "FixedWing",
     "KiBaM",
@@ -23,4 +28,5 @@ __all__ = [
     "RotaryWing",
     "make_battery",
     "mission_energy_j",
+    "reported_energy_j",
 ]

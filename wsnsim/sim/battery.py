@@ -2,17 +2,26 @@
 
 A `Load` is a sequence of segments, ``power_w[i]`` drawn for ``duration_s[i]``.
 Sums that do not depend on the battery's state are made once per load, so a
-drain costs a few vector operations: for the tank-like models (linear,
+drain costs a few vector operations. With self-discharge ``lambda`` (1/s) a
+charge ``Q`` drawn at a rate ``r_j`` over segment ``j`` (start ``tau_j``, length
+``t_j``) obeys ``dQ/dt = -lambda Q - r_j``, so after n segments
+
+    Q_n = exp(-lambda tau_n) (Q_0 - C_n),
+    C_n = sum_{j<n} r_j exp(lambda tau_j) expm1(lambda t_j) / lambda
+
+(``r_j t_j`` summed when ``lambda = 0``): for the tank-like models (linear,
 Peukert: the state is the remaining nominal energy, drawn at a constant
-effective rate per segment) the cumulative charge; for KiBaM the closed form
-of its well-height difference ``d`` over consecutive segments,
+effective rate per segment) ``C`` is the discounted cumulative charge and the
+battery empties in the first segment where ``C_n >= Q_0``. For KiBaM the total
+follows the same law with ``r_j = P_j``, and its well-height difference ``d``
+over consecutive segments is
 
-    d_n = exp(-k' tau_n) (d_0 + sum_{j<n} b_j exp(k' tau_{j+1})),
-    b_j = P_j (1 - exp(-k' t_j)) / (c k'),
+    d_n = exp(-mu tau_n) (d_0 + sum_{j<n} b_j exp(mu tau_{j+1})),
+    b_j = P_j (1 - exp(-mu t_j)) / (c mu),   mu = k' + lambda
 
-(``tau_n`` the end of segment n-1, notation of `wsnsim.energy.KiBaM`). The
-moment of emptying inside a segment comes from the model's own
-``time_to_empty_s``; any other model is drained segment by segment.
+(notation of `wsnsim.energy.KiBaM`). The moment of emptying inside a segment
+comes from the model's own ``time_to_empty_s``; any other model is drained
+segment by segment.
 """
 
 from __future__ import annotations
@@ -23,9 +32,30 @@ from typing import Any
 
 import numpy as np
 
-from wsnsim.energy import BatteryModel, KiBaM, KiBaMState, LinearBattery, PeukertBattery
+from wsnsim.energy import (
+    BatteryModel,
+    KiBaM,
+    KiBaMState,
+    LinearBattery,
+    PeukertBattery,
+    make_battery,
+)
 
-__all__ = ["Load", "drain", "empties_within", "make_load"]
+__all__ = ["Load", "drain", "empties_within", "make_load", "node_batteries"]
+
+
+def node_batteries(section: Any, n_nodes: int) -> list[BatteryModel[Any]]:
+    """One battery model per node from a config `battery` section (per-node capacity_j and
+    initial_soc broadcast, chemistry resolved); equal nodes share one model object."""
+    models: dict[tuple, BatteryModel[Any]] = {}
+    out = []
+    for i in range(n_nodes):
+        params = section.model_params(i)
+        key = tuple(sorted(params.items()))
+        if key not in models:
+            models[key] = make_battery(**params)
+        out.append(models[key])
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,9 +65,10 @@ class Load:
     power_w: np.ndarray
     duration_s: np.ndarray
     end_s: np.ndarray
-    charge_j: np.ndarray | None = None  # cumulative nominal charge drawn (tank-like batteries)
-    decay: np.ndarray | None = None  # KiBaM: exp(-k' end_s)
-    inflow: np.ndarray | None = None  # KiBaM: cumulative b_j exp(k' end_s[j])
+    charge_j: np.ndarray | None = None  # C_n: discounted cumulative charge drawn (tank-like, KiBaM)
+    keep: np.ndarray | None = None  # exp(-lambda end_s): self-discharge survival (tank-like, KiBaM)
+    decay: np.ndarray | None = None  # KiBaM: exp(-mu end_s)
+    inflow: np.ndarray | None = None  # KiBaM: cumulative b_j exp(mu end_s[j])
 
     @property
     def start_s(self) -> np.ndarray:
@@ -53,31 +84,46 @@ def _rate_w(battery: BatteryModel[Any], power_w: np.ndarray) -> np.ndarray:
     return battery.effective_power_w(power_w) if isinstance(battery, PeukertBattery) else power_w
 
 
-# Beyond this k' tau the KiBaM sums lose precision: drain segment by segment instead.
-_KIBAM_MAX_EXPONENT = 30.0
+# Beyond this rate x length the discounted sums lose precision: drain segment by segment.
+_MAX_EXPONENT = 30.0
 
 
 def _kibam_rate(battery: KiBaM) -> float:
-    """k' = k / (c (1 - c)), 1/s; 0 for an uncoupled battery."""
-    coupled = battery.c < 1.0 and battery.k_per_s > 0.0
-    return battery.k_per_s / (battery.c * (1.0 - battery.c)) if coupled else 0.0
+    """mu = k / (c (1 - c)) + lambda, 1/s; 0 for an uncoupled battery (c = 1 or k = 0)."""
+    if battery.c >= 1.0 or battery.k_per_s <= 0.0:
+        return 0.0
+    return battery.k_per_s / (battery.c * (1.0 - battery.c)) + battery.decay_per_s
+
+
+def _discounted(rate_w: np.ndarray, duration_s: np.ndarray, end_s: np.ndarray, lam: float):
+    """C_n (J, cumulative) and exp(-lambda end_s) of the module docstring."""
+    if lam == 0.0:
+        return np.cumsum(rate_w * duration_s), np.ones_like(end_s)
+    start = end_s - duration_s
+    return (
+        np.cumsum(rate_w * np.exp(lam * start) * np.expm1(lam * duration_s) / lam),
+        np.exp(-lam * end_s),
+    )
 
 
 def make_load(battery: BatteryModel[Any], power_w: np.ndarray, duration_s: np.ndarray) -> Load:
     """A `Load` prepared for `battery`."""
     power_w, duration_s = np.asarray(power_w, float), np.asarray(duration_s, float)
     end = np.cumsum(duration_s)
-    if _tank(battery):
+    if _tank(battery) and battery.decay_per_s * end[-1] < _MAX_EXPONENT:
+        charge, keep = _discounted(_rate_w(battery, power_w), duration_s, end, battery.decay_per_s)
+        return Load(power_w, duration_s, end, charge_j=charge, keep=keep)
+    if isinstance(battery, KiBaM) and 0.0 < (mu := _kibam_rate(battery)) * end[-1] < _MAX_EXPONENT:
+        charge, keep = _discounted(power_w, duration_s, end, battery.decay_per_s)
+        b = power_w * -np.expm1(-mu * duration_s) / (battery.c * mu)
         return Load(
-            power_w, duration_s, end, charge_j=np.cumsum(_rate_w(battery, power_w) * duration_s)
-        )
-    if (
-        isinstance(battery, KiBaM)
-        and 0.0 < (k := _kibam_rate(battery)) * end[-1] < _KIBAM_MAX_EXPONENT
-    ):
-        b = power_w * -np.expm1(-k * duration_s) / (battery.c * k)
-        return Load(
-            power_w, duration_s, end, decay=np.exp(-k * end), inflow=np.cumsum(b * np.exp(k * end))
+            power_w,
+            duration_s,
+            end,
+            charge_j=charge,
+            keep=keep,
+            decay=np.exp(-mu * end),
+            inflow=np.cumsum(b * np.exp(mu * end)),
         )
     return Load(power_w, duration_s, end)
 
@@ -90,10 +136,10 @@ def drain(
     If the battery empties first, the state is the one at that moment.
     """
     until_s = min(until_s, float(load.end_s[-1]))
-    if load.charge_j is not None:
-        return _drain_tank(battery, state, load, until_s)
     if load.decay is not None:
         return _drain_kibam(battery, state, load, until_s)
+    if load.charge_j is not None:
+        return _drain_tank(battery, state, load, until_s)
     t = 0.0
     for p, d in zip(load.power_w.tolist(), load.duration_s.tolist(), strict=True):
         run = min(d, until_s - t)
@@ -110,19 +156,22 @@ def drain(
 def _drain_tank(
     battery: BatteryModel[Any], state: float, load: Load, until_s: float
 ) -> tuple[float, float]:
-    charge, end, start = load.charge_j, load.end_s, load.start_s
+    charge, keep, end, start = load.charge_j, load.keep, load.end_s, load.start_s
+
+    def at_start(i: int) -> float:
+        return float(keep[i - 1] * (state - charge[i - 1])) if i else state
+
     # first segment that overdraws (an empty battery: the first that draws at all)
     i = int(np.searchsorted(charge, state, side="left" if state > 0.0 else "right"))
     if i < len(charge):
-        before = state - (charge[i - 1] if i else 0.0)
+        before = at_start(i)
         t_empty = float(start[i]) + battery.time_to_empty_s(before, load.power_w[i])
         if t_empty <= until_s:
             return battery.drain(before, load.power_w[i], t_empty - start[i]), t_empty
     if until_s >= end[-1]:
-        return state - float(charge[-1]), math.inf
+        return float(keep[-1] * (state - charge[-1])), math.inf
     j = int(np.searchsorted(end, until_s))  # segment holding until_s
-    before = state - (charge[j - 1] if j else 0.0)
-    return battery.drain(before, load.power_w[j], until_s - start[j]), math.inf
+    return battery.drain(at_start(j), load.power_w[j], until_s - start[j]), math.inf
 
 
 def _drain_kibam(
@@ -132,7 +181,7 @@ def _drain_kibam(
         return state, 0.0  # empty under load (the model's rule): no recovery first
     c = battery.c
     d0 = state.bound_j / (1.0 - c) - state.available_j / c
-    total = state.available_j + state.bound_j - np.cumsum(load.power_w * load.duration_s)
+    total = load.keep * (state.available_j + state.bound_j - load.charge_j)
     available = c * (total - (1.0 - c) * load.decay * (d0 + load.inflow))  # y1 at segment ends
 
     def at_start(i: int) -> KiBaMState:

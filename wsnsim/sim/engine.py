@@ -21,7 +21,6 @@ import simpy
 
 from wsnsim.channel import fading_law
 from wsnsim.config import Config, ConfigError
-from wsnsim.energy import make_battery
 from wsnsim.plan import Plan
 from wsnsim.results import (
     ROUND_SNAPSHOTS,
@@ -32,6 +31,7 @@ from wsnsim.results import (
     simulation_summary,
 )
 from wsnsim.scenario import Scenario, build
+from wsnsim.sim.battery import node_batteries
 from wsnsim.sim.node import Clock, Node, node_process
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.schedule import bursts
@@ -86,11 +86,16 @@ def _params(config: Config, plan: Plan) -> dict[str, object]:
         "fading_real": fading_label(config.simulation.fading or config.link.fading),
         "arq": config.simulation.arq,
         "battery": config.battery.kind,
-        "battery_capacity_j": config.battery.capacity_j,
+        "battery_capacity_j": _capacity_label(config.battery.capacity_j),
         "radio_profile": config.radio.profile,
         "traffic": config.traffic.model,
         "period_s": config.simulation.period_s,
     }
+
+
+def _capacity_label(capacity_j: float | tuple[float, ...]) -> float | str:
+    """The capacity as a table value: the number, or the per-node values as `a,b,...` (J)."""
+    return capacity_j if isinstance(capacity_j, float) else ",".join(f"{c:g}" for c in capacity_j)
 
 
 def _skipped(config: Config, plan: Plan) -> SimulationRecord:
@@ -161,7 +166,7 @@ def _run(
     sim = config.simulation
     k = scenario.n_nodes
     radio = RadioProfile.from_config(config.radio)
-    battery = make_battery(**config.battery.model_dump())
+    batteries = node_batteries(config.battery, k)
     law = fading_law(sim.fading or config.link.fading)
     traffic = traffic_source(config)
     *fading_seeds, traffic_seed = np.random.SeedSequence(
@@ -186,7 +191,7 @@ def _run(
         Node(
             index=i,
             bursts=[b for b in mission if b.node == i],
-            battery=battery,
+            battery=batteries[i],
             radio=radio,
             tx_power_w=float(tx_power[i]),
             law=law,
