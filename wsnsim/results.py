@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
 
 __all__ = ["PLAN_SUMMARY_COLUMNS", "plan_summary", "schedule_table", "trajectory_table"]
@@ -24,6 +25,7 @@ PLAN_SUMMARY_COLUMNS = [
     "theta_block_j",
     "lower_bound_j",
     "gap_to_bound",
+    "uav_energy_j",  # propulsion energy of one mission (wsnsim.energy.uav_energy_j), J
     "outer_iterations",
     "converged",
     "solve_s",
@@ -42,6 +44,7 @@ def plan_summary(plans: Iterable[Plan]) -> pd.DataFrame:
             "theta_block_j": p.theta_block_j,
             "lower_bound_j": p.lower_bound_j,
             "gap_to_bound": p.theta_j / p.lower_bound_j - 1.0,
+            "uav_energy_j": uav_energy_j(p.config, p.trajectory_m) if p.feasible else np.nan,
             "outer_iterations": p.outer_iterations,
             "converged": p.converged,
             "solve_s": p.solve_s,

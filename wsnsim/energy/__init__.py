@@ -9,7 +9,14 @@ from wsnsim.energy.battery import (
     PeukertBattery,
     make_battery,
 )
-from wsnsim.energy.propulsion import FixedWing, PropulsionModel, RotaryWing, mission_energy_j
+from wsnsim.energy.propulsion import (
+    FixedWing,
+    PropulsionModel,
+    RotaryWing,
+    mission_energy_j,
+    slot_speeds_mps,
+    uav_energy_j,
+)
 
 __all__ = [
     "DEFAULT_CAPACITY_J",
@@ -23,4 +30,6 @@ __all__ = [
     "RotaryWing",
     "make_battery",
     "mission_energy_j",
+    "slot_speeds_mps",
+    "uav_energy_j",
 ]

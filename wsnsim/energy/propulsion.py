@@ -1,8 +1,9 @@
 """UAV propulsion power in straight, level flight, and the energy of a trajectory.
 
 Powers are in W, speeds in m/s, energies in J. Both models give the power
-needed to fly at a constant horizontal speed ``V``; acceleration, climb and
-wind are not modelled.
+needed to fly at a constant horizontal speed ``V``; :func:`mission_energy_j`
+adds the work needed to speed up (kinetic-energy gains). Climb and wind are
+not modelled.
 
 - :class:`RotaryWing`: Zeng, Xu, Zhang, "Energy minimization for wireless
   communication with rotary-wing UAV", IEEE Trans. Wireless Commun. 18(4), 2019.
@@ -14,16 +15,34 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["FixedWing", "PropulsionModel", "RotaryWing", "mission_energy_j"]
+if TYPE_CHECKING:
+    from wsnsim.config import Config
+
+__all__ = [
+    "STANDARD_GRAVITY_MPS2",
+    "FixedWing",
+    "PropulsionModel",
+    "RotaryWing",
+    "mission_energy_j",
+    "slot_speeds_mps",
+    "uav_energy_j",
+]
+
+STANDARD_GRAVITY_MPS2 = 9.80665  # g0, turns the rotary wing's weight W into its mass
 
 
 class PropulsionModel(Protocol):
-    """Anything with a level-flight power curve ``power_w(speed_mps)``."""
+    """A level-flight power curve ``power_w(speed_mps)`` and the aircraft's mass (kg)."""
+
+    @property
+    def mass_kg(self) -> float:
+        """Mass (kg) whose kinetic-energy gains :func:`mission_energy_j` counts."""
+        ...
 
     def power_w(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
         """Propulsion power (W) at horizontal speed ``speed_mps`` (m/s)."""
@@ -48,7 +67,7 @@ class RotaryWing:
     blade profile, induced and parasite power. The defaults are the paper's
     simulation values (SI units); with them ``P0 = 79.86`` W, ``Pi = 88.63`` W and
     the hover power ``P(0) = P0 + Pi = 168.48`` W. The power is least, about
-    126.0 W, near 10.2 m/s.
+    126.0 W, near 10.2 m/s. The mass is ``W / g0`` (2.039 kg for W = 20 N).
 
     Parameters
     ----------
@@ -94,6 +113,11 @@ class RotaryWing:
         return self.air_density_kgpm3 * self.rotor_solidity * self.rotor_disc_area_m2
 
     @property
+    def mass_kg(self) -> float:
+        """Aircraft mass W / g0 (kg), g0 = 9.80665 m/s^2."""
+        return self.weight_n / STANDARD_GRAVITY_MPS2
+
+    @property
     def blade_power_w(self) -> float:
         """Blade profile power in hover, P0 = (delta/8) rho s A Omega^3 R^3 (W)."""
         omega_r = self.blade_angular_velocity_radps * self.rotor_radius_m
@@ -135,7 +159,8 @@ class FixedWing:
         P(V) = c1 V^3 + c2 / V.
 
     The defaults c1 = 9.26e-4 and c2 = 2250 are the paper's values.
-    A fixed wing cannot hover: ``power_w(0)`` is ``inf``.
+    A fixed wing cannot hover: ``power_w(0)`` is ``inf``, and so is the energy
+    of any mission that ends at rest.
 
     Parameters
     ----------
@@ -143,10 +168,13 @@ class FixedWing:
         Parasite-drag coefficient (W s^3/m^3). Default 9.26e-4.
     c2 : float
         Induced-drag coefficient (W m/s). Default 2250.
+    mass_kg : float
+        Aircraft mass (kg) for the kinetic-energy term; 0 (the default) leaves it out.
     """
 
     c1: float = 9.26e-4
     c2: float = 2250.0
+    mass_kg: float = 0.0
 
     def power_w(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
         """Propulsion power (W) at horizontal speed ``speed_mps`` (m/s), elementwise."""
@@ -155,33 +183,66 @@ class FixedWing:
             return self.c1 * v**3 + self.c2 / v
 
 
-def mission_energy_j(model: PropulsionModel, positions_m: ArrayLike, slot_s: float) -> float:
-    """Propulsion energy (J) of flying a trajectory sampled once per slot.
+def _positions(positions_m: ArrayLike) -> NDArray[np.float64]:
+    q = np.asarray(positions_m, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 2:
+        raise ValueError(f"positions_m must have shape (M, 2), got {q.shape}")
+    return q
 
-    The trajectory is piecewise linear: between samples ``q[m-1]`` and ``q[m]``
-    the UAV flies in a straight line at the constant speed
-    ``V[m] = ||q[m] - q[m-1]|| / slot_s``, so the energy is
-    ``slot_s * sum(P(V[m]) for m = 1 .. M-1)``, as in the discretised energy of
-    Zeng et al. (2019). Assumed: level flight at a fixed altitude, speed changes
-    are instantaneous (no acceleration energy), no wind; samples that coincide
-    are a hover slot. Time before the first and after the last sample is not
-    counted.
+
+def slot_speeds_mps(positions_m: ArrayLike, slot_s: float) -> NDArray[np.float64]:
+    """Speed (m/s) in each of the M slots of a trajectory sampled once per slot, shape (M,).
+
+    The UAV is at ``q[m]`` at the start of slot m and flies a straight line at
+    constant speed to ``q[m+1]``; in the last slot it hovers over ``q[M-1]``
+    (the mission lasts ``T = M slot_s``), so the last speed is 0.
+    """
+    q = _positions(positions_m)
+    if not slot_s > 0.0:
+        raise ValueError(f"slot_s must be positive, got {slot_s}")
+    steps = np.linalg.norm(np.diff(q, axis=0), axis=1) / slot_s
+    return np.append(steps, 0.0) if len(q) else steps
+
+
+def mission_energy_j(model: PropulsionModel, positions_m: ArrayLike, slot_s: float) -> float:
+    """Propulsion energy (J) of one mission flown along a trajectory sampled once per slot.
+
+    With ``V[m]`` the speed of slot m (:func:`slot_speeds_mps`: constant between
+    samples, 0 in the last slot, which hovers at the end point) and ``V[-1] = 0``
+    (the UAV starts at rest)::
+
+        E = slot_s * sum_{m=0}^{M-1} P(V[m])
+            + (mass / 2) * sum_{m=0}^{M-1} max(0, V[m]^2 - V[m-1]^2),
+
+    the discretised energy of Zeng, Xu & Zhang (2019) over all M slots, plus the
+    work needed to speed up. Zeng et al. count the signed kinetic-energy change
+    ``m (V(T)^2 - V(0)^2) / 2``, which is 0 for a mission from rest to rest;
+    here only the gains count (a multirotor does not recover its braking
+    energy), so a plan that keeps changing speed pays for it. Assumed: level
+    flight at a fixed altitude, no wind.
 
     Parameters
     ----------
     model : PropulsionModel
-        Power curve, e.g. :class:`RotaryWing`.
+        Power curve and mass, e.g. :class:`RotaryWing`.
     positions_m : array_like, shape (M, 2)
-        Horizontal positions (m), one per slot boundary.
+        Horizontal positions (m) at the start of each slot.
     slot_s : float
         Slot length (s), positive.
     """
-    q = np.asarray(positions_m, dtype=float)
-    if q.ndim != 2 or q.shape[1] != 2:
-        raise ValueError(f"positions_m must have shape (M, 2), got {q.shape}")
-    if not slot_s > 0.0:
-        raise ValueError(f"slot_s must be positive, got {slot_s}")
-    if len(q) < 2:
+    v = slot_speeds_mps(positions_m, slot_s)
+    if len(v) == 0:
         return 0.0
-    speeds = np.linalg.norm(np.diff(q, axis=0), axis=1) / slot_s
-    return float(slot_s * np.sum(model.power_w(speeds)))
+    v2 = v * v
+    gains = np.maximum(np.diff(v2, prepend=0.0), 0.0)
+    return float(slot_s * np.sum(model.power_w(v)) + 0.5 * model.mass_kg * np.sum(gains))
+
+
+def uav_energy_j(config: Config, trajectory_m: ArrayLike) -> float:
+    """Rotary-wing propulsion energy (J) of one mission of `config` along `trajectory_m` (M, 2).
+
+    The one function the planner, the simulator and the tables use
+    (:func:`mission_energy_j` with ``config.uav.propulsion``).
+    """
+    model = RotaryWing(**config.uav.propulsion.model_dump())
+    return mission_energy_j(model, trajectory_m, config.mission.slot_s)

@@ -16,7 +16,7 @@ import numpy as np
 import simpy
 
 from wsnsim.config import Config
-from wsnsim.energy import RotaryWing, mission_energy_j
+from wsnsim.energy import uav_energy_j
 from wsnsim.sim.node import Clock, Node
 from wsnsim.sim.schedule import Burst
 
@@ -52,9 +52,11 @@ class Uav:
 
 
 def propulsion_energy_j(config: Config, trajectory_m: np.ndarray) -> float:
-    """Rotary-wing propulsion energy of one mission along `trajectory_m` (M, 2), J."""
-    model = RotaryWing(**config.uav.propulsion.model_dump())
-    return mission_energy_j(model, trajectory_m, config.mission.slot_s)
+    """Rotary-wing propulsion energy of one mission along `trajectory_m` (M, 2), J.
+
+    The planner's and the tables' function (`wsnsim.energy.uav_energy_j`).
+    """
+    return uav_energy_j(config, trajectory_m)
 
 
 def uav_process(
