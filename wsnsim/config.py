@@ -110,6 +110,9 @@ class Uav(_Frozen):
     start_m: Point = (-800.0, 0.0)
     end_m: Point = (800.0, 0.0)
     propulsion: Propulsion = Propulsion()
+    # |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to rest; None: unlimited (the paper)
+    max_accel_mps2: PositiveFloat | None = None
+    battery_j: PositiveFloat | None = None  # on-board propulsion energy; None: unlimited
 
 
 # --------------------------------------------------------------------------- mission
@@ -179,6 +182,8 @@ class Planner(_Frozen):
     # escapes the poor local optima straight flight leads to with many SNs but is not
     # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); or the best of both
     initial_trajectory: Literal["straight", "tour", "best"] = "straight"
+    # the optimised scheme's UAV propulsion energy per mission stays within this; None: no limit
+    uav_energy_budget_j: PositiveFloat | None = None
 
     @field_validator("schemes")
     @classmethod

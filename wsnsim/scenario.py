@@ -97,10 +97,68 @@ class Scenario:
             np.max(self.tx_power_w * self.data_bits / (self.bandwidth_hz * self.overhead_rates()))
         )
 
+    @property
+    def max_accel_step_m(self) -> float | None:
+        """a_max delta_t^2, the largest change between consecutive steps (m); None: unlimited."""
+        a = self.config.uav.max_accel_mps2
+        return None if a is None else a * self.slot_s**2
+
+    def _straight_steps(self) -> tuple[np.ndarray, float]:
+        """Step lengths (M-1,) of the accelerate / cruise / decelerate flight q_0 -> q_F (m)
+        and the distance the fastest such profile covers (m)."""
+        distance = float(np.linalg.norm(self.end_m - self.start_m))
+        n = self.slots - 1
+        ramp = self.max_accel_step_m
+        if ramp is None:
+            return np.full(n, distance / n), self.max_step_m * n
+        m = np.arange(1, n + 1)
+        # step m can be at most m ramps after the start (at rest) and n + 1 - m before the end
+        envelope = ramp * np.minimum(m, n + 1 - m)
+        reach = float(np.minimum(envelope, self.max_step_m).sum())
+        if distance >= reach:
+            return np.minimum(envelope, self.max_step_m), reach
+        # the cruise step c with sum(min(c, envelope)) = distance: piecewise linear in c
+        env = np.sort(envelope)
+        covered = np.cumsum(env) + env * (n - 1 - np.arange(n))  # at c = env[i]
+        i = int(np.searchsorted(covered, distance))
+        below = env[:i].sum()
+        cruise = (distance - below) / (n - i)
+        return np.minimum(envelope, cruise), reach
+
+    def straight_infeasibility(self) -> str | None:
+        """Why no flight from q_0 to q_F fits in T within V_max and a_max, or None."""
+        distance = float(np.linalg.norm(self.end_m - self.start_m))
+        _, reach = self._straight_steps()
+        if distance > reach * (1 + 1e-12):
+            limit = (
+                ""
+                if self.max_accel_step_m is None
+                else (f" and {self.config.uav.max_accel_mps2:g} m/s^2 from rest to rest")
+            )
+            return (
+                f"q_0 -> q_F is {distance:.6g} m but at most {reach:.6g} m can be flown in "
+                f"{(self.slots - 1) * self.slot_s:g} s at {self.max_step_m / self.slot_s:g} m/s"
+                f"{limit}"
+            )
+        return None
+
     def straight_trajectory(self) -> np.ndarray:
-        """Constant-speed flight q_0 -> q_F over the M slots, (M, 2), m."""
-        s = np.linspace(0.0, 1.0, self.slots)[:, None]
-        return (1 - s) * self.start_m + s * self.end_m
+        """Straight flight q_0 -> q_F over the M slots, (M, 2), m.
+
+        Constant speed (the paper's baseline) when `uav.max_accel_mps2` is unset;
+        otherwise accelerate from rest at a_max, cruise, and decelerate to rest
+        at a_max. When that cannot reach q_F (see `straight_infeasibility`), the
+        constant-speed flight.
+        """
+        steps, _ = self._straight_steps()
+        distance = float(np.linalg.norm(self.end_m - self.start_m))
+        if self.straight_infeasibility() is not None or not distance:
+            steps = np.full(self.slots - 1, distance / (self.slots - 1))
+        s = np.append(0.0, np.cumsum(steps))
+        s = (s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, self.slots))[:, None]
+        q = (1 - s) * self.start_m + s * self.end_m
+        q[-1] = self.end_m
+        return q
 
     def tour_trajectory(self) -> np.ndarray | None:
         """Visit every SN (nearest neighbour first) at V_max, hovering over each, (M, 2), m.

@@ -15,7 +15,7 @@ import numpy as np
 from wsnsim.plan import Plan
 from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
-from wsnsim.planning.trajectory import run_sca
+from wsnsim.planning.trajectory import flyable_start, run_sca
 from wsnsim.scenario import Scenario
 
 __all__ = ["Design", "Progress", "optimize", "plan_scheme"]
@@ -85,7 +85,7 @@ def optimize(
             best.solver_s = sum(d.solver_s for d in designs)
             return best
         start_m = straight if tour is None else tour
-    q = np.asarray(start_m, float)
+    q = flyable_start(scenario, start_m, cfg.qcqp_solver)  # uav limits (issue 9)
     seconds = 0.0
     try:
         theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver)
@@ -130,7 +130,7 @@ def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = Non
     k, m = scenario.n_nodes, scenario.slots
     base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
-    reason = scenario.infeasibility()
+    reason = scenario.infeasibility() or (scheme != "static" and scenario.straight_infeasibility())
     try:
         if reason:
             raise InfeasibleError(reason)

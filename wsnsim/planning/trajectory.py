@@ -23,9 +23,85 @@ import scipy.sparse as sp
 from wsnsim.planning.solve import QCQP_SOLVERS, solve
 from wsnsim.scenario import Scenario
 
-__all__ = ["run_sca", "sca_step", "taylor_terms", "throughput_ratio"]
+__all__ = [
+    "accel_steps_m",
+    "flight_constraints",
+    "flyable",
+    "flyable_projection",
+    "run_sca",
+    "sca_step",
+    "taylor_terms",
+    "throughput_ratio",
+]
 
 _KM = 1000.0
+_MARGIN = 1e-6  # constraints are posed this much (relative) tighter than the limits they keep
+
+
+def accel_steps_m(trajectory_m: np.ndarray) -> np.ndarray:
+    """||q[m+1] - 2 q[m] + q[m-1]|| (m) for m = 0 .. M-1, with q[-1] = q[0] and q[M] = q[M-1]
+    (at rest before and after the mission): the first and last entries are the first and
+    last step lengths. Shape (M,)."""
+    q = np.vstack([trajectory_m[:1], trajectory_m, trajectory_m[-1:]])
+    return np.linalg.norm(q[2:] - 2.0 * q[1:-1] + q[:-2], axis=1)
+
+
+def flyable(scenario: Scenario, trajectory_m: np.ndarray, rtol: float = 1e-6) -> bool:
+    """Within V_max and a_max (when set) to `rtol`, at q_0 and q_F: what every plan keeps."""
+    s = scenario
+    steps = np.linalg.norm(np.diff(trajectory_m, axis=0), axis=1)
+    ok = steps.max(initial=0.0) <= s.max_step_m * (1 + rtol)
+    ok &= bool(np.allclose(trajectory_m[[0, -1]], [s.start_m, s.end_m], rtol=0, atol=1e-9))
+    if s.max_accel_step_m is not None:
+        ok &= accel_steps_m(trajectory_m).max() <= s.max_accel_step_m * (1 + rtol)
+    return bool(ok)
+
+
+def flight_constraints(scenario: Scenario, q: cp.Variable) -> list[cp.Constraint]:
+    """(9), (10) and, with `uav.max_accel_mps2`, the acceleration limit from rest to rest.
+
+    `q` is the (M, 2) trajectory in km. All convex (second-order cones).
+    """
+    s = scenario
+    cons = [
+        cp.norm(q[1:] - q[:-1], 2, axis=1) <= s.max_step_m / _KM,  # (9)
+        q[0] == s.start_m / _KM,  # (10)
+        q[-1] == s.end_m / _KM,
+    ]
+    if s.max_accel_step_m is not None:
+        padded = cp.vstack([q[:1], q, q[-1:]])
+        second = padded[2:] - 2 * padded[1:-1] + padded[:-2]
+        cons.append(cp.norm(second, 2, axis=1) <= s.max_accel_step_m * (1 - _MARGIN) / _KM)
+    return cons
+
+
+def flyable_projection(
+    scenario: Scenario, trajectory_m: np.ndarray, solver: str = "clarabel"
+) -> np.ndarray:
+    """The flyable trajectory (`flight_constraints`) nearest to `trajectory_m` in the
+    least-squares sense, (M, 2) m; `trajectory_m` itself when it already is flyable."""
+    if flyable(scenario, trajectory_m):
+        return trajectory_m
+    q = cp.Variable((scenario.slots, 2), name="q_km")
+    problem = cp.Problem(
+        cp.Minimize(cp.sum_squares(q - trajectory_m / _KM)), flight_constraints(scenario, q)
+    )
+    solve(problem, _order(solver))
+    q_new = q.value * _KM
+    q_new[0], q_new[-1] = scenario.start_m, scenario.end_m
+    return q_new
+
+
+def flyable_start(
+    scenario: Scenario, trajectory_m: np.ndarray, solver: str = "clarabel"
+) -> np.ndarray:
+    """A starting trajectory for Algorithm 2 that every later iterate can improve on:
+    `trajectory_m` made flyable (`flyable_projection`)."""
+    return flyable_projection(scenario, np.asarray(trajectory_m, float), solver)
+
+
+def _order(solver: str) -> list:
+    return [QCQP_SOLVERS[solver], *(v for n, v in QCQP_SOLVERS.items() if n != solver)]
 
 
 def taylor_terms(scenario: Scenario, trajectory_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -74,13 +150,10 @@ def sca_step(
         [
             g / s.required_bps_hz + agg @ u >= eta,  # (17)
             cp.sum(cp.square(q), axis=1) <= sq,
-            cp.norm(q[1:] - q[:-1], 2, axis=1) <= s.max_step_m / _KM,  # (9)
-            q[0] == s.start_m / _KM,  # (10)
-            q[-1] == s.end_m / _KM,
+            *flight_constraints(s, q),
         ],
     )
-    order = [QCQP_SOLVERS[solver], *(v for n, v in QCQP_SOLVERS.items() if n != solver)]
-    seconds = solve(problem, order)
+    seconds = solve(problem, _order(solver))
     q_new = q.value * _KM
     q_new[0], q_new[-1] = s.start_m, s.end_m  # exact end points, not to solver tolerance
     return float(eta.value), q_new, seconds
