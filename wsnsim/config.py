@@ -189,6 +189,9 @@ class Uav(_Frozen):
     start_m: Point = (-800.0, 0.0)
     end_m: Point = (800.0, 0.0)
     propulsion: Propulsion = Propulsion()
+    # |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to rest; None: unlimited (the paper)
+    max_accel_mps2: PositiveFloat | None = None
+    battery_j: PositiveFloat | None = None  # on-board propulsion energy; None: unlimited
 
 
 # --------------------------------------------------------------------------- mission
@@ -267,6 +270,8 @@ class Planner(_Frozen):
     # min max_k E_k / B_k with B_k each node's usable battery energy ("lifetime": all
     # nodes run out together); straight and static always keep the paper's
     objective: Literal["energy", "lifetime"] = "energy"
+    # the optimised scheme's UAV propulsion energy per mission stays within this; None: no limit
+    uav_energy_budget_j: PositiveFloat | None = None
 
     @field_validator("schemes")
     @classmethod

@@ -12,7 +12,14 @@ from wsnsim.energy.battery import (
     make_battery,
     reported_energy_j,
 )
-from wsnsim.energy.propulsion import FixedWing, PropulsionModel, RotaryWing, mission_energy_j
+from wsnsim.energy.propulsion import (
+    FixedWing,
+    PropulsionModel,
+    RotaryWing,
+    mission_energy_j,
+    slot_speeds_mps,
+    uav_energy_j,
+)
 
 __all__ = [
     "DEFAULT_CAPACITY_J",
@@ -29,4 +36,6 @@ __all__ = [
     "make_battery",
     "mission_energy_j",
     "reported_energy_j",
+    "slot_speeds_mps",
+    "uav_energy_j",
 ]
