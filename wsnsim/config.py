@@ -425,6 +425,9 @@ class Simulation(_Frozen):
     period_s: Positive = 3600.0  # one mission starts every period_s (hourly by default)
     fading: Fading | None = None  # the real |rho|^2 law; None: the planner's link.fading
     arq: bool = True  # outage bits stay buffered (True) or are lost (False)
+    # schedule: every planned block is sent and paid for (the paper); backlog: only what the
+    # buffer holds, then back to sleep (see wsnsim.sim.node)
+    transmit: Literal["schedule", "backlog"] = "schedule"
 
     @model_validator(mode="after")
     def _stops(self) -> Simulation:

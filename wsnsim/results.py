@@ -220,10 +220,15 @@ def rounds_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
+DEATH_TIME_TOL_S = 1e-9  # a death this close to a round's start belongs to the round before
+
+
 def _death_round(r: SimulationRecord, t: float) -> int | None:
+    """The round whose energy emptied the battery: a death at the very instant a round
+    starts is the previous round's (the node takes no part in the new one)."""
     if not np.isfinite(t):
         return None
-    return int(np.searchsorted(r.round_start_s, t, side="right"))
+    return max(1, int(np.searchsorted(r.round_start_s, t - DEATH_TIME_TOL_S, side="right")))
 
 
 def lifetime_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:

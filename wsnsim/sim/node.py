@@ -6,6 +6,18 @@ that comes before its next beacon: SimPy cannot cancel a timeout, and stale
 ones would pile up over a long lifetime run. One event per state change: a
 burst is worked out in one go when the beacon arrives (vectorised over its
 blocks) and booked when the UAV says sleep, or cut short at the node's death.
+
+Simultaneous events. Only the node's own process changes its state; the UAV's
+commands are messages, delivered only to the one event the process is waiting
+for (`Node.command`) and ignored otherwise: a dead node, or a node that is
+already running out its burst on its own timer (it empties at the same instant
+as the sleep command), simply does not listen. Death is idempotent, and every
+resumption checks that the node still lives, so a death at the same instant as
+a beacon, a sleep command or a mission start gives the same tables whichever
+SimPy processes first. A battery left with less than `EMPTY_RTOL` of its
+capacity (rounding after a whole number of missions) counts as empty at the end
+of the burst that drained it; a death within `TIME_TOL_S` of a block's end
+completes that block.
 """
 
 from __future__ import annotations
@@ -25,7 +37,10 @@ from wsnsim.sim.link import deliver
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
 
-__all__ = ["TALLIES", "Clock", "Node", "node_process"]
+__all__ = ["EMPTY_RTOL", "TALLIES", "TIME_TOL_S", "Clock", "Node", "node_process"]
+
+EMPTY_RTOL = 1e-9  # a battery holding less than this fraction of its capacity is empty
+TIME_TOL_S = 1e-9  # events this close together are simultaneous, s
 
 _ENERGY_KEYS = tuple(f"energy_{s}_j" for s in STATES)
 TALLIES = (
@@ -109,8 +124,7 @@ class Node:
         self.buffer_bits = 0.0
         self.tally = dict.fromkeys(TALLIES, 0.0)
         self.gains = np.zeros(0)  # this mission's fading draws |rho|^2, one per block
-        self.beacon: simpy.Event | None = None
-        self.sleep_cmd: simpy.Event | None = None
+        self._waiting: tuple[str, simpy.Event] | None = None  # the command awaited, if any
         # the burst in progress
         self._current: _BurstLoad | None = None
         self._t_wake = 0.0
@@ -145,8 +159,8 @@ class Node:
     def settle(self, now: float) -> None:
         """Book the sleep since the last state change (the node is asleep)."""
         dt = now - self.t_last
-        t_empty = empties_within(self.battery, self.state, self.asleep_power_w, dt)
-        if t_empty < math.inf:  # only by rounding: the death timeout comes first
+        t_empty = empties_within(self.battery, self.state, self.asleep_power_w, dt + TIME_TOL_S)
+        if t_empty < math.inf:  # empty now (or within rounding of now): dead before what comes
             self.expire()
             return
         self.state = self.battery.drain(self.state, self.asleep_power_w, dt)
@@ -161,15 +175,26 @@ class Node:
         self.die(self.t_last + t_empty)
 
     # --------------------------------------------------------------- bursts
+    def await_command(self, env: simpy.Environment, kind: str) -> simpy.Event:
+        """The event the node's process waits on for the UAV's next `kind` command."""
+        event = env.event()
+        self._waiting = (kind, event)
+        return event
+
+    def command(self, kind: str, value: Any = None) -> None:
+        """A UAV command (`beacon` with a burst index, or `sleep`): it reaches the node
+        only if the node lives and its process awaits exactly that; otherwise it is ignored."""
+        if self.alive and self._waiting is not None and self._waiting[0] == kind:
+            event, self._waiting = self._waiting[1], None
+            event.succeed(value)
+
     def wake_up(self, burst_index: int) -> None:
-        """The UAV's beacon for burst `burst_index` (ignored unless the node awaits one)."""
-        if self.alive and self.beacon is not None and not self.beacon.triggered:
-            self.beacon.succeed(burst_index)
+        """The UAV's beacon for burst `burst_index`."""
+        self.command("beacon", burst_index)
 
     def go_to_sleep(self) -> None:
         """The UAV's sleep command at the end of a burst."""
-        if self.alive and self.awake:
-            self.sleep_cmd.succeed()
+        self.command("sleep")
 
     def wake(self, now: float, burst_index: int) -> float:
         """Work out the whole burst (outages, deliveries, battery) at its beacon.
@@ -186,7 +211,16 @@ class Node:
         self._success = gains >= b.threshold
         self._buffer0 = self.buffer_bits
         self._end_state, self._empty_s = drain(self.battery, self.state, plan.load)
+        end_s = float(plan.load.end_s[-1])
+        if end_s - TIME_TOL_S <= self._empty_s < math.inf or (
+            self._empty_s == math.inf and self._holds_nothing(self._end_state)
+        ):
+            self._empty_s = end_s  # empty at the end of the burst: the burst completes
         return self._empty_s
+
+    def _holds_nothing(self, state: Any) -> bool:
+        """Less than `EMPTY_RTOL` of the capacity left: empty but for rounding."""
+        return self.battery.remaining_j(state) <= EMPTY_RTOL * self.battery.capacity_j
 
     def die_in_burst(self) -> None:
         """The battery empties mid-burst: the blocks done count, the rest is not sent."""
@@ -211,7 +245,7 @@ class Node:
             self.state, _ = drain(self.battery, self._state0, load, elapsed_s)
             overlap = np.clip(elapsed_s - load.start_s, 0.0, load.duration_s)
             energy = np.bincount(b.state, weights=load.power_w * overlap, minlength=len(STATES))
-            done = int(np.searchsorted(b.block_end_s, elapsed_s, side="right"))
+            done = int(np.searchsorted(b.block_end_s, elapsed_s + TIME_TOL_S, side="right"))
         for key, e in zip(_ENERGY_KEYS, energy.tolist(), strict=True):
             self.tally[key] += e
         if done:
@@ -224,7 +258,10 @@ class Node:
         self.awake, self._current, self.t_last = False, None, now
 
     def die(self, t: float) -> None:
-        """The battery is empty at `t`: buffered data is lost, the node is gone."""
+        """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""
+        if not self.alive:
+            return
+        self._waiting = None
         self.tally["bits_lost"] += self.buffer_bits
         self.buffer_bits = 0.0
         self.alive, self.awake, self.death_s, self.t_last = False, False, t, t
@@ -233,22 +270,21 @@ class Node:
 
 def node_process(env: simpy.Environment, node: Node) -> Generator[simpy.Event, Any, None]:
     """Sleep until the UAV's beacon, transmit the burst, sleep; die when the battery empties."""
-    while True:
+    while node.alive:
         horizon = node.next_beacon_s(env.now) - env.now
         t_empty = empties_within(node.battery, node.state, node.asleep_power_w, horizon)
         if t_empty < horizon:
             yield env.timeout(t_empty)
-            node.expire()
+            if node.alive:  # not already found dead by a settle at this instant
+                node.expire()
             return
-        node.beacon = env.event()
-        burst_index = yield node.beacon
+        burst_index = yield node.await_command(env, "beacon")
         t_empty = node.wake(env.now, burst_index)
         if not node.alive:
             return
         if t_empty < math.inf:
-            yield env.timeout(t_empty)
+            yield env.timeout(t_empty)  # the sleep command, if it comes now, is not heard
             node.die_in_burst()
             return
-        node.sleep_cmd = env.event()
-        yield node.sleep_cmd
+        yield node.await_command(env, "sleep")
         node.finish(env.now)
