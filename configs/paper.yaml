@@ -25,3 +25,24 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized, straight, static]
+# ---------------------------------------------------------------- simulation (not in the paper)
+# The paper stops at the design energy theta. `wsnsim run` also flies the three plans
+# mission after mission in the discrete-event simulator until every SN's battery is
+# empty, so the lifetime the design buys is visible. None of this changes the plans.
+radio:
+  # The paper counts only the radiated P_k. A real SN radio draws more: the realistic
+  # profile's sourced numbers (PA efficiency 0.425 and 88 mW circuit power while
+  # transmitting, so 0.32 W for P_k = 0.1 W; LoRa standby, sleep and a wake-up receiver;
+  # sources in wsnsim.config.RADIO_PROFILES).
+  profile: realistic
+battery:
+  # A 100 mAh, 3.7 V lithium-polymer cell, the small end of what powers a LoRa-class SN:
+  # 0.1 A h x 3600 s/h x 3.7 V = 1332 J. Linear (an ideal tank) so the lifetime can be
+  # checked by hand: capacity / energy drawn per mission. Small on purpose: every node is
+  # dead within ~2,200 missions, simulated in a few seconds.
+  kind: linear
+  capacity_j: 1332.0
+simulation:
+  period_s: 3600.0         # one data-collection mission an hour
+  missions: null           # no mission limit:
+  until: all_dead          # run each scheme until its last SN is dead

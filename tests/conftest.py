@@ -2,14 +2,30 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 from wsnsim.config import Config, apply_overrides, read_yaml, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper.yaml"
+
+# configs/paper.yaml without the sections only the simulator reads (its main job sets a
+# realistic radio, a small battery and runs to all nodes dead): the paper's scenario with
+# the simulator's defaults (paper radio, default battery, one mission), which the simulator
+# tests are written against. Written once per test session, so it never drifts.
+SIMULATOR_SECTIONS = ("radio", "battery", "traffic", "simulation")
+_TMP = tempfile.TemporaryDirectory(prefix="wsnsim-tests-")
+PAPER_DEFAULTS = Path(_TMP.name) / "paper_defaults.yaml"
+PAPER_DEFAULTS.write_text(
+    yaml.safe_dump(
+        {k: v for k, v in read_yaml(PAPER).items() if k not in SIMULATOR_SECTIONS},
+        sort_keys=False,
+    )
+)
 
 
 def paper_config(**overrides: object) -> Config:

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.channel import fading_law
 from wsnsim.config import load_config
 from wsnsim.energy import make_battery
@@ -22,7 +23,7 @@ from wsnsim.results import ROUND_SNAPSHOTS, ROUND_TALLIES
 from wsnsim.scenario import build
 from wsnsim.sim import simulate
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 
 
 def _block_layout(blocks: np.ndarray) -> list[list[tuple[int, int]]]:

@@ -2,11 +2,12 @@
 
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import RADIO_PROFILES, ConfigError, Propulsion, load_config
 from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery, RotaryWing, make_battery
 from wsnsim.sim.radio import RadioProfile
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 
 
 def test_paper_config_gets_defaults():

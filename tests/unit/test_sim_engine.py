@@ -6,12 +6,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate, write_simulation
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 
 
 @pytest.fixture(scope="module")
