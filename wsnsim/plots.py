@@ -1,27 +1,67 @@
-"""Figures from the result tables (matplotlib, Agg backend), each written to a PNG file."""
+"""Figures from the result tables (matplotlib, Agg), each written to a PNG file.
+
+Figures are drawn on `matplotlib.figure.Figure` with the Agg canvas, without pyplot
+(no global figure registry to clean up, less start-up). Nodes are numbered from 0 as in
+the tables' `node` column, `sensors.positions_m` and the Plan's arrays (the paper's SN k
+is node k - 1).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from wsnsim.plan import Plan
 from wsnsim.results import ENERGY_STATE_COLUMNS
 
 __all__ = [
+    "SCHEME_STYLE",
+    "new_figure",
+    "node_label",
     "plot_alive",
     "plot_energy_by_state",
     "plot_schedule",
     "plot_trajectories",
     "plot_trajectory_overlay",
+    "save_figure",
 ]
+
+SCHEME_STYLE: dict[str, dict[str, object]] = {  # as in the public reproduction of the paper
+    "static": dict(color="k", marker="+"),
+    "straight": dict(color="tab:blue", marker="o", mfc="none"),
+    "optimized": dict(color="tab:red", marker="x"),
+}
+DPI = 120
+
+
+def new_figure(figsize: tuple[float, float]) -> Figure:
+    """A figure on the Agg canvas, outside pyplot."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Lay out and write `fig` as PNG to `path` (any suffix: callers write temporary names)."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI, format="png")
+    return Path(path)
+
+
+def node_label(k: int) -> str:
+    """How figures name node `k` (0-based, as the tables' `node` column)."""
+    return f"node {k}"
+
+
+def _color(scheme: object) -> dict[str, object]:
+    style = SCHEME_STYLE.get(str(scheme))
+    return {"color": style["color"]} if style else {}
 
 
 # --------------------------------------------------------------------------- planner
@@ -56,85 +96,117 @@ def plot_trajectory_overlay(
 
     Columns: label (one track per label, in order), x_m, y_m (m).
     """
-    fig, ax = plt.subplots(figsize=(6, 5))
+    fig = new_figure((6, 5))
+    ax = fig.add_subplot()
     for label, g in data.groupby("label", sort=False):
         if np.ptp(g[["x_m", "y_m"]].to_numpy(), axis=0).max() < 1e-9:  # a hovering collector
-            ax.plot(g["x_m"].iloc[0], g["y_m"].iloc[0], "s", ms=8, label=label)
+            ax.plot(g["x_m"].iloc[0], g["y_m"].iloc[0], "s", ms=8, label=label, **_color(label))
         else:
-            ax.plot(g["x_m"], g["y_m"], "-", lw=1.5, label=label)
+            ax.plot(g["x_m"], g["y_m"], "-", lw=1.5, label=label, **_color(label))
     ax.plot(nodes_m[:, 0], nodes_m[:, 1], "k^", ms=9, label="SNs")
     for k, (x, y) in enumerate(nodes_m):
-        ax.annotate(f"SN{k + 1}", (x, y), textcoords="offset points", xytext=(6, 6))
-    ax.plot(*start_m, "go", label="q0")
-    ax.plot(*end_m, "ro", label="qF")
+        ax.annotate(node_label(k), (x, y), textcoords="offset points", xytext=(6, 6))
+    ax.plot(*start_m, "go", label="start $q_0$")
+    ax.plot(*end_m, "ro", label="end $q_F$")
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_schedule(plan: Plan, path: Path) -> Path:
-    """Wake-up schedule x_k[m] of each SN against time (the paper's Fig. 1(b))."""
+    """Wake-up schedule of each SN against time (the paper's Fig. 1(b)): the share of each
+    slot it is awake and transmitting, N_k[m] / L of the block schedule."""
     k = plan.n_nodes
-    fig, axes = plt.subplots(k, 1, figsize=(7, 1.2 + 0.9 * k), sharex=True, squeeze=False)
+    fig = new_figure((7, 1.4 + 0.9 * k))
+    axes = fig.subplots(k, 1, sharex=True, squeeze=False)[:, 0]
     t = plan.time_s
-    for i, ax in enumerate(axes[:, 0]):
-        ax.step(t, plan.blocks[i] / plan.config.mission.blocks_per_slot, where="post", lw=1.2)
+    share = plan.blocks / plan.config.mission.blocks_per_slot
+    for i, ax in enumerate(axes):
+        ax.fill_between(t, share[i], step="post", alpha=0.25, lw=0, **_color(plan.scheme))
+        ax.step(t, share[i], where="post", lw=1.2, **_color(plan.scheme))
         ax.set_ylim(-0.05, 1.05)
-        ax.set_ylabel(f"SN{i + 1}")
+        ax.set_yticks([0, 0.5, 1])
+        ax.set_ylabel(node_label(i))
         ax.grid(alpha=0.3)
-    axes[0, 0].set_title(
-        f"Wake-up schedule ({plan.scheme}, T = {plan.config.mission.duration_s:g} s)"
-    )
-    axes[-1, 0].set_xlabel("time (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    axes[0].set_title(f"Wake-up schedule ({plan.scheme}, T = {plan.config.mission.duration_s:g} s)")
+    axes[-1].set_xlabel("time (s)")
+    fig.supylabel("awake share of each slot, $N_k[m] / L$", fontsize=10)
+    return save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- simulation
+def _battery_text(rounds: pd.DataFrame) -> str:
+    """`linear 1332 J, a mission every 1 h` from the parameters every row repeats."""
+    first = rounds.iloc[0]
+    period_h = float(first["period_s"]) / 3600.0
+    return (
+        f"{first['battery']} battery {float(first['battery_capacity_j']):g} J, "
+        f"{first['radio_profile']} radio, a mission every {period_h:g} h"
+    )
+
+
 def plot_alive(rounds: pd.DataFrame, path: Path) -> Path:
-    """Alive nodes at the end of each round (mission), one step line per scheme."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    """Alive nodes against missions flown, one step line per scheme; a marker where nodes die.
+
+    Starts at mission 0 with every node alive; each later point is a round's end.
+    """
+    fig = new_figure((6.5, 4.2))
+    ax = fig.add_subplot()
+    k = rounds["node"].nunique() if not rounds.empty else 0
     for scheme, df in rounds.groupby("scheme", sort=False):
         alive = df.groupby("round")["alive"].sum()
-        ax.step(alive.index, alive.to_numpy(), where="post", label=str(scheme))
+        x = np.concatenate([[0], alive.index.to_numpy()])
+        y = np.concatenate([[k], alive.to_numpy()])
+        style = SCHEME_STYLE.get(str(scheme), {})
+        ax.step(x, y, where="post", label=str(scheme), lw=1.5, color=style.get("color"))
+        # the end of each round in which nodes died, and the last round
+        change = np.flatnonzero(np.diff(y) != 0) + 1
+        marks = np.unique(np.concatenate([change, [len(x) - 1]]))
+        ax.plot(x[marks], y[marks], ls="none", ms=7, mew=1.5, **style)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylim(-0.2, k + 0.2)
+    ax.set_xlim(left=0)
+    title = "Alive sensor nodes"
     if not rounds.empty:
-        ax.set_ylim(-0.2, rounds["node"].nunique() + 0.2)
-    ax.set(xlabel="mission", ylabel="alive nodes", title="Alive sensor nodes")
+        title += f"\n({_battery_text(rounds)})"
+    ax.set(xlabel="missions flown", ylabel="alive nodes", title=title)
     ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
+    ax.legend(loc="lower left")
+    return save_figure(fig, path)
+
+
+def _state_label(column: str) -> str:
+    return column.removeprefix("energy_").removesuffix("_j")
 
 
 def plot_energy_by_state(rounds: pd.DataFrame, path: Path) -> Path:
-    """Mean energy per node and whole round, stacked by radio state, one panel per scheme."""
+    """Mean energy per node and whole round, stacked by radio state, one panel per scheme.
+
+    States that draw nothing in any scheme (all but TX with the paper radio) are left out.
+    """
     whole = rounds[rounds["alive"] & (rounds["round_s"] >= rounds["period_s"])]
     schemes = list(dict.fromkeys(rounds["scheme"]))
-    fig, axes = plt.subplots(
-        1, max(len(schemes), 1), figsize=(4 * max(len(schemes), 1), 4), sharey=True, squeeze=False
-    )
-    for ax, scheme in zip(axes[0], schemes, strict=False):
-        mean = whole[whole["scheme"] == scheme].groupby("node")[ENERGY_STATE_COLUMNS].mean()
+    states = [c for c in ENERGY_STATE_COLUMNS if (whole[c] > 0).any()] or ENERGY_STATE_COLUMNS[:1]
+    n = max(len(schemes), 1)
+    fig = new_figure((3.6 * n + 1.4, 4))
+    axes = fig.subplots(1, n, sharey=True, squeeze=False)[0]
+    for ax, scheme in zip(axes, schemes, strict=False):
+        mean = whole[whole["scheme"] == scheme].groupby("node")[states].mean()
         bottom = np.zeros(len(mean))
-        for column in ENERGY_STATE_COLUMNS:
-            label = column.removeprefix("energy_").removesuffix("_j")
-            ax.bar(mean.index, mean[column], bottom=bottom, label=label)
+        for i, column in enumerate(states):
+            ax.bar(
+                mean.index, mean[column], bottom=bottom, label=_state_label(column), color=f"C{i}"
+            )
             bottom += mean[column].to_numpy()
         ax.set(xlabel="node", title=str(scheme))
         ax.set_xticks(mean.index)
         ax.grid(alpha=0.3, axis="y")
-    axes[0, 0].set_ylabel("energy per mission (J)")
-    axes[0, -1].legend(title="radio state")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, format="png")
-    plt.close(fig)
+    axes[0].set_ylabel("energy per node and mission (J)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
+    fig.legend(handles[::-1], labels[::-1], title="radio state", loc="center right")
+    fig.savefig(path, dpi=DPI, format="png")
     return Path(path)

@@ -10,11 +10,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import pandas as pd
+from matplotlib.axes import Axes
+
+from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
 
 __all__ = ["axis_label", "legend_label", "plot_lifetime", "plot_theta"]
 
@@ -29,11 +28,6 @@ _AXES: dict[str, tuple[str, str, float]] = {
     "simulation.period_s": ("mission period (h)", "period {:g} h", 1 / 3600),
     "battery.kind": ("battery model", "{}", 1.0),
     "battery.capacity_j": ("battery capacity (J)", "{:g} J", 1.0),
-}
-_STYLE = {  # as in the public reproduction of the paper's figures
-    "static": dict(color="k", marker="+"),
-    "straight": dict(color="tab:blue", marker="o", mfc="none"),
-    "optimized": dict(color="tab:red", marker="x"),
 }
 
 
@@ -55,7 +49,7 @@ def _numeric(values: pd.Series) -> bool:
     return pd.api.types.is_numeric_dtype(values) and not pd.api.types.is_bool_dtype(values)
 
 
-def _x_axis(ax: plt.Axes, data: pd.DataFrame, x: str, log_x: bool, reverse_x: bool) -> pd.Series:
+def _x_axis(ax: Axes, data: pd.DataFrame, x: str, log_x: bool, reverse_x: bool) -> pd.Series:
     """Label the x axis; return the plotted x (scaled, or category positions for text values)."""
     label, scale = axis_label(x)
     ax.set_xlabel(label)
@@ -74,15 +68,15 @@ def _series(data: pd.DataFrame) -> pd.Series:
     return data["series"] if "series" in data else pd.Series("", index=data.index)
 
 
-def _lines(ax: plt.Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = True) -> None:
+def _lines(ax: Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = True) -> None:
     """One line per (series, scheme): the mean over replicates of `y`, feasible cells only;
     markers alone when not `joined` (categories on the x axis)."""
     data = data.assign(_x=xs, _series=_series(data))
-    line = dict(ls="-", lw=1.3) if joined else dict(ls="none", ms=9, mew=2)
+    line = dict(ls="-", lw=1.3, zorder=3) if joined else dict(ls="none", ms=9, mew=2, zorder=3)
     for (series, scheme), g in data.groupby(["_series", "scheme"], sort=False):
         g = g[g["feasible"].astype(bool)].astype({y: float}).groupby("_x", sort=True)[y].mean()
         label = f"{scheme}, {series}" if series else scheme
-        ax.plot(g.index, g.to_numpy(), label=label, **line, **_STYLE.get(scheme, {}))
+        ax.plot(g.index, g.to_numpy(), label=label, **line, **SCHEME_STYLE.get(scheme, {}))
 
 
 def plot_theta(
@@ -94,22 +88,22 @@ def plot_theta(
     Columns: `x`, scheme, feasible, theta_j, lower_bound_j, optionally series
     (a label for the other swept keys: one line per series and scheme).
     """
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig = new_figure((6, 4.5))
+    ax = fig.add_subplot()
     xs = _x_axis(ax, data, x, log_x, reverse_x)
-    _lines(ax, data, xs, "theta_j", joined=_numeric(data[x]))
+    # the bound under the schemes: wide, pale and dashed, so the optimised line (which
+    # meets it) stays visible on top
     bound = data.assign(_x=xs, _series=_series(data)).groupby(["_series", "_x"])["lower_bound_j"]
     for i, (series, g) in enumerate(bound.mean().groupby(level=0, sort=False)):
         label = "lower bound" + (f", {series}" if series else "")
-        ax.plot(g.index.get_level_values(1), g.to_numpy(), "--", color="m", alpha=1 - 0.2 * i,
-                lw=1.3, label=label)  # fmt: skip
+        ax.plot(g.index.get_level_values(1), g.to_numpy(), "--", color="m", alpha=0.45 - 0.1 * i,
+                lw=3.5, zorder=1, label=label)  # fmt: skip
+    _lines(ax, data, xs, "theta_j", joined=_numeric(data[x]))
     ax.set(ylabel=r"min-max energy consumption $\theta$ (J)", title=title or "")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_lifetime(
@@ -122,7 +116,8 @@ def plot_lifetime(
     Columns: `x`, scheme, feasible, each metric's column, optionally series.
     """
     metrics = [(c, unit) for c, unit in metrics if c in data]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(5.5 * len(metrics), 4.2), squeeze=False)
+    fig = new_figure((5.5 * len(metrics), 4.2))
+    axes = fig.subplots(1, len(metrics), squeeze=False)
     for ax, (column, unit) in zip(axes[0], metrics, strict=True):
         xs = _x_axis(ax, data, x, log_x, reverse_x)
         _lines(ax, data, xs, column, joined=_numeric(data[x]))
@@ -132,7 +127,4 @@ def plot_lifetime(
         ax.legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
