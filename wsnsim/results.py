@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -285,3 +286,357 @@ def simulation_summary(records: Iterable[SimulationRecord]) -> pd.DataFrame:
     table["rounds"] = table["rounds"].astype("Int64")
     table["blocks_sent"] = table["blocks_sent"].astype("Int64")
     return table
+
+
+# =========================================================================== column reference
+# What every column of every output table means, in one registry: docs/outputs.md is
+# generated from it (`python -m wsnsim.results docs/outputs.md`) and tests check that it
+# covers exactly the columns the tables produce. A new column needs a `Column` here.
+
+__all__ += ["TABLES", "Column", "Table", "output_reference", "write_output_reference"]
+
+ALL = "every scheme"
+SIMULATED = "every feasible scheme (simulated runs)"
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column: name, unit ("" when it has none), meaning, which rows it applies to."""
+
+    name: str
+    unit: str
+    meaning: str
+    applies: str = ALL
+
+
+@dataclass(frozen=True)
+class Table:
+    """One output table: where it is written, what a row is, its columns in order."""
+
+    key: str
+    files: str
+    written_by: str
+    row: str
+    columns: tuple[Column, ...]
+    note: str = ""
+
+    def names(self) -> list[str]:
+        return [c.name for c in self.columns]
+
+
+_SCHEME = Column("scheme", "", "`optimized` (Algorithm 2), `straight` or `static` (baselines)")
+_FEASIBLE = Column(
+    "feasible", "", "whether the planner found a plan meeting every node's data target"
+)
+_REASON = Column(
+    "reason", "", "why the scheme is infeasible or failed; empty when feasible", "infeasible rows"
+)
+_NODE = Column(
+    "node",
+    "",
+    "sensor node, numbered from 0 in the order of `sensors.positions_m` (node k is the paper's SN k+1)",
+)
+
+_PARAMETERS = (
+    Column("seed", "", "the scenario seed all random streams are spawned from"),
+    Column("outage_target", "", "epsilon: the per-block outage probability the rates are set for"),
+    Column("fading_planned", "", "fading law the plan's rates were designed for (`link.fading`)"),
+    Column("fading_real", "", "fading law the simulator draws (`simulation.fading`, else planned)"),
+    Column("arq", "", "True: bits of a block in outage stay buffered; False: they are lost"),
+    Column("battery", "", "battery model: `linear`, `peukert` or `kibam`"),
+    Column("battery_capacity_j", "J", "each node's battery capacity at the start"),
+    Column("radio_profile", "", "radio power profile: `paper`, `realistic` or `custom`"),
+    Column("traffic", "", "traffic model: `fixed` (S_k per mission) or `poisson`"),
+    Column("period_s", "s", "time from one mission's start to the next's"),
+)
+_ENERGY_STATES = {
+    "energy_tx_j": "drawn while transmitting: P_k / PA efficiency + TX circuit power",
+    "energy_idle_j": "drawn awake inside a burst, between the node's own blocks",
+    "energy_wakeup_j": "drawn by SLEEP -> TX transitions",
+    "energy_sleep_j": "drawn asleep: radio sleep plus the wake-up receiver",
+}
+_TALLIES = {
+    "bits_generated": ("bit", "new bits the node's traffic produced"),
+    "bits_delivered": ("bit", "bits received by the UAV"),
+    "bits_dropped": ("bit", "bits refused by a full buffer (`traffic.buffer_bits`)"),
+    "bits_lost": ("bit", "bits of blocks in outage without ARQ, and the buffer at death"),
+    "blocks_scheduled": ("", "fading blocks the plan gives the node (its N_k[m] summed)"),
+    "blocks_sent": ("", "blocks transmitted (fewer when the buffer empties or the node dies)"),
+    "blocks_outage": ("", "sent blocks whose channel capacity fell below the planned rate"),
+}
+
+TABLES: dict[str, Table] = {
+    t.key: t
+    for t in (
+        Table(
+            "plan_summary",
+            "`plan_summary.csv`",
+            "`wsnsim plan`, `run`, `simulate` (without `--plan`)",
+            "per scheme",
+            (
+                _SCHEME,
+                _FEASIBLE,
+                Column(
+                    "theta_j",
+                    "J",
+                    "design energy theta: the largest over nodes of the radiated energy "
+                    "P_k sum_m x_k[m] delta_t of the relaxed schedule (what the paper minimises)",
+                ),
+                Column(
+                    "theta_block_j",
+                    "J",
+                    "theta of the whole-block schedule N_k[m] that the simulator flies",
+                ),
+                Column(
+                    "lower_bound_j",
+                    "J",
+                    "max_k P_k S_k / (B R_k(d = H)): every node sending with the UAV overhead",
+                ),
+                Column("gap_to_bound", "", "theta_j / lower_bound_j - 1"),
+                Column(
+                    "outer_iterations",
+                    "",
+                    "outer iterations of Algorithm 2 (0 for the baselines)",
+                    "optimized",
+                ),
+                Column(
+                    "converged",
+                    "",
+                    "Algorithm 2 met planner.tolerance within planner.max_outer_iterations "
+                    "(True for the baselines)",
+                ),
+                Column("solve_s", "s", "wall time of the scheme's whole design"),
+                Column("solver_s", "s", "the part of solve_s spent inside numerical solvers"),
+                _REASON,
+            ),
+        ),
+        Table(
+            "trajectory",
+            "`<scheme>/trajectory.csv`",
+            "`wsnsim plan`, `run`",
+            "per slot m",
+            (
+                Column("slot", "", "slot index m, from 0"),
+                Column("time_s", "s", "the slot's start, m delta_t"),
+                Column("x_m", "m", "UAV ground position q[m], x (static: the hover point)"),
+                Column("y_m", "m", "UAV ground position q[m], y"),
+            ),
+        ),
+        Table(
+            "schedule",
+            "`<scheme>/schedule.csv`",
+            "`wsnsim plan`, `run`",
+            "per (slot, node)",
+            (
+                Column("slot", "", "slot index m, from 0"),
+                _NODE,
+                Column(
+                    "x",
+                    "",
+                    "relaxed schedule x_k[m] in [0, 1]: the share of slot m in which node k "
+                    "is awake and transmitting (solution of (P2))",
+                ),
+                Column(
+                    "blocks",
+                    "",
+                    "N_k[m]: whole fading blocks (of mission.blocks_per_slot) the node sends in "
+                    "the slot; the block schedule the simulator flies",
+                ),
+                Column(
+                    "rate_bps_hz",
+                    "bit/s/Hz",
+                    "designed rate R_k[m]: met with probability 1 - epsilon with the UAV at "
+                    "q[m]; the node sends B R_k[m] bit/s",
+                ),
+            ),
+        ),
+        Table(
+            "rounds",
+            "`rounds.parquet`",
+            "`wsnsim simulate`, `run`",
+            "per (scheme, round, node); a round is one mission and the wait to the next",
+            (
+                _SCHEME,
+                Column("round", "", "mission number, from 1 (round r ends after r missions)"),
+                _NODE,
+                Column("time_s", "s", "the round's start, since the simulation's start"),
+                Column(
+                    "round_s",
+                    "s",
+                    "the round's simulated length: period_s, less for a last round cut short",
+                ),
+                Column("energy_j", "J", "energy drawn in the round, all radio states"),
+                *(Column(c, "J", m) for c, m in _ENERGY_STATES.items()),
+                *(Column(c, u, m) for c, (u, m) in _TALLIES.items()),
+                Column("backlog_bits", "bit", "bits buffered at the round's end"),
+                Column("battery_j", "J", "charge left in the battery at the round's end"),
+                Column("alive", "", "whether the node is alive at the round's end"),
+                *_PARAMETERS,
+            ),
+            "Only feasible schemes have rows.",
+        ),
+        Table(
+            "lifetime",
+            "`lifetime.csv`",
+            "`wsnsim simulate`, `run`",
+            "per feasible scheme",
+            (
+                _SCHEME,
+                *(
+                    Column(
+                        f"{m}_{unit}",
+                        u,
+                        f"{what}: {how}; empty when not reached before the run stopped",
+                    )
+                    for unit, u, how in (
+                        ("round", "", "the round in which it happened"),
+                        ("days", "days", "time since the start"),
+                        ("s", "s", "time since the start"),
+                    )
+                    for m, what in (
+                        ("fnd", "first node dead"),
+                        ("hnd", "half of the nodes (ceil(K / 2)) dead"),
+                        ("lnd", "last node dead"),
+                    )
+                ),
+                Column(
+                    "first_dead_node",
+                    "",
+                    "the node that died first (numbered from 0); empty if none",
+                ),
+                *_PARAMETERS,
+            ),
+            "Lifetimes are only reached when the run goes on long enough "
+            "(`simulation.until: all_dead`, or enough missions).",
+        ),
+        Table(
+            "summary",
+            "`summary.csv`",
+            "`wsnsim simulate`, `run`",
+            "per scheme",
+            (
+                _SCHEME,
+                _FEASIBLE,
+                Column("rounds", "", "rounds simulated", SIMULATED),
+                Column(
+                    "theta_design_j",
+                    "J",
+                    "the plan's theta_block_j: its largest per-node radiated energy per mission",
+                ),
+                Column(
+                    "energy_mean_j",
+                    "J",
+                    "energy drawn per node and whole round, mean over nodes and rounds "
+                    "(rounds the node survives); compare with energy_max_j, not theta",
+                    SIMULATED,
+                ),
+                Column(
+                    "energy_max_j",
+                    "J",
+                    "the same, largest over nodes and rounds: the counterpart of theta "
+                    "(equal to theta_design_j with the paper radio and no outage)",
+                    SIMULATED,
+                ),
+                Column(
+                    "energy_tx_max_j",
+                    "J",
+                    "largest TX-state energy per node and whole round",
+                    SIMULATED,
+                ),
+                Column("delivery_ratio", "", "bits delivered / bits generated", SIMULATED),
+                Column("outage_rate", "", "realised: blocks in outage / blocks sent", SIMULATED),
+                Column("outage_target", "", "epsilon, the rate the design allows"),
+                Column(
+                    "outage_upper",
+                    "",
+                    "99.9 % two-sided binomial bound on outage_rate if the true rate were epsilon",
+                    SIMULATED,
+                ),
+                Column(
+                    "outage_meets_target",
+                    "",
+                    "outage_rate <= outage_upper: consistent with the design's epsilon",
+                    SIMULATED,
+                ),
+                Column("blocks_sent", "", "blocks transmitted by all nodes", SIMULATED),
+                Column(
+                    "uav_energy_j",
+                    "J",
+                    "the UAV's rotary-wing propulsion energy per mission",
+                    SIMULATED,
+                ),
+                _REASON,
+                *(p for p in _PARAMETERS if p.name != "outage_target"),
+            ),
+        ),
+        Table(
+            "sweep",
+            "`sweep.parquet`, `sweep.csv`",
+            "`wsnsim sweep`",
+            "per (cell, scheme); a cell is one point of the grid and one replicate",
+            (
+                Column("cell", "", "the cell's index in grid order, from 0"),
+                Column("cell_id", "", "the cell's folder under `cells/` (a hash of its config)"),
+                Column(
+                    "<swept key>",
+                    "the key's",
+                    "one column per key of `sweep.axes`, named by the dotted key "
+                    "(`sensors.data_bits`), in the config's unit",
+                ),
+                Column("replicate", "", "replicate number, from 0 (`sweep.replicates`)"),
+                Column("seed", "", "the cell's seed: the config's seed + replicate"),
+            ),
+            "Then every column of `plan_summary.csv`; with `sweep.simulate`, also those of "
+            "`summary.csv` and `lifetime.csv` (each column once). The figures' data "
+            "(`<figure>.csv` next to each `<figure>.png`) are these rows with a `series` "
+            "column (the legend label of the other swept keys); trajectory and schedule "
+            "figures' data are `trajectory.csv`/`schedule.csv` rows with `cell`, `cell_id` "
+            "(and `label`, the legend entry).",
+        ),
+    )
+}
+
+# the sweep table: its own columns, then those of these tables
+SWEEP_INCLUDES = ("plan_summary", "summary", "lifetime")
+
+_PREAMBLE = """\
+# Output reference
+
+Every column of every table wsnsim writes: its meaning, unit and the rows it applies
+to. Generated from `wsnsim.results.TABLES` (`python -m wsnsim.results docs/outputs.md`);
+a test keeps both in step with the tables the code produces.
+
+Nodes are numbered from 0 everywhere (tables and figures): the same index as in
+`sensors.positions_m`, per-node config lists and the `Plan`'s arrays, so a table's
+`node` can index them directly. The paper's SN k is node k - 1. Slots and sweep
+cells also count from 0; rounds (missions) count from 1, so round r is the state after
+r missions. Units are SI (J, s, m, bit) unless a column says otherwise; an empty unit
+means a count, a ratio, a flag or text. Empty cells (`<NA>`, NaN) mean "does not apply
+or was not reached".
+"""
+
+
+def output_reference() -> str:
+    """docs/outputs.md: one section per table with a column table (Markdown)."""
+    parts = [_PREAMBLE]
+    for t in TABLES.values():
+        parts.append(f"\n## {t.files}\n\nWritten by {t.written_by}; one row {t.row}.\n")
+        if t.note:
+            parts.append(f"\n{t.note}\n")
+        parts.append("\n| column | unit | meaning | applies to |\n|---|---|---|---|\n")
+        for c in t.columns:
+            parts.append(f"| `{c.name}` | {c.unit or '–'} | {c.meaning} | {c.applies} |\n")
+    return "".join(parts)
+
+
+def write_output_reference(path: str | Path) -> Path:
+    """Write `output_reference()` to `path`."""
+    path = Path(path)
+    path.write_text(output_reference())
+    return path
+
+
+if __name__ == "__main__":
+    import sys
+
+    write_output_reference(sys.argv[1] if len(sys.argv) > 1 else "docs/outputs.md")
