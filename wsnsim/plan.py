@@ -83,6 +83,26 @@ class Plan:
         m, b = self.config.mission, self.config.link.bandwidth_hz
         return (self.blocks * self.rate_bps_hz).sum(axis=1) * b * m.slot_s / m.blocks_per_slot
 
+    def __repr__(self) -> str:
+        """One line: scheme, feasibility, theta and sizes, not the arrays (print them by name)."""
+        m = self.config.mission
+        head = f"Plan({self.scheme!r}, "
+        if self.feasible:
+            body = (
+                f"feasible, theta={self.theta_j:.6g} J (blocks {self.theta_block_j:.6g} J, "
+                f"bound {self.lower_bound_j:.6g} J)"
+            )
+            if self.outer_iterations:
+                body += f", {self.outer_iterations} outer it"
+            if not self.converged:
+                body += ", not converged"
+        else:
+            body = f"infeasible: {self.reason!r}"
+        sizes = (
+            f"K={self.n_nodes} nodes, M={self.slots} slots of {m.slot_s:g} s, L={m.blocks_per_slot}"
+        )
+        return f"{head}{body}, {sizes})"
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Plan):
             return NotImplemented
