@@ -421,7 +421,8 @@ class KiBaM:
         )
         total = (y1 + y2) * keep - drawn
         available = c * (total - (1.0 - c) * d)
-        return KiBaMState(available, total - available)
+        # c -> 1 leaves rounding residues of either sign in the (empty) bound well
+        return KiBaMState(available, max(total - available, 0.0))
 
     def drain(self, state: KiBaMState, power_w: float, duration_s: float) -> KiBaMState:
         _check_load(power_w, duration_s)
