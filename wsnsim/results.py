@@ -402,6 +402,12 @@ TABLES: dict[str, Table] = {
                 ),
                 Column("gap_to_bound", "", "theta_j / lower_bound_j - 1"),
                 Column(
+                    "uav_energy_j",
+                    "J",
+                    "the UAV's propulsion energy of one mission on this trajectory: rotary-wing "
+                    "power over every slot plus kinetic-energy gains (NaN if infeasible)",
+                ),
+                Column(
                     "outer_iterations",
                     "",
                     "outer iterations of Algorithm 2 (0 for the baselines)",
