@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
 
@@ -79,7 +80,7 @@ def test_load_start_times():
 
 # --- per-node batteries and initial state of charge ----------------------------------
 
-PAPER = "configs/paper.yaml"
+PAPER = PAPER_DEFAULTS  # the paper scenario with the simulator's own defaults
 
 
 def test_per_node_capacity_and_soc_reach_the_nodes():
