@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate
 
-PAPER = "configs/paper.yaml"
+PAPER = PAPER_DEFAULTS  # the paper scenario with the simulator's defaults (paper radio)
 PERIOD_S = 3600.0
 
 
