@@ -10,10 +10,12 @@ A sweep folder holds
     <figure>.png, .csv       the figures of `wsnsim.report` with the data they show
 
 A cell id is a hash of the cell's resolved config, so any later run whose grid
-holds that cell finds it finished and never computes it twice. The cells are
-written by whoever runs them (this process, its worker processes or the Dask
-workers): on a remote Dask cluster the output folder must be on a file system
-the workers share. One sweep at a time per folder.
+holds that cell finds it finished and never computes it twice. Cells are
+computed wherever the sweep runs them (this process, local worker processes,
+Dask workers) and come back as their rows and file contents: only this
+process writes the folder, so Dask workers need no shared file system, and
+a killed sweep leaves nothing writing into it (local workers die with it).
+One sweep at a time per folder.
 """
 
 from __future__ import annotations
@@ -21,13 +23,19 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import multiprocessing
 import os
 import shutil
+import signal
+import sys
+import tempfile
+import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import ExitStack
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,21 +43,26 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, validate
+from wsnsim.config import Config, ConfigError, Range, Sweep, apply_overrides, validate
 from wsnsim.pipeline import make_plans, manifest, staged_output, write_plans
 from wsnsim.plan import Plan
 from wsnsim.results import PLAN_SUMMARY_COLUMNS, plan_summary
 
 __all__ = [
     "CELL_COLUMNS",
+    "MAX_CELLS",
     "WALL_TIME_COLUMNS",
     "Cell",
+    "CellOutput",
     "Progress",
+    "check_size",
+    "compute_cell",
     "deterministic",
     "expand",
     "read_sweep",
     "run_cell",
     "run_sweep",
+    "store_cell",
 ]
 
 Progress = Callable[[int, int, float | None], None]
@@ -60,6 +73,9 @@ CELL_COLUMNS = ["cell", "cell_id", "replicate", "seed"]
 
 WALL_TIME_COLUMNS = ["solve_s", "solver_s"]
 """Columns that measure wall time: they vary from run to run, everything else must not."""
+
+MAX_CELLS = 100_000
+"""Most cells a sweep may have (axes x replicates): checked before any value is made."""
 
 CELL_TABLE = "cell.parquet"
 SMALL_TABLE_ROWS = 10_000  # sweep.csv is written up to this many rows
@@ -94,12 +110,34 @@ def _cell_id(config: Config) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
+def check_size(sweep: Sweep, limit: int = MAX_CELLS) -> int:
+    """The number of cells of `sweep`; ConfigError naming the largest factor if above `limit`."""
+    factors = {
+        f"sweep.axes.{k}" + (".num" if isinstance(v, Range) else ""): (
+            v.num if isinstance(v, Range) else len(v)
+        )
+        for k, v in sweep.axes.items()
+    }
+    factors["sweep.replicates"] = sweep.replicates
+    total = math.prod(factors.values())
+    if total > limit:
+        key = max(factors, key=factors.__getitem__)
+        shape = " x ".join(f"{n:g}" for n in factors.values())
+        raise ConfigError(
+            f"{key}: the sweep would have {total:.3g} cells ({shape}), more than the "
+            f"{limit:,} allowed; use fewer values or replicates, or several sweeps"
+        )
+    return total
+
+
 def expand(config: Config) -> list[Cell]:
     """Every cell of `config.sweep`, validated, in grid order.
 
-    Raises ConfigError naming the cell when one of its configs is invalid.
+    Raises ConfigError naming the cell when one of its configs is invalid, or
+    naming the key when the grid has more than `MAX_CELLS` cells.
     """
     sweep = _sweep_of(config)
+    check_size(sweep)
     base = config.model_dump(mode="json", exclude={"sweep"})
     keys = list(sweep.axes)
     cells = []
@@ -153,6 +191,60 @@ def _with_params(table: pd.DataFrame, cell: Cell) -> pd.DataFrame:
     return pd.concat([params, table], axis=1)
 
 
+@dataclass(frozen=True)
+class CellOutput:
+    """What computing a cell gives back to the process that owns the sweep folder."""
+
+    rows: pd.DataFrame  # the cell's rows of the sweep table
+    files: dict[str, bytes] | None  # relative path -> content of the cell folder; None: failed
+
+
+_scratch: set[Path] = (
+    set()
+)  # this process's private cell folders being written (cleaned on SIGTERM)
+
+
+def compute_cell(cell: Cell, simulate: bool = False, figures: bool = False) -> CellOutput:
+    """Plan (and simulate) one cell in a private scratch folder; return its rows and files.
+
+    Runs wherever the cell is computed (this process, a worker process, a Dask
+    worker): it writes nothing but its own scratch folder, deleted before it
+    returns, so workers need no file system shared with the sweep folder.
+    A cell that raises gives one row per scheme with the error as reason and no files.
+    """
+    scratch = Path(tempfile.mkdtemp(prefix="wsnsim-cell-"))
+    _scratch.add(scratch)
+    try:
+        plans = make_plans(cell.config)
+        write_plans(plans, scratch, figures)
+        rows = _with_params(plan_summary(plans), cell)
+        if simulate:
+            rows = _with_simulation(rows, cell.config, plans, scratch)
+        rows.to_parquet(scratch / CELL_TABLE, index=False)
+        files = {
+            p.relative_to(scratch).as_posix(): p.read_bytes()
+            for p in sorted(scratch.rglob("*"))
+            if p.is_file()
+        }
+        return CellOutput(rows, files)
+    except Exception as err:  # a failed cell is a row with its reason, not the end of the sweep
+        return CellOutput(_with_params(_error_rows(cell.config, err), cell), None)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+        _scratch.discard(scratch)
+
+
+def store_cell(cell: Cell, folder: Path, output: CellOutput) -> None:
+    """Write a computed cell into `folder`, whole or not at all (a failed cell: nothing)."""
+    if output.files is None:
+        return
+    with staged_output(folder, cell.config, f"sweep cell {cell.id}", force=True) as tmp:
+        for name, data in output.files.items():
+            path = tmp / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+
+
 def run_cell(
     cell: Cell, folder: Path, simulate: bool = False, figures: bool = False
 ) -> pd.DataFrame:
@@ -162,48 +254,151 @@ def run_cell(
     becomes one row per scheme with the error as reason and leaves no folder,
     so the next run of the sweep retries it.
     """
+    output = compute_cell(cell, simulate, figures)
+    store_cell(cell, folder, output)
+    return output.rows
+
+
+# --------------------------------------------------------------------------- worker processes
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _parent_alive(pid: int) -> bool:
     try:
-        with staged_output(folder, cell.config, f"sweep cell {cell.id}", force=True) as tmp:
-            plans = make_plans(cell.config)
-            write_plans(plans, tmp, figures)
-            rows = _with_params(plan_summary(plans), cell)
-            if simulate:
-                rows = _with_simulation(rows, cell.config, plans, tmp)
-            rows.to_parquet(tmp / CELL_TABLE, index=False)
-    except Exception as err:  # a failed cell is a row with its reason, not the end of the sweep
-        rows = _with_params(_error_rows(cell.config, err), cell)
-    return rows
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a killed parent not yet reaped by its own parent is a zombie: dead to us
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def _die(signum: int = signal.SIGTERM, frame: object = None) -> None:
+    for scratch in list(_scratch):
+        shutil.rmtree(scratch, ignore_errors=True)
+    os._exit(128 + signum)
+
+
+def _watch_parent(pid: int, period_s: float) -> None:
+    while True:
+        time.sleep(period_s)
+        if not _parent_alive(pid):
+            _die()
+
+
+def _init_worker(sweep_pid: int) -> None:
+    """Make a worker process die with the sweep that started it, leaving no scratch behind.
+
+    Linux: PR_SET_PDEATHSIG sends SIGTERM when the worker's parent (the
+    forkserver, which exits when the sweep does) dies; everywhere: a thread
+    polls the sweep's pid. SIGTERM removes the scratch folder and exits. Ctrl-C
+    is the sweep's to handle: it terminates the workers.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _die)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+        except (OSError, AttributeError):
+            pass
+    if not _parent_alive(sweep_pid):  # died before the prctl took effect
+        _die()
+    threading.Thread(target=_watch_parent, args=(sweep_pid, 0.2), daemon=True).start()
+
+
+@contextmanager
+def _worker_environment() -> Iterator[None]:
+    """Start worker processes independently of the current directory.
+
+    A forkserver started from `python -c` has the current directory first on
+    sys.path, so a `wsnsim/` folder there (a checkout's parent) shadows the
+    package. PYTHONSAFEPATH drops it; PYTHONPATH points at this very wsnsim.
+    """
+    saved = {k: os.environ.get(k) for k in ("PYTHONSAFEPATH", "PYTHONPATH")}
+    here = str(Path(__file__).resolve().parents[1])
+    os.environ["PYTHONSAFEPATH"] = "1"
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (here, saved["PYTHONPATH"]) if p)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    # forkserver: children forked from a clean server, never from a process with threads;
+    # it needs PYTHONSAFEPATH (3.11) to be independent of the current directory
+    if "forkserver" in multiprocessing.get_all_start_methods() and sys.version_info >= (3, 11):
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["wsnsim.sweep", "pyarrow.parquet"])
+        return context
+    return multiprocessing.get_context("spawn")
 
 
 # --------------------------------------------------------------------------- execution
-def _start_method() -> str:
-    # forkserver: children forked from a clean server, never from a process with threads
-    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-
-
 def _completed(
     tasks: list[tuple[Cell, Path]], simulate: bool, figures: bool,
     workers: int, scheduler: str | None, dask: bool,
-) -> Iterator[tuple[Cell, pd.DataFrame]]:  # fmt: skip
-    """Run the tasks; yield (cell, rows) as each finishes."""
+) -> Iterator[tuple[Cell, CellOutput]]:  # fmt: skip
+    """Compute the tasks; yield (cell, output) as each finishes (the caller stores them)."""
     if not tasks:
         return
     if scheduler or dask:
         yield from _completed_dask(tasks, simulate, figures, workers, scheduler)
     elif workers == 1:
-        for cell, folder in tasks:
-            yield cell, run_cell(cell, folder, simulate, figures)
+        for cell, _ in tasks:
+            yield cell, compute_cell(cell, simulate, figures)
     else:
-        context = multiprocessing.get_context(_start_method())
-        if context.get_start_method() == "forkserver":
-            context.set_forkserver_preload(["wsnsim.sweep"])
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+        yield from _completed_local(tasks, simulate, figures, workers)
+
+
+def _completed_local(
+    tasks: list[tuple[Cell, Path]], simulate: bool, figures: bool, workers: int
+) -> Iterator[tuple[Cell, CellOutput]]:
+    """`workers` local processes; this process computes cells too until the first one returns.
+
+    The workers take a while to start (the forkserver imports cvxpy and
+    pandas); this process, which has them imported already, uses that time.
+    Each worker holds at most two cells at a time, so the cells are shared
+    out as workers free up. On any exit (error, Ctrl-C, SIGTERM turned into
+    an exception) the workers are terminated, not waited for.
+    """
+    queue = deque(cell for cell, _ in tasks)
+    running: dict[Future, Cell] = {}
+    helping = True
+    with _worker_environment():
+        pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=_context(),
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
+        )
         try:
-            futures = {pool.submit(run_cell, c, f, simulate, figures): c for c, f in tasks}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
+            while queue or running:
+                while queue and len(running) < 2 * workers:
+                    cell = queue.popleft()
+                    running[pool.submit(compute_cell, cell, simulate, figures)] = cell
+                if helping and any(f.done() for f in running):
+                    helping = False
+                if helping and queue:
+                    cell = queue.pop()  # from the far end: the workers work from the front
+                    yield cell, compute_cell(cell, simulate, figures)
+                    continue
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield running.pop(future), future.result()
         finally:
-            pool.shutdown(cancel_futures=True)
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _completed_dask(
@@ -212,7 +407,8 @@ def _completed_dask(
     figures: bool,
     workers: int,
     scheduler: str | None,
-) -> Iterator[tuple[Cell, pd.DataFrame]]:
+) -> Iterator[tuple[Cell, CellOutput]]:
+    """The cells on Dask; their outputs come back to this process, which writes the folders."""
     from dask.distributed import Client, LocalCluster
     from dask.distributed import as_completed as dask_completed
 
@@ -231,7 +427,7 @@ def _completed_dask(
             )  # fmt: skip
             client = stack.enter_context(Client(cluster))
         futures = {
-            client.submit(run_cell, c, f, simulate, figures, pure=False): c for c, f in tasks
+            client.submit(compute_cell, c, simulate, figures, pure=False): c for c, _ in tasks
         }
         for future in dask_completed(futures):
             yield futures[future], future.result()
@@ -363,11 +559,12 @@ def run_sweep(
         progress(done, total, None if todo else 0.0)
     failed: dict[str, pd.DataFrame] = {}
     t0 = time.perf_counter()
-    for n, (cell, rows) in enumerate(
+    for n, (cell, output) in enumerate(
         _completed(todo, sweep.simulate, sweep.cell_figures, workers, scheduler, dask), start=1
     ):
-        if not (out / "cells" / cell.id / CELL_TABLE).is_file():
-            failed[cell.id] = rows
+        store_cell(cell, out / "cells" / cell.id, output)
+        if output.files is None:
+            failed[cell.id] = output.rows
         done += 1
         if progress:
             progress(done, total, (time.perf_counter() - t0) / n * (total - done))
