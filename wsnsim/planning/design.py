@@ -13,9 +13,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wsnsim.plan import Plan
-from wsnsim.planning.errors import InfeasibleError, PlanningError
-from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
-from wsnsim.planning.trajectory import run_sca
+from wsnsim.planning import fast
+from wsnsim.planning.errors import InfeasibleError, PlanningError, SolverError
+from wsnsim.planning.schedule import (
+    block_schedule,
+    solve_schedule,
+    solve_throughput,
+    spread_schedule,
+)
+from wsnsim.planning.trajectory import sca_step
 from wsnsim.scenario import Scenario
 
 __all__ = ["Design", "Progress", "lifetime_weights", "optimize", "plan_scheme"]
@@ -37,6 +43,67 @@ class Design:
     solver_s: float = 0.0
 
 
+def _ratios(scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray) -> np.ndarray:
+    """sum_m x_k[m] R_k[m] / r_k along a trajectory, (K,)."""
+    return np.sum(x * scenario.rates(trajectory_m), axis=1) / scenario.required_bps_hz
+
+
+def _eta(ratios: np.ndarray, binding: np.ndarray | None) -> float:
+    """The (P3) objective: min ratio over the binding nodes, -inf if another drops below 1."""
+    if binding is None:
+        return float(ratios.min())
+    if np.any(ratios[~binding] < 1.0 - 1e-9):
+        return -np.inf
+    return float(ratios[binding].min())
+
+
+def run_sca(
+    scenario: Scenario,
+    x: np.ndarray,
+    trajectory_m: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    binding: np.ndarray | None = None,
+) -> tuple[np.ndarray, list[float], float]:
+    """Algorithm 1 from Q^0 = trajectory_m for fixed x: (Q, true eta per accepted step, s).
+
+    Stops when the fractional increase of the true (P3) objective is below
+    `tolerance`; a step is accepted only if it does not lower that objective
+    (the SCA guarantee, kept against solver inaccuracy). Each step is (P4)
+    through Clarabel's own interface where (P4) has only the paper's
+    constraints (`fast.applies`), through `trajectory.sca_step` otherwise.
+    `binding` (K,) bool: the nodes whose ratio is maximised, the others kept
+    >= 1 (see `fast.sca_step`; the cvxpy path maximises every node's).
+    """
+    cfg = scenario.config.planner
+    native = fast.applies(scenario)
+    if not native:
+        binding = None
+    q = trajectory_m
+    eta = _eta(_ratios(scenario, x, q), binding)
+    history, seconds = [], 0.0
+    for _ in range(max_iterations):
+        q_new = None
+        if native:
+            try:
+                _, q_new, t = fast.sca_step(scenario, x, q, binding=binding)
+            except SolverError:
+                native, binding = False, None
+                eta = _eta(_ratios(scenario, x, q), None)
+        if q_new is None:
+            _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
+        seconds += t
+        eta_new = _eta(_ratios(scenario, x, q_new), binding)
+        if eta_new < eta:
+            break
+        gain = (eta_new - eta) / abs(eta) if eta else np.inf
+        q, eta = q_new, eta_new
+        history.append(eta)
+        if gain < tolerance:
+            break
+    return q, history, seconds
+
+
 def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
     """Feasibility phase: alternate the max-min throughput LP and Algorithm 1 until eta >= 1.
 
@@ -54,7 +121,7 @@ def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[n
         if eta_prev and (eta - eta_prev) / eta_prev < cfg.tolerance:
             break
         eta_prev = eta
-        q, _, t = run_sca(scenario, x, q, cfg.tolerance, cfg.max_inner_iterations, cfg.qcqp_solver)
+        q, _, t = run_sca(scenario, x, q, cfg.tolerance, cfg.max_inner_iterations)
         seconds += t
     raise InfeasibleError(
         f"the max-min throughput design reaches only {eta:.4g} of the data targets "
@@ -104,9 +171,14 @@ def optimize(
     if progress:
         progress(0, theta)
     for r in range(1, cfg.max_outer_iterations + 1):
-        q_new, etas, t = run_sca(
-            scenario, d.x, d.trajectory_m, tol, cfg.max_inner_iterations, cfg.qcqp_solver
-        )
+        try:
+            x_step, t0 = spread_schedule(
+                scenario, scenario.rates(d.trajectory_m), d.theta_j, cfg.lp_solver, weights
+            )
+        except PlanningError:
+            x_step, t0 = d.x, 0.0
+        q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, tol, cfg.max_inner_iterations)
+        t += t0
         d.eta_history += etas
         d.eta_outer += [r] * len(etas)
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q_new), cfg.lp_solver, weights)

@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 from wsnsim.planning.errors import InfeasibleError
-from wsnsim.planning.solve import LP_SOLVERS, solve
+from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
 __all__ = ["block_schedule", "solve_schedule", "solve_throughput"]
-
-
-def _order(preferred: str) -> list[str]:
-    return [LP_SOLVERS[preferred], *(s for n, s in LP_SOLVERS.items() if n != preferred)]
 
 
 def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
@@ -27,7 +22,7 @@ def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
 def solve_schedule(
     scenario: Scenario,
     rates: np.ndarray,
-    solver: str = "piqp",
+    solver: str = "highs",
     weights: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray, float]:
     """(P2) for rates R_k[m] (K, M) bps/Hz: (theta J, x (K, M), seconds in the solver).
@@ -56,7 +51,7 @@ def solve_schedule(
     # per node, the fewest best slots that could carry twice its data
     need = 1 + np.argmax(np.cumsum(np.take_along_axis(rho, order, axis=1), axis=1) >= 2.0, axis=1)
     count = np.maximum(need, 1)
-    solvers, seconds = _order(solver), 0.0
+    solvers, seconds = lp_order(solver), 0.0
     cand = np.zeros_like(rho, dtype=bool)
     while True:
         cand[np.arange(k_n)[:, None], order[:, : count.max()]] |= (
@@ -82,31 +77,42 @@ def _restricted_schedule(
     rho: np.ndarray, energy: np.ndarray, cand: np.ndarray, solvers: list[str]
 ) -> tuple[float, np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray], float]:
     """(P2) over the candidate pairs only: (theta / max E, x (K, M), duals (mu, lam, nu), s)."""
+    k_n, m_n = cand.shape
     k_idx, m_idx = np.nonzero(cand)
     n = len(k_idx)
     slots, slot_of = np.unique(m_idx, return_inverse=True)
     cols = np.arange(n)
-    by_node = sp.csr_array((np.ones(n), (k_idx, cols)), shape=(len(energy), n))
-    data = sp.csr_array((rho[k_idx, m_idx], (k_idx, cols)), shape=(len(energy), n))
-    by_slot = sp.csr_array((np.ones(n), (slot_of, cols)), shape=(len(slots), n))
-    x = cp.Variable(n, name="x", nonneg=True)
-    theta = cp.Variable(name="theta_over_E")
-    constraints = [
-        cp.multiply(energy, by_node @ x) <= theta,
-        data @ x >= 1.0,
-        by_slot @ x <= 1.0,
-    ]
-    seconds = solve(cp.Problem(cp.Minimize(theta), constraints), solvers)
+    # columns [x (n), theta]; rows: w E_k sum x - theta <= 0, -sum rho x <= -1, sum_k x <= 1
+    a_ub = sp.vstack(
+        [
+            sp.hstack([sp.csr_array((energy[k_idx], (k_idx, cols)), (k_n, n)), -np.ones((k_n, 1))]),
+            sp.hstack(
+                [
+                    sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)),
+                    sp.csr_array((k_n, 1)),
+                ]
+            ),
+            sp.hstack(
+                [
+                    sp.csr_array((np.ones(n), (slot_of, cols)), (len(slots), n)),
+                    sp.csr_array((len(slots), 1)),
+                ]
+            ),
+        ]
+    ).tocsc()
+    b_ub = np.r_[np.zeros(k_n), -np.ones(k_n), np.ones(len(slots))]
+    c = np.r_[np.zeros(n), 1.0]
+    lower = np.r_[np.zeros(n), -np.inf]
+    z, u, seconds = solve_lp(c, a_ub, b_ub, lower, solvers)
     full = np.zeros(cand.shape)
-    full[k_idx, m_idx] = np.clip(x.value, 0.0, 1.0)
-    nu = np.zeros(cand.shape[1])
-    nu[slots] = constraints[2].dual_value
-    duals = (constraints[0].dual_value, constraints[1].dual_value, nu)
-    return float(theta.value), full, duals, seconds
+    full[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+    nu = np.zeros(m_n)
+    nu[slots] = u[2 * k_n :]
+    return float(z[n]), full, (u[:k_n], u[k_n : 2 * k_n], nu), seconds
 
 
 def solve_throughput(
-    scenario: Scenario, rates: np.ndarray, solver: str = "piqp"
+    scenario: Scenario, rates: np.ndarray, solver: str = "highs"
 ) -> tuple[float, np.ndarray, float]:
     """Max-min throughput LP: (eta, x (K, M), seconds in the solver).
 
@@ -114,17 +120,31 @@ def solve_throughput(
     0 <= x <= 1. eta >= 1 means the trajectory can meet every data target;
     the feasibility phase before Algorithm 2 uses it.
     """
-    x = cp.Variable(rates.shape, name="x", bounds=[0.0, 1.0])
-    eta = cp.Variable(name="eta")
-    problem = cp.Problem(
-        cp.Maximize(eta),
+    rho = _normalised(scenario, rates)
+    k_n, m_n = rho.shape
+    k_idx, m_idx = np.nonzero(rho > 0)
+    n = len(k_idx)
+    cols = np.arange(n)
+    a_ub = sp.vstack(
         [
-            cp.sum(cp.multiply(_normalised(scenario, rates), x), axis=1) >= eta,
-            cp.sum(x, axis=0) <= 1.0,
-        ],
+            sp.hstack(
+                [sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)), np.ones((k_n, 1))]
+            ),
+            sp.hstack(
+                [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, 1))]
+            ),
+        ]
+    ).tocsc()
+    z, _, seconds = solve_lp(
+        np.r_[np.zeros(n), -1.0],
+        a_ub,
+        np.r_[np.zeros(k_n), np.ones(m_n)],
+        np.r_[np.zeros(n), -np.inf],
+        lp_order(solver),
     )
-    seconds = solve(problem, _order(solver))
-    return float(eta.value), np.clip(x.value, 0.0, 1.0), seconds
+    x = np.zeros(rho.shape)
+    x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+    return float(z[n]), x, seconds
 
 
 def block_schedule(
@@ -189,17 +209,18 @@ def _exact_blocks(
     energy = sp.hstack(
         [sp.csr_array((scale[k_idx], (k_idx, cols)), shape=(k_n, n)), -np.ones((k_n, 1))]
     )
-    res = milp(
-        np.r_[np.zeros(n), 1.0],
-        integrality=np.r_[np.ones(n), 0.0],
-        bounds=Bounds(0.0, np.r_[np.full(n, float(blocks)), np.inf]),
-        constraints=[
-            LinearConstraint(data, np.asarray(required, float) * blocks * (1 - 1e-9), np.inf),
-            LinearConstraint(slot, -np.inf, float(blocks)),
-            LinearConstraint(energy, -np.inf, 0.0),
-        ],
-        options={"time_limit": limit_s, "mip_rel_gap": 1e-3, "disp": False},
-    )
+    with no_stdout():
+        res = milp(
+            np.r_[np.zeros(n), 1.0],
+            integrality=np.r_[np.ones(n), 0.0],
+            bounds=Bounds(0.0, np.r_[np.full(n, float(blocks)), np.inf]),
+            constraints=[
+                LinearConstraint(data, np.asarray(required, float) * blocks * (1 - 1e-9), np.inf),
+                LinearConstraint(slot, -np.inf, float(blocks)),
+                LinearConstraint(energy, -np.inf, 0.0),
+            ],
+            options={"time_limit": limit_s, "mip_rel_gap": 1e-3, "disp": False},
+        )
     if res.x is None:
         return None
     out = np.zeros((k_n, m_n), np.int64)
@@ -256,3 +277,58 @@ def _trim(n: np.ndarray, rate: np.ndarray, need: float) -> None:
     if j < len(order):
         left = surplus - (loss[j - 1] if j else 0.0)
         n[order[j]] -= min(int(left // rate[order[j]]), n[order[j]])
+
+
+def spread_schedule(
+    scenario: Scenario,
+    rates: np.ndarray,
+    theta_j: float,
+    solver: str = "highs",
+    weights: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """The schedule that gives every node the most data within energy theta: (x (K, M), s).
+
+    max sum_k min(sum_m x_k[m] R_k[m] / r_k, 2) s.t. w_k E_k sum_m x_k[m] <= theta,
+    sum_k x_k[m] <= 1, x >= 0: an optimum of (P2) at the same theta (each
+    node still meets its target) that spends the energy the nodes below theta
+    leave unused on surplus data. Algorithm 2 takes its trajectory step from
+    this x: the surplus is what the step can trade (moving towards one node
+    at the cost of another's spare throughput); from a vertex solution of
+    (P2), where every node has exactly its target, the step can barely move
+    and Algorithm 2 stops early (HiGHS after 2 to 4 outer iterations).
+    Pairs with R_k[m] < 1e-3 max_m R_k[m] are left out (they carry nothing).
+    """
+    rho = _normalised(scenario, rates)
+    k_n, m_n = rho.shape
+    weighted_j = scenario.slot_energy_j * (1.0 if weights is None else np.asarray(weights, float))
+    keep = rho >= 1e-3 * rho.max(axis=1, keepdims=True)
+    k_idx, m_idx = np.nonzero(keep)
+    n = len(k_idx)
+    cols = np.arange(n)
+    # columns [x (n), y (K)], y_k <= ratio_k, y_k <= 2; max sum y
+    a_ub = sp.vstack(
+        [
+            sp.hstack(
+                [
+                    sp.csr_array((weighted_j[k_idx] / theta_j, (k_idx, cols)), (k_n, n)),
+                    sp.csr_array((k_n, k_n)),
+                ]
+            ),
+            sp.hstack(
+                [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, k_n))]
+            ),
+            sp.hstack(
+                [sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)), sp.identity(k_n)]
+            ),
+        ]
+    ).tocsc()
+    b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n)]
+    lower = np.r_[np.zeros(n), np.ones(k_n)]
+    c = np.r_[np.zeros(n), -np.ones(k_n)]
+    # y <= 2 as rows (solve_lp takes lower bounds only)
+    a_ub = sp.vstack([a_ub, sp.hstack([sp.csr_array((k_n, n)), sp.identity(k_n)])]).tocsc()
+    b_ub = np.r_[b_ub, np.full(k_n, 2.0)]
+    z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(solver))
+    x = np.zeros((k_n, m_n))
+    x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+    return x, seconds

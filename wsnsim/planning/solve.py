@@ -1,20 +1,67 @@
-"""Solving a cvxpy problem with a preferred solver, a fallback, and typed errors."""
+"""Solving the planner's problems: a preferred solver, fallbacks, typed errors, no stdout.
+
+Two entry points: `solve` for a cvxpy problem, and `solve_lp` for an LP in
+matrix form handed to the solvers' own interfaces (no modelling layer: the
+(P2) LPs are small and solved hundreds of times, where cvxpy's compilation
+costs twenty times the solve). Neither lets a solver write to stdout: every
+call runs with file descriptor 1 pointed at /dev/null (HiGHS prints its
+banner there from C, past Python's sys.stdout).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import threading
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
 
 from wsnsim.planning.errors import InfeasibleError, SolverError
 
-__all__ = ["LP_SOLVERS", "QCQP_SOLVERS", "solve"]
+__all__ = ["LP_SOLVERS", "QCQP_SOLVERS", "lp_order", "no_stdout", "solve", "solve_lp"]
 
 # config name -> cvxpy solver, then the fallbacks tried in order
 LP_SOLVERS = {"piqp": cp.PIQP, "highs": cp.HIGHS, "clarabel": cp.CLARABEL}
 QCQP_SOLVERS = {"clarabel": cp.CLARABEL, "scs": cp.SCS}
+
+_lock = threading.Lock()
+_depth = 0
+_saved_fd: int | None = None
+
+
+@contextlib.contextmanager
+def no_stdout() -> Iterator[None]:
+    """Point file descriptor 1 at /dev/null while solvers run (re-entrant, thread-safe)."""
+    global _depth, _saved_fd
+    with _lock:
+        if _depth == 0:
+            try:
+                sys.stdout.flush()
+            except (AttributeError, ValueError, OSError):
+                pass
+            try:
+                _saved_fd = os.dup(1)
+                null = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(null, 1)
+                os.close(null)
+            except OSError:  # no fd 1 (a closed stdout): nothing to guard
+                _saved_fd = None
+        _depth += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0 and _saved_fd is not None:
+                os.dup2(_saved_fd, 1)
+                os.close(_saved_fd)
+                _saved_fd = None
 
 
 def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
@@ -33,7 +80,7 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
         last = i == len(solvers) - 1
         t0 = time.perf_counter()
         try:
-            with warnings.catch_warnings():  # an inaccurate answer is handled here
+            with warnings.catch_warnings(), no_stdout():  # an inaccurate answer is handled here
                 warnings.simplefilter("ignore", UserWarning)
                 problem.solve(solver=name, warm_start=True)
         except cp.error.SolverError as err:
@@ -50,3 +97,106 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
             return seconds
         failures.append(f"{name}: status {status}")
     raise SolverError("; ".join(failures) or "no solver given")
+
+
+def lp_order(preferred: str) -> list[str]:
+    """`preferred` LP solver (a `planner.lp_solver` name), then the others as fallbacks."""
+    names = ("highs", "piqp", "clarabel")
+    return [preferred, *(n for n in names if n != preferred)]
+
+
+def solve_lp(
+    c: np.ndarray,
+    a_ub: sp.csc_array,
+    b_ub: np.ndarray,
+    lower: np.ndarray,
+    solvers: Sequence[str],
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """min c x s.t. a_ub x <= b_ub, x >= lower (lower may hold -inf): (x, u, seconds).
+
+    u >= 0 are the multipliers of the rows (reduced costs are c + a_ub^T u).
+    `solvers`: names among "highs", "piqp", "clarabel", tried in order; an
+    inaccurate answer passes to the next. Raises InfeasibleError when a
+    solver proves the LP infeasible, SolverError when every one fails.
+    """
+    failures, seconds = [], 0.0
+    a_ub = sp.csc_array(a_ub)
+    for name in solvers:
+        t0 = time.perf_counter()
+        try:
+            with no_stdout():
+                status, x, u = _LP[name](c, a_ub, b_ub, lower)
+        except Exception as err:  # a solver's own exception: try the next one
+            failures.append(f"{name}: {type(err).__name__}: {err}")
+            continue
+        finally:
+            seconds += time.perf_counter() - t0
+        if status == "infeasible":
+            raise InfeasibleError(f"{name} reports the LP infeasible")
+        if status == "optimal" and np.all(np.isfinite(x)):
+            return x, np.maximum(u, 0.0), seconds
+        failures.append(f"{name}: status {status}")
+    raise SolverError("; ".join(failures) or "no solver given")
+
+
+def _highs(c, a_ub, b_ub, lower):
+    from scipy.optimize import linprog
+
+    bounds = [(None if np.isinf(lo) else lo, None) for lo in lower]
+    res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs-ds")
+    if res.status == 2:
+        return "infeasible", None, None
+    if res.status != 0:
+        return f"{res.status} ({res.message})", np.full(len(c), np.nan), None
+    return "optimal", res.x, -res.ineqlin.marginals
+
+
+def _piqp(c, a_ub, b_ub, lower):
+    import piqp
+
+    n = len(c)
+    solver = piqp.SparseSolver()
+    solver.settings.verbose = False
+    solver.setup(
+        sp.csc_matrix((n, n)),
+        c,
+        None,
+        None,
+        sp.csc_matrix(a_ub),
+        np.full(len(b_ub), -np.inf),
+        b_ub,
+        lower,
+        np.full(n, np.inf),
+    )
+    status = solver.solve()
+    if status == piqp.PIQP_PRIMAL_INFEASIBLE:
+        return "infeasible", None, None
+    if status != piqp.PIQP_SOLVED:
+        return str(status), np.full(n, np.nan), None
+    return "optimal", np.asarray(solver.result.x), np.asarray(solver.result.z_u)
+
+
+def _clarabel(c, a_ub, b_ub, lower):
+    import clarabel
+
+    n = len(c)
+    bounded = np.flatnonzero(np.isfinite(lower))
+    rows = sp.csc_array(
+        (-np.ones(len(bounded)), (np.arange(len(bounded)), bounded)), (len(bounded), n)
+    )
+    a = sp.csc_matrix(sp.vstack([a_ub, rows]))
+    b = np.r_[b_ub, -lower[bounded]]
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    sol = clarabel.DefaultSolver(
+        sp.csc_matrix((n, n)), c, a, b, [clarabel.NonnegativeConeT(a.shape[0])], settings
+    ).solve()
+    status = str(sol.status)
+    if status == "PrimalInfeasible":
+        return "infeasible", None, None
+    if status != "Solved":
+        return status, np.full(n, np.nan), None
+    return "optimal", np.asarray(sol.x), np.asarray(sol.z)[: a_ub.shape[0]]
+
+
+_LP = {"highs": _highs, "piqp": _piqp, "clarabel": _clarabel}
