@@ -173,7 +173,10 @@ class Planner(_Frozen):
     qcqp_solver: Literal["clarabel", "scs"] = "clarabel"
     tolerance: float = Field(1.0e-5, gt=0, lt=1)  # kappa, outer and inner (see design.optimize)
     max_outer_iterations: PositiveInt = 2000
-    max_inner_iterations: PositiveInt = 50
+    max_inner_iterations: PositiveInt = 50  # Algorithm 1 in the feasibility phase
+    # (P4) steps per (P2) in Algorithm 2: one step, then a fresh schedule, needs fewer
+    # (P4) solves than running Algorithm 1 to convergence on a schedule about to change
+    trajectory_steps: PositiveInt = 1
     # Algorithm 2's starting trajectory: the paper's straight flight; a tour over every SN
     # at V_max hovering above each (straight when the tour does not fit in T), which
     # escapes the poor local optima straight flight leads to with many SNs but is not

@@ -173,15 +173,22 @@ def optimize(
     for r in range(1, cfg.max_outer_iterations + 1):
         try:
             x_step, t0 = spread_schedule(
-                scenario, scenario.rates(d.trajectory_m), d.theta_j, cfg.lp_solver, weights
+                scenario,
+                scenario.rates(d.trajectory_m),
+                d.theta_j,
+                cfg.lp_solver,
+                weights,
+                support=d.x > 0,
             )
         except PlanningError:
             x_step, t0 = d.x, 0.0
-        q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, tol, cfg.max_inner_iterations)
+        q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, tol, cfg.trajectory_steps)
         t += t0
         d.eta_history += etas
         d.eta_outer += [r] * len(etas)
-        theta, x, t2 = solve_schedule(scenario, scenario.rates(q_new), cfg.lp_solver, weights)
+        theta, x, t2 = solve_schedule(
+            scenario, scenario.rates(q_new), cfg.lp_solver, weights, candidates=d.x > 0
+        )
         d.solver_s += t + t2
         step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j

@@ -24,6 +24,7 @@ def solve_schedule(
     rates: np.ndarray,
     solver: str = "highs",
     weights: np.ndarray | None = None,
+    candidates: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray, float]:
     """(P2) for rates R_k[m] (K, M) bps/Hz: (theta J, x (K, M), seconds in the solver).
 
@@ -38,7 +39,9 @@ def solve_schedule(
     pairs, each node's best slots first, and pairs with a negative reduced
     cost (from the duals) are added until there are none: the same optimum
     as the full LP, certified by LP duality, at a fraction of its size.
-    The LP is built from constants at each call: with R as a K x M
+    `candidates` (K, M) bool: pairs to start from besides each node's best
+    slots (Algorithm 2 passes the support of the previous schedule, which
+    leaves few pairs to add). The LP is built from constants at each call: with R as a K x M
     Parameter, cvxpy's DPP compilation costs more than it saves (0.55 s
     against 0.01 s at K=10, M=800) and runs out of memory at K=50, M=2000.
     """
@@ -52,7 +55,7 @@ def solve_schedule(
     need = 1 + np.argmax(np.cumsum(np.take_along_axis(rho, order, axis=1), axis=1) >= 2.0, axis=1)
     count = np.maximum(need, 1)
     solvers, seconds = lp_order(solver), 0.0
-    cand = np.zeros_like(rho, dtype=bool)
+    cand = np.zeros_like(rho, dtype=bool) if candidates is None else candidates & (rho > 0)
     while True:
         cand[np.arange(k_n)[:, None], order[:, : count.max()]] |= (
             np.arange(min(count.max(), m_n))[None, :] < count[:, None]
@@ -285,6 +288,7 @@ def spread_schedule(
     theta_j: float,
     solver: str = "highs",
     weights: np.ndarray | None = None,
+    support: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """The schedule that gives every node the most data within energy theta: (x (K, M), s).
 
@@ -296,12 +300,22 @@ def spread_schedule(
     at the cost of another's spare throughput); from a vertex solution of
     (P2), where every node has exactly its target, the step can barely move
     and Algorithm 2 stops early (HiGHS after 2 to 4 outer iterations).
-    Pairs with R_k[m] < 1e-3 max_m R_k[m] are left out (they carry nothing).
+    Only pairs in `support` (K, M) bool (the (P2) optimum's, which keeps it
+    feasible) and each node's best slots, as many as could carry four times
+    its data, enter: a pair elsewhere carries little at this theta.
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
     weighted_j = scenario.slot_energy_j * (1.0 if weights is None else np.asarray(weights, float))
-    keep = rho >= 1e-3 * rho.max(axis=1, keepdims=True)
+    order = np.argsort(-rho, axis=1, kind="stable")
+    best = np.take_along_axis(rho, order, axis=1)
+    count = 1 + np.argmax(np.cumsum(best, axis=1) >= 4.0, axis=1)
+    count[np.cumsum(best, axis=1)[:, -1] < 4.0] = m_n
+    keep = np.zeros((k_n, m_n), bool)
+    keep[np.arange(k_n)[:, None], order] = np.arange(m_n)[None, :] < count[:, None]
+    keep &= rho > 0
+    if support is not None:
+        keep |= support
     k_idx, m_idx = np.nonzero(keep)
     n = len(k_idx)
     cols = np.arange(n)
