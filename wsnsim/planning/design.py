@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,7 +24,15 @@ from wsnsim.planning.schedule import (
 from wsnsim.planning.trajectory import sca_step
 from wsnsim.scenario import Scenario
 
-__all__ = ["Design", "Progress", "lifetime_weights", "optimize", "plan_scheme"]
+__all__ = [
+    "Design",
+    "Progress",
+    "find_feasible_trajectory",
+    "lifetime_weights",
+    "optimize",
+    "plan_scheme",
+    "zigzag_trajectory",
+]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
 
@@ -104,28 +112,133 @@ def run_sca(
     return q, history, seconds
 
 
-def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
-    """Feasibility phase: alternate the max-min throughput LP and Algorithm 1 until eta >= 1.
+def zigzag_trajectory(scenario: Scenario) -> np.ndarray:
+    """The widest zigzag through the SNs that fits in T, (M, 2), m.
 
-    Returns (a trajectory on which (P2) is feasible, seconds in solvers); raises
-    InfeasibleError if the max-min throughput design stalls below 1.
+    Each SN w_k is moved towards its projection p_k on the segment q_0 -> q_F,
+    to p_k + a (w_k - p_k), and the UAV flies q_0 -> those points (in their
+    order along the segment) -> q_F at constant speed; `a` in [0, 1] is the
+    largest (bisection) whose path fits in (M - 1) slots at V_max. a = 0 is
+    straight flight, a = 1 a tour through every SN without hovering: a start
+    for Algorithm 2 and its feasibility phase when the tour does not fit.
     """
+    s = scenario
+    start, end = s.start_m, s.end_m
+    axis = end - start
+    length2 = float(axis @ axis)
+    t = (
+        np.clip((s.nodes_m - start) @ axis / length2, 0.0, 1.0)
+        if length2 > 0
+        else np.zeros(s.n_nodes)
+    )
+    order = np.argsort(t, kind="stable")
+    proj = start + t[order, None] * axis
+    w = s.nodes_m[order]
+    budget = s.max_step_m * (s.slots - 1) * (1 - 1e-9)
+
+    def path(a: float) -> np.ndarray:
+        return np.vstack([start, proj + a * (w - proj), end])
+
+    def length(points: np.ndarray) -> float:
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+    lo, hi = 0.0, 1.0
+    if length(path(hi)) > budget:
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if length(path(mid)) <= budget else (lo, mid)
+    else:
+        lo = 1.0
+    points = path(lo)
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    where = np.linspace(0.0, arc[-1], s.slots)
+    q = np.column_stack([np.interp(where, arc, points[:, 0]), np.interp(where, arc, points[:, 1])])
+    q[0], q[-1] = start, end
+    return q
+
+
+def _feasible_from(
+    scenario: Scenario, start_m: np.ndarray
+) -> tuple[np.ndarray | None, float, float]:
+    """Max-min throughput alternation from one start: (trajectory or None, best eta, s)."""
     cfg = scenario.config.planner
-    q, seconds, eta_prev = start_m, 0.0, 0.0
+    q, seconds, eta_prev, eta = start_m, 0.0, 0.0, 0.0
     for _ in range(cfg.max_outer_iterations):
-        eta, x, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver)
+        eta, x, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver, spread=True)
         seconds += t
         # a margin so that (P2) is comfortably feasible on the returned trajectory
         if eta >= 1.0 + 1e-6:
-            return q, seconds
+            return q, eta, seconds, True
         if eta_prev and (eta - eta_prev) / eta_prev < cfg.tolerance:
             break
         eta_prev = eta
         q, _, t = run_sca(scenario, x, q, cfg.tolerance, cfg.max_inner_iterations)
         seconds += t
+    return q, eta, seconds, False
+
+
+def _feasible_by_relaxed_targets(
+    scenario: Scenario, start_m: np.ndarray, rounds: int = 12
+) -> tuple[np.ndarray | None, float, float]:
+    """Homotopy on the data targets: (trajectory or None, best eta, s).
+
+    Where the max-min throughput alternation stalls at eta < 1, the targets
+    scaled by eta are feasible: Algorithm 2 on them minimises the energy,
+    which pulls the UAV towards every SN at once (not only the bottleneck),
+    and the max-min throughput of the full targets on its trajectory is
+    measured again; repeated while eta grows.
+    """
+    cfg = scenario.config.planner
+    q, seconds = start_m, 0.0
+    eta, _, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver)
+    seconds += t
+    for _ in range(rounds):
+        if eta >= 1.0 + 1e-6:
+            return q, eta, seconds
+        relaxed = replace(scenario, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
+        d = optimize(relaxed, start_m=q)
+        seconds += d.solver_s
+        eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), cfg.lp_solver)
+        seconds += t
+        if eta_new <= eta * (1 + cfg.tolerance):
+            break
+        q, eta = d.trajectory_m, eta_new
+    return (q if eta >= 1.0 + 1e-6 else None), eta, seconds
+
+
+def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
+    """Feasibility phase: a trajectory on which (P2) is feasible, and seconds in solvers.
+
+    From each start in turn (`start_m`, the tour over every SN when it fits,
+    the widest zigzag that fits), alternate the max-min throughput LP and
+    Algorithm 1 until eta >= 1. Such an alternation can stall at a local
+    optimum below 1 from one start and reach 1 from another: only when every
+    start stalls is the scenario reported infeasible (InfeasibleError), with
+    the best eta reached.
+    """
+    starts = [("the given start", start_m)]
+    tour = scenario.tour_trajectory()
+    if tour is not None:
+        starts.append(("the tour", tour))
+    starts.append(("the widest zigzag", zigzag_trajectory(scenario)))
+    seconds, reached, best = 0.0, [], (-np.inf, start_m)
+    for name, q0 in starts:
+        q, eta, t, ok = _feasible_from(scenario, q0)
+        seconds += t
+        if ok:
+            return q, seconds
+        reached.append(f"{eta:.4g} from {name}")
+        best = max(best, (eta, q), key=lambda b: b[0])
+    q, eta, t = _feasible_by_relaxed_targets(scenario, best[1])
+    seconds += t
+    if q is not None:
+        return q, seconds
+    reached.append(f"{eta:.4g} with relaxed targets")
     raise InfeasibleError(
-        f"the max-min throughput design reaches only {eta:.4g} of the data targets "
-        "(a local optimum): no feasible trajectory found"
+        "the max-min throughput design stalls below the data targets from every start ("
+        + ", ".join(reached)
+        + "): no feasible trajectory found (the up-front bounds do not rule one out)"
     )
 
 

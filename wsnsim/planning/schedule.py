@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
 
-from wsnsim.planning.errors import InfeasibleError
+from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
@@ -115,13 +115,16 @@ def _restricted_schedule(
 
 
 def solve_throughput(
-    scenario: Scenario, rates: np.ndarray, solver: str = "highs"
+    scenario: Scenario, rates: np.ndarray, solver: str = "highs", spread: bool = False
 ) -> tuple[float, np.ndarray, float]:
     """Max-min throughput LP: (eta, x (K, M), seconds in the solver).
 
     max eta s.t. sum_m x_k[m] R_k[m] / r_k >= eta, sum_k x_k[m] <= 1,
     0 <= x <= 1. eta >= 1 means the trajectory can meet every data target;
-    the feasibility phase before Algorithm 2 uses it.
+    the feasibility phase before Algorithm 2 uses it. `spread`: return
+    instead, among the schedules reaching eta, one maximising
+    sum_k min(ratio_k / eta, 2) (the nodes above the bottleneck get surplus
+    that the trajectory step can trade; see `spread_schedule`).
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -145,9 +148,37 @@ def solve_throughput(
         np.r_[np.zeros(n), -np.inf],
         lp_order(solver),
     )
+    eta = float(z[n])
+    if spread and eta > 0:
+        # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
+        a2 = sp.vstack(
+            [
+                sp.hstack(
+                    [
+                        sp.csr_array((-rho[k_idx, m_idx] / eta, (k_idx, cols)), (k_n, n)),
+                        sp.identity(k_n),
+                    ]
+                ),
+                sp.hstack(
+                    [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, k_n))]
+                ),
+                sp.hstack([sp.csr_array((k_n, n)), sp.identity(k_n)]),
+            ]
+        ).tocsc()
+        try:
+            z, _, t = solve_lp(
+                np.r_[np.zeros(n), -np.ones(k_n)],
+                a2,
+                np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
+                np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
+                lp_order(solver),
+            )
+            seconds += t
+        except PlanningError:
+            pass  # keep the max-min optimum itself
     x = np.zeros(rho.shape)
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
-    return float(z[n]), x, seconds
+    return eta, x, seconds
 
 
 def block_schedule(
