@@ -25,3 +25,4 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized, straight, static]
+  initial_trajectory: straight   # the paper's start (the default, best, also tries others)

@@ -25,6 +25,7 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized]
+  initial_trajectory: straight   # the paper's start (the default, best, also tries others)
 sweep:
   axes:
     mission.duration_s: [40, 50, 100]

@@ -25,6 +25,7 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized, straight, static]
+  initial_trajectory: straight   # the paper's start (the default, best, also tries others)
 sweep:
   axes:
     sensors.data_bits: {start: 1.0e6, stop: 20.0e6, num: 20}

@@ -25,6 +25,7 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized, straight, static]
+  initial_trajectory: straight   # the paper's start (the default, best, also tries others)
 sweep:
   axes:
     link.outage_target: {start: 1.0e-1, stop: 1.0e-3, num: 20, log: true}

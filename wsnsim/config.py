@@ -180,8 +180,9 @@ class Planner(_Frozen):
     # Algorithm 2's starting trajectory: the paper's straight flight; a tour over every SN
     # at V_max hovering above each (straight when the tour does not fit in T), which
     # escapes the poor local optima straight flight leads to with many SNs but is not
-    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); or the best of both
-    initial_trajectory: Literal["straight", "tour", "best"] = "straight"
+    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); the widest zigzag
+    # through the SNs that fits in T; or (the default) the best design from all of them
+    initial_trajectory: Literal["straight", "tour", "zigzag", "best"] = "best"
     # the optimised design's objective: the paper's min max_k E_k ("energy"), or
     # min max_k E_k / B_k with B_k each node's usable battery energy ("lifetime": all
     # nodes run out together); straight and static always keep the paper's

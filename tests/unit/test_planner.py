@@ -281,3 +281,58 @@ def test_lifetime_objective_gives_a_weak_battery_less_energy() -> None:
     assert first_dead[1] > 1.3 * first_dead[0]
     with pytest.raises(ValueError, match="battery_j"):
         plan_scheme(s, "optimized", battery_j=np.array([1.0, 0.0, 1.0, 1.0]), objective="lifetime")
+
+
+_EVERY_SOLVER_PATH = r"""
+import sys
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+from tests.conftest import paper_config
+from wsnsim.planning import fast, solve as solve_mod, trajectory
+from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
+from wsnsim.scenario import build
+
+s = build(paper_config(**{"mission.duration_s": 30.0, "uav.start_m": [-600, 0], "uav.end_m": [600, 0]}))
+q = s.straight_trajectory()
+rates = s.rates(q)
+# cvxpy path, each solver and a fallback past a solver that is not there
+x = cp.Variable(2)
+problem = cp.Problem(cp.Minimize(cp.sum(x)), [x >= 1])
+for names in (["HIGHS"], ["PIQP"], ["CLARABEL"], ["SCS"], ["NO_SUCH_SOLVER", "HIGHS"]):
+    solve_mod.solve(problem, names)
+# native LPs, each solver first, and a fallback past a solver that raises
+for lp in ("highs", "piqp", "clarabel"):
+    theta, xs, _ = solve_schedule(s, rates, lp)
+    solve_throughput(s, rates, lp, spread=True)
+def broken(*args):
+    raise RuntimeError("injected")
+solve_mod._LP["piqp"] = broken
+solve_mod.solve_lp(np.ones(1), sp.csc_array(-np.ones((1, 1))), -np.ones(1), np.zeros(1), ["piqp", "highs"])
+# (P4): native Clarabel and both cvxpy solvers
+fast.sca_step(s, xs, q)
+trajectory.sca_step(s, xs, q, "clarabel")
+trajectory.sca_step(s, xs, q, "scs")
+# exact block rounding (HiGHS MILP)
+block_schedule(np.full((2, 2), 0.5), np.array([[1.0, 1.0], [4.0, 4.0]]), np.array([1.0, 4.0]), 3)
+print("done")
+"""
+
+
+def test_no_solver_writes_to_stdout(tmp_path) -> None:
+    # a fresh process: HiGHS prints its banner from C, once, at its first use in a process
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run(
+        [sys.executable, "-c", _EVERY_SOLVER_PATH],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"},
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == "done\n"

@@ -263,14 +263,25 @@ def optimize(
     cfg = scenario.config.planner
     tol = cfg.tolerance
     if start_m is None:
-        tour = scenario.tour_trajectory() if cfg.initial_trajectory != "straight" else None
-        straight = scenario.straight_trajectory()
-        if cfg.initial_trajectory == "best" and tour is not None:
-            designs = [optimize(scenario, q0, progress, weights) for q0 in (straight, tour)]
+        start = cfg.initial_trajectory
+        tour = scenario.tour_trajectory() if start in ("tour", "best") else None
+        if start == "best":
+            starts = [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+            starts += [] if tour is None else [tour]
+            # the first start's feasibility phase already tries the others: its verdict stands
+            designs = [optimize(scenario, starts[0], progress, weights)]
+            for q0 in starts[1:]:
+                try:
+                    designs.append(optimize(scenario, q0, progress, weights))
+                except InfeasibleError:
+                    continue
             best = min(designs, key=lambda d: d.theta_j)
             best.solver_s = sum(d.solver_s for d in designs)
             return best
-        start_m = straight if tour is None else tour
+        if start == "zigzag":
+            start_m = zigzag_trajectory(scenario)
+        else:
+            start_m = scenario.straight_trajectory() if tour is None else tour
     q = np.asarray(start_m, float)
     seconds = 0.0
     try:
