@@ -336,3 +336,40 @@ def test_no_solver_writes_to_stdout(tmp_path) -> None:
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout == "done\n"
+
+
+def test_zigzag_trajectory_fits_and_widens_to_the_tour() -> None:
+    from wsnsim.planning.design import zigzag_trajectory
+
+    for duration, nodes_hit in ((40.0, False), (400.0, True)):
+        s = build(paper_config(**{"mission.duration_s": duration}))
+        q = zigzag_trajectory(s)
+        assert np.array_equal(q[0], s.start_m) and np.array_equal(q[-1], s.end_m)
+        assert np.linalg.norm(np.diff(q, axis=0), axis=1).max() <= s.max_step_m * (1 + 1e-9)
+        gaps = np.linalg.norm(q[None] - s.nodes_m[:, None], axis=-1).min(axis=1)
+        # a long mission passes over every SN (within one slot's flight); a short one cannot
+        assert (gaps.max() <= s.max_step_m) == nodes_hit
+
+
+@pytest.mark.slow
+def test_feasibility_phase_escapes_a_stall() -> None:
+    # issue 7: from straight flight the max-min throughput alternation stalls at 0.89,
+    # yet a trajectory with theta = 1.970 J exists; the design must find one
+    s = build(
+        paper_config(
+            **{
+                "sensors.random": {"count": 10, "side_m": 1584.0, "seed": 29761},
+                "sensors.data_bits": 19.3e6,
+                "mission.duration_s": 94.0,
+                "link.outage_target": 0.1,
+                "link.fading.k_factor": 1.0,
+            }
+        )
+    )
+    plan = plan_scheme(s, "optimized")
+    assert plan.feasible, plan.reason
+    assert plan.theta_j <= 1.970
+    assert np.all(plan.node_bits() >= s.data_bits * (1 - 1e-9))
+    assert np.linalg.norm(np.diff(plan.trajectory_m, axis=0), axis=1).max() <= s.max_step_m * (
+        1 + 1e-6
+    )
