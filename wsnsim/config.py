@@ -169,7 +169,10 @@ Scheme = Literal["optimized", "straight", "static"]
 
 class Planner(_Frozen):
     schemes: tuple[Scheme, ...] = ("optimized", "straight", "static")
-    lp_solver: Literal["piqp", "highs", "clarabel"] = "piqp"
+    # (P2) and the feasibility LPs; the others are the fallbacks, in the order highs, piqp,
+    # clarabel (HiGHS's dual simplex is the fastest and never stalls on them; PIQP hits its
+    # iteration limit on the max-min throughput LPs of tight random scenarios)
+    lp_solver: Literal["piqp", "highs", "clarabel"] = "highs"
     qcqp_solver: Literal["clarabel", "scs"] = "clarabel"
     tolerance: float = Field(1.0e-5, gt=0, lt=1)  # kappa, outer and inner (see design.optimize)
     max_outer_iterations: PositiveInt = 2000

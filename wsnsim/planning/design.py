@@ -35,6 +35,7 @@ __all__ = [
 ]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
+_STALL = 1e-3  # the feasibility phase's relative progress per iteration below which it stalls
 
 
 @dataclass
@@ -163,6 +164,9 @@ def _feasible_from(
 ) -> tuple[np.ndarray | None, float, float]:
     """Max-min throughput alternation from one start: (trajectory or None, best eta, s)."""
     cfg = scenario.config.planner
+    # a start whose eta grows by less than 0.1 % an iteration has stalled: a crawl at that
+    # pace rarely reaches 1, and the next start or the homotopy is a better use of time
+    tol = max(cfg.tolerance, _STALL)
     q, seconds, eta_prev, eta = start_m, 0.0, 0.0, 0.0
     for _ in range(cfg.max_outer_iterations):
         eta, x, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver, spread=True)
@@ -170,10 +174,10 @@ def _feasible_from(
         # a margin so that (P2) is comfortably feasible on the returned trajectory
         if eta >= 1.0 + 1e-6:
             return q, eta, seconds, True
-        if eta_prev and (eta - eta_prev) / eta_prev < cfg.tolerance:
+        if eta_prev and (eta - eta_prev) / eta_prev < tol:
             break
         eta_prev = eta
-        q, _, t = run_sca(scenario, x, q, cfg.tolerance, cfg.max_inner_iterations)
+        q, _, t = run_sca(scenario, x, q, tol, cfg.max_inner_iterations)
         seconds += t
     return q, eta, seconds, False
 
@@ -190,18 +194,21 @@ def _feasible_by_relaxed_targets(
     measured again; repeated while eta grows.
     """
     cfg = scenario.config.planner
+    # each round's design needs no tight convergence: only its trajectory is kept
+    planner = cfg.model_copy(update={"tolerance": max(cfg.tolerance, _STALL)})
+    loose = scenario.config.model_copy(update={"planner": planner})
     q, seconds = start_m, 0.0
     eta, _, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver)
     seconds += t
     for _ in range(rounds):
         if eta >= 1.0 + 1e-6:
             return q, eta, seconds
-        relaxed = replace(scenario, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
+        relaxed = replace(scenario, config=loose, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
         d = optimize(relaxed, start_m=q)
         seconds += d.solver_s
         eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), cfg.lp_solver)
         seconds += t
-        if eta_new <= eta * (1 + cfg.tolerance):
+        if eta_new <= eta * (1 + _STALL):
             break
         q, eta = d.trajectory_m, eta_new
     return (q if eta >= 1.0 + 1e-6 else None), eta, seconds
