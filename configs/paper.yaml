@@ -25,6 +25,7 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized, straight, static]
+  initial_trajectory: straight   # the paper's start (the default, best, also tries others)
 # ---------------------------------------------------------------- simulation (not in the paper)
 # The paper stops at the design energy theta. `wsnsim run` also flies the three plans
 # mission after mission in the discrete-event simulator until every SN's battery is

@@ -256,16 +256,23 @@ Scheme = Literal["optimized", "straight", "static"]
 
 class Planner(_Frozen):
     schemes: tuple[Scheme, ...] = ("optimized", "straight", "static")
-    lp_solver: Literal["piqp", "highs", "clarabel"] = "piqp"
+    # (P2) and the feasibility LPs; the others are the fallbacks, in the order highs, piqp,
+    # clarabel (HiGHS's dual simplex is the fastest and never stalls on them; PIQP hits its
+    # iteration limit on the max-min throughput LPs of tight random scenarios)
+    lp_solver: Literal["piqp", "highs", "clarabel"] = "highs"
     qcqp_solver: Literal["clarabel", "scs"] = "clarabel"
     tolerance: float = Field(1.0e-5, gt=0, lt=1)  # kappa, outer and inner (see design.optimize)
     max_outer_iterations: PositiveInt = Field(2000, le=MAX_ITERATIONS)
     max_inner_iterations: PositiveInt = Field(50, le=MAX_ITERATIONS)
+    # (P4) steps per (P2) in Algorithm 2: one step, then a fresh schedule, needs fewer
+    # (P4) solves than running Algorithm 1 to convergence on a schedule about to change
+    trajectory_steps: PositiveInt = 1
     # Algorithm 2's starting trajectory: the paper's straight flight; a tour over every SN
     # at V_max hovering above each (straight when the tour does not fit in T), which
     # escapes the poor local optima straight flight leads to with many SNs but is not
-    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); or the best of both
-    initial_trajectory: Literal["straight", "tour", "best"] = "straight"
+    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); the widest zigzag
+    # through the SNs that fits in T; or (the default) the best design from all of them
+    initial_trajectory: Literal["straight", "tour", "zigzag", "best"] = "best"
     # the optimised design's objective: the paper's min max_k E_k ("energy"), or
     # min max_k E_k / B_k with B_k each node's usable battery energy ("lifetime": all
     # nodes run out together); straight and static always keep the paper's
