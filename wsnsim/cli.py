@@ -100,7 +100,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from wsnsim.pipeline import load_plans, staged_output
 
     config = _config(args)
-    saved = load_plans(args.plan) if args.plan else None
+    saved = load_plans(args.plan, config) if args.plan else None
     inputs = [args.plan] if args.plan else []
     with staged_output(args.out, config, "simulate", args.force, inputs) as tmp:
         _simulate(config, saved or _plan(config, tmp), tmp)

@@ -583,6 +583,48 @@ class Config(_Frozen):
         return self
 
     @model_validator(mode="after")
+    def _ends(self) -> Config:
+        """A run bounded only by deaths must end within MAX_NODE_MISSIONS node-rounds."""
+        sim = self.simulation
+        if sim.until is None or sim.missions is not None or sim.duration_s is not None:
+            return self
+        missions = self.missions_to_deaths()
+        k = self.sensors.count
+        if missions * k > MAX_NODE_MISSIONS:
+            raise ValueError(
+                f"simulation.until: {sim.until} can take up to {missions:.3g} missions (battery "
+                "capacity over the least energy a node can spend per mission), more than "
+                f"{MAX_NODE_MISSIONS // k} for {k} nodes: bound the run with simulation.missions "
+                "or simulation.duration_s"
+            )
+        return self
+
+    def missions_to_deaths(self) -> float:
+        """Upper bound on the missions until `simulation.until` deaths (inf when none is
+        certain): each node spends at least P_k S_k / (B R_k(d=H)) radiated per mission, plus
+        its sleep power between missions. Nominal capacity (no rate-capacity gain)."""
+        from wsnsim.scenario import build
+
+        s = build(self)
+        data = s.data_bits
+        traffic = self.traffic
+        if getattr(traffic, "model", "fixed") != "fixed":
+            rate = getattr(traffic, "rate_hz", 0.0) * getattr(traffic, "packet_bits", 0.0)
+            data = np.full(s.n_nodes, rate * self.simulation.period_s)
+            if getattr(traffic, "buffer_bits", None):
+                data = np.minimum(data, traffic.buffer_bits)
+        per_mission = s.tx_power_w * data / (s.bandwidth_hz * s.overhead_rates())
+        idle = self.simulation.period_s - self.mission.duration_s
+        per_mission = per_mission + self.radio.values()["sleep_power_w"] * idle
+        with np.errstate(divide="ignore"):
+            missions = np.sort(
+                np.asarray(getattr(self.battery, "capacity_j", np.inf)) / per_mission
+            )
+        k = len(missions)
+        needed = {"first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
+        return float(missions[needed.get(self.simulation.until, k) - 1])
+
+    @model_validator(mode="after")
     def _reachable(self) -> Config:
         q0, qf = np.asarray(self.uav.start_m), np.asarray(self.uav.end_m)
         reach = self.uav.max_speed_mps * (self.mission.duration_s - self.mission.slot_s)

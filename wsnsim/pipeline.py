@@ -96,17 +96,63 @@ def write_plans(plans: Sequence[Plan], out: Path, figures: bool = True) -> None:
         plot_trajectories(plans, out / "trajectories.png")
 
 
-def load_plans(folder: Path) -> list[Plan]:
-    """Plans saved by `write_plans` (one sub-folder per scheme, summary order)."""
+_MAX_SUMMARY_BYTES = 16 << 20
+
+
+def _planned_scenario(config: Config) -> dict:
+    """What a plan depends on: the layout, data, powers, UAV path limits, mission and link."""
+    uav = config.uav.model_dump(mode="json")
+    uav.pop("propulsion", None)
+    return {
+        "sensors.positions_m": config.sensor_positions_m().tolist(),
+        "sensors.data_bits": config.per_node("data_bits").tolist(),
+        "sensors.tx_power_w": config.per_node("tx_power_w").tolist(),
+        "uav": uav,
+        "mission": config.mission.model_dump(mode="json"),
+        "link": config.link.model_dump(mode="json"),
+    }
+
+
+def load_plans(folder: Path, config: Config | None = None) -> list[Plan]:
+    """Plans saved by `write_plans` (one sub-folder per scheme, summary order).
+
+    Refuses (ConfigError, naming the file) a folder without plans, a broken manifest.json or
+    plan_summary.csv, any plan file `load_plan` refuses, and, given `config`, plans made for
+    another scenario (layout, data, powers, UAV, mission or link differ).
+    """
     folder = Path(folder)
+    if not folder.is_dir():
+        raise ConfigError(f"--plan {folder}: no such folder")
+    if (folder / MANIFEST).exists() and read_manifest(folder) is None:
+        raise ConfigError(f"--plan {folder}: {MANIFEST} is not a readable wsnsim manifest")
     paths = sorted(folder.glob("*/plan.npz"))
     if not paths:
         raise ConfigError(f"--plan {folder}: no saved plans (*/plan.npz) there")
     plans = [load_plan(p) for p in paths]
+    for plan, path in zip(plans, paths, strict=True):
+        if plan.scheme != path.parent.name:
+            raise ConfigError(f"{path}: holds the plan of scheme {plan.scheme!r}")
+        if config is not None:
+            mine, theirs = _planned_scenario(config), _planned_scenario(plan.config)
+            differ = [k for k in mine if mine[k] != theirs[k]]
+            if differ:
+                raise ConfigError(
+                    f"--plan: plan {plan.scheme!r} was made for another scenario "
+                    f"({', '.join(differ)} differ from the config)"
+                )
     summary = folder / "plan_summary.csv"
     if summary.exists():
-        order = list(pd.read_csv(summary)["scheme"])
-        plans.sort(key=lambda p: order.index(p.scheme) if p.scheme in order else len(order))
+        try:
+            if summary.stat().st_size > _MAX_SUMMARY_BYTES:
+                raise ValueError("too large")
+            order = list(pd.read_csv(summary, usecols=["scheme"], dtype=str)["scheme"])
+        except (ValueError, OSError, UnicodeDecodeError, pd.errors.ParserError) as err:
+            raise ConfigError(
+                f"{summary}: not a wsnsim plan summary ({str(err).splitlines()[0][:80]})"
+            ) from None
+        if sorted(order) != sorted(p.scheme for p in plans):
+            raise ConfigError(f"{summary}: its schemes do not match the saved plans")
+        plans.sort(key=lambda p: order.index(p.scheme))
     return plans
 
 

@@ -10,12 +10,15 @@ the config it was made for. It is frozen (arrays read-only) and saves to one
 from __future__ import annotations
 
 import json
+import math
+import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 
-from wsnsim.config import Config
+from wsnsim.config import Config, ConfigError, Scheme, validate
 
 __all__ = ["Plan", "load_plan", "save_plan"]
 
@@ -113,10 +116,134 @@ def save_plan(plan: Plan, path: str | Path) -> Path:
     return path
 
 
+_MAX_MEMBER_BYTES = 512 << 20  # one array of a plan file (K M <= 2e6 float64: 16 MB)
+_META_FIELDS = {f.name for f in fields(Plan)} - {*_ARRAYS, "config"}
+
+
+def _refuse(path: Path, why: str) -> ConfigError:
+    return ConfigError(f"{path}: not a usable wsnsim plan ({why})")
+
+
+def _check_members(path: Path) -> None:
+    """The .npz holds exactly the expected .npy members, each with a header that matches
+    its real size (a hand-made header may claim terabytes), before anything is read."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = {i.filename: i for i in zf.infolist()}
+            want = {f"{n}.npy" for n in ("meta", *_ARRAYS)}
+            if set(infos) != want:
+                odd = sorted(set(infos) ^ want)[0]
+                raise _refuse(path, f"unexpected or missing member {odd[:40]!r}")
+            for name, info in infos.items():
+                if info.file_size > _MAX_MEMBER_BYTES:
+                    raise _refuse(path, f"{name} is {info.file_size:.3g} bytes")
+                with zf.open(info) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    read = (
+                        np.lib.format.read_array_header_1_0
+                        if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0
+                    )
+                    shape, _, dtype = read(fh, max_header_size=10_000)
+                    header = fh.tell()
+                if dtype.hasobject:
+                    raise _refuse(path, f"{name} holds Python objects")
+                claimed = math.prod(shape) * dtype.itemsize
+                if claimed != info.file_size - header:
+                    raise _refuse(
+                        path,
+                        f"{name} claims {claimed:.3g} bytes but holds {info.file_size - header}",
+                    )
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
+        if isinstance(err, ConfigError):
+            raise
+        raise _refuse(path, f"{type(err).__name__}: {str(err)[:80]}") from None
+
+
+def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config: Config) -> None:
+    """Shapes, types and ranges a plan made by wsnsim always has, and rates that match the
+    plan's own scenario (a plan for another layout with the same node count does not)."""
+    k, m = config.sensors.count, config.mission.slots
+    blocks_per_slot = config.mission.blocks_per_slot
+    shapes = {
+        "trajectory_m": (m, 2),
+        "x": (k, m),
+        "blocks": (k, m),
+        "rate_bps_hz": (k, m),
+    }
+    for name, shape in shapes.items():
+        if arrays[name].shape != shape:
+            raise _refuse(path, f"{name} has shape {arrays[name].shape}, its config needs {shape}")
+    for name in _ARRAYS:
+        a = arrays[name]
+        if a.dtype.kind not in "fiu" or (name not in shapes and a.ndim != 1):
+            raise _refuse(path, f"{name} is not a numeric array of the expected rank")
+        if name != "eta_history" and not np.isfinite(a).all():
+            raise _refuse(path, f"{name} holds NaN or infinite values")
+    blocks = arrays["blocks"]
+    if (
+        blocks.dtype.kind not in "iu"
+        or blocks.min(initial=0) < 0
+        or blocks.max(initial=0) > blocks_per_slot
+    ):
+        raise _refuse(path, f"blocks must be whole numbers in [0, {blocks_per_slot}]")
+    if (blocks.sum(axis=0) > blocks_per_slot).any():
+        raise _refuse(path, f"blocks of one slot add up to more than {blocks_per_slot}")
+    x = arrays["x"]
+    if x.min(initial=0) < -1e-6 or x.max(initial=0) > 1 + 1e-6 or (x.sum(axis=0) > 1 + 1e-6).any():
+        raise _refuse(path, "x must be shares of each slot in [0, 1]")
+    if arrays["rate_bps_hz"].min(initial=0) < 0:
+        raise _refuse(path, "rate_bps_hz holds negative rates")
+    if len(arrays["eta_outer"]) != len(arrays["eta_history"]):
+        raise _refuse(path, "eta_outer and eta_history differ in length")
+    for key in ("theta_j", "theta_block_j", "lower_bound_j", "solve_s", "solver_s"):
+        v = meta[key]
+        number = isinstance(v, int | float) and not isinstance(v, bool)
+        if not (
+            number and ((math.isfinite(v) and v >= 0) or (math.isnan(v) and not meta["feasible"]))
+        ):
+            raise _refuse(path, f"{key} must be a non-negative number (got {str(v)[:20]})")
+    if meta["feasible"]:
+        energy = config.per_node("tx_power_w") * blocks.sum(axis=1) * config.mission.slot_s
+        if not math.isclose(meta["theta_block_j"], energy.max() / blocks_per_slot, rel_tol=1e-9):
+            raise _refuse(path, "theta_block_j does not match its block schedule")
+    from wsnsim.scenario import build
+
+    expected = build(config).rates(arrays["trajectory_m"])
+    if not np.allclose(arrays["rate_bps_hz"], expected, rtol=1e-6, atol=1e-9):
+        raise _refuse(path, "its rates do not match its own layout and trajectory")
+
+
 def load_plan(path: str | Path) -> Plan:
-    """Read a Plan written by `save_plan`."""
-    with np.load(Path(path), allow_pickle=False) as data:
-        meta = json.loads(str(data["meta"]))
-        arrays = {name: data[name] for name in _ARRAYS}
-    meta["config"] = Config.model_validate(meta["config"])
+    """Read a Plan written by `save_plan`; refuse (ConfigError, naming the file and the reason)
+    a file that is truncated, random, hand-edited into values wsnsim never writes, or whose
+    headers claim more data than it holds. Nothing is allocated before the headers are checked."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such plan file")
+    _check_members(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {name: data[name] for name in _ARRAYS}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, RecursionError) as err:
+        raise _refuse(path, f"{type(err).__name__}: {str(err)[:80]}") from None
+    if not isinstance(meta, dict) or set(meta) != {*_META_FIELDS, "config"}:
+        raise _refuse(path, "its metadata lacks or adds fields")
+    if not isinstance(meta["config"], dict):
+        raise _refuse(path, "its config is not a mapping")
+    try:
+        config = validate(meta["config"])
+    except ConfigError as err:
+        raise _refuse(path, f"its config: {err}") from None
+    types = {"scheme": str, "reason": str, "feasible": bool, "converged": bool}
+    for key, kind in types.items():
+        if not isinstance(meta[key], kind):
+            raise _refuse(path, f"{key} is not a {kind.__name__}")
+    if not isinstance(meta["outer_iterations"], int) or meta["outer_iterations"] < 0:
+        raise _refuse(path, "outer_iterations is not a non-negative integer")
+    if meta["scheme"] not in get_args(Scheme):
+        raise _refuse(path, f"unknown scheme {meta['scheme'][:30]!r}")
+    _check_values(path, meta, arrays, config)
+    meta["config"] = config
     return Plan(**meta, **arrays)
