@@ -189,6 +189,9 @@ class Uav(_Frozen):
     start_m: Point = (-800.0, 0.0)
     end_m: Point = (800.0, 0.0)
     propulsion: Propulsion = Propulsion()
+    # |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to rest; None: unlimited (the paper)
+    max_accel_mps2: PositiveFloat | None = None
+    battery_j: PositiveFloat | None = None  # on-board propulsion energy; None: unlimited
 
 
 # --------------------------------------------------------------------------- mission
@@ -263,6 +266,12 @@ class Planner(_Frozen):
     # escapes the poor local optima straight flight leads to with many SNs but is not
     # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); or the best of both
     initial_trajectory: Literal["straight", "tour", "best"] = "straight"
+    # the optimised design's objective: the paper's min max_k E_k ("energy"), or
+    # min max_k E_k / B_k with B_k each node's usable battery energy ("lifetime": all
+    # nodes run out together); straight and static always keep the paper's
+    objective: Literal["energy", "lifetime"] = "energy"
+    # the optimised scheme's UAV propulsion energy per mission stays within this; None: no limit
+    uav_energy_budget_j: PositiveFloat | None = None
 
     @field_validator("schemes")
     @classmethod
@@ -442,21 +451,59 @@ class Radio(_Frozen):
 
 
 # Battery defaults are those of wsnsim.energy (sources there): 18720 J is Castalia's "two AA".
-class BatteryLinear(_Frozen):
+Chemistry = Literal["ideal", "alkaline", "li_ion", "lead_acid", "nimh"]
+
+
+class _Battery(_Frozen):
+    """Keys shared by every battery kind. `capacity_j` and `initial_soc` are one value
+    for every node or one per node (like sensors.data_bits); self-discharge is
+    `self_discharge_per_month` (a fraction of the held charge, exponential) if given,
+    else the default of `chemistry` (wsnsim.energy.SELF_DISCHARGE_PER_MONTH)."""
+
+    capacity_j: PerNode = 18720.0
+    initial_soc: PerNode = 1.0  # fraction of capacity_j held at the start
+    self_discharge_per_month: Annotated[float, Field(ge=0, lt=1)] | None = None
+
+    @field_validator("capacity_j", "initial_soc")
+    @classmethod
+    def _values(cls, v: Any, info: Any) -> Any:
+        vals = v if isinstance(v, tuple) else (v,)
+        if not vals:
+            raise ValueError("give one value, or one per node")
+        if info.field_name == "capacity_j" and not all(0 < x < math.inf for x in vals):
+            raise ValueError("every capacity must be positive and finite (J)")
+        if info.field_name == "initial_soc" and not all(0 < x <= 1 for x in vals):
+            raise ValueError("every initial state of charge must be in (0, 1]")
+        return v
+
+    def per_node(self, key: Literal["capacity_j", "initial_soc"], n: int) -> np.ndarray:
+        """`capacity_j` or `initial_soc` broadcast to shape (n,)."""
+        return np.broadcast_to(np.asarray(getattr(self, key), float), n).copy()
+
+    def model_params(self, node: int = 0) -> dict[str, Any]:
+        """Keyword arguments of `wsnsim.energy.make_battery` for one node."""
+        params = self.model_dump()
+        for key in ("capacity_j", "initial_soc"):
+            v = params[key]
+            params[key] = float(v[node] if isinstance(v, tuple) else v)
+        return params
+
+
+class BatteryLinear(_Battery):
     kind: Literal["linear"] = "linear"
-    capacity_j: Positive = 18720.0
+    chemistry: Chemistry = "ideal"  # an ideal tank by default, as in Castalia and ns-3
 
 
-class BatteryPeukert(_Frozen):
+class BatteryPeukert(_Battery):
     kind: Literal["peukert"] = "peukert"
-    capacity_j: Positive = 18720.0
+    chemistry: Chemistry = "alkaline"  # the default capacity's two AA cells
     exponent: Annotated[float, Field(ge=1, allow_inf_nan=False)] = 1.2
-    rated_power_w: Positive = 0.006
+    rated_power_w: Positive = 0.006  # Peukert's law applies at and above it; linear below
 
 
-class BatteryKiBaM(_Frozen):
+class BatteryKiBaM(_Battery):
     kind: Literal["kibam"] = "kibam"
-    capacity_j: Positive = 18720.0
+    chemistry: Chemistry = "li_ion"  # the default c, k are a Li-ion cell's
     c: float = Field(0.625, gt=0, le=1)
     k_per_s: NonNegative = 4.5e-5
 
@@ -519,6 +566,9 @@ class Simulation(_Frozen):
     period_s: Positive = 3600.0  # one mission starts every period_s (hourly by default)
     fading: Fading | None = None  # the real |rho|^2 law; None: the planner's link.fading
     arq: bool = True  # outage bits stay buffered (True) or are lost (False)
+    # schedule: every planned block is sent and paid for (the paper); backlog: only what the
+    # buffer holds, then back to sleep (see wsnsim.sim.node)
+    transmit: Literal["schedule", "backlog"] = "schedule"
 
     @model_validator(mode="after")
     def _stops(self) -> Simulation:
@@ -583,6 +633,15 @@ class Config(_Frozen):
         return self
 
     @model_validator(mode="after")
+    def _battery_per_node(self) -> Config:
+        n = self.sensors.count
+        for key in ("capacity_j", "initial_soc"):
+            v = getattr(self.battery, key)
+            if isinstance(v, tuple) and len(v) != n:
+                raise ValueError(f"battery.{key} has {len(v)} values for {n} nodes")
+        return self
+
+    @model_validator(mode="after")
     def _ends(self) -> Config:
         """A run bounded only by deaths must end within MAX_NODE_MISSIONS node-rounds."""
         sim = self.simulation
@@ -618,7 +677,9 @@ class Config(_Frozen):
         per_mission = per_mission + self.radio.values()["sleep_power_w"] * idle
         with np.errstate(divide="ignore"):
             missions = np.sort(
-                np.asarray(getattr(self.battery, "capacity_j", np.inf)) / per_mission
+                np.asarray(getattr(self.battery, "capacity_j", np.inf))
+                * np.asarray(getattr(self.battery, "initial_soc", 1.0))
+                / per_mission
             )
         k = len(missions)
         needed = {"first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}

@@ -32,7 +32,6 @@ from wsnsim import __version__
 from wsnsim.config import Config, ConfigError
 from wsnsim.plan import Plan, load_plan, save_plan
 from wsnsim.planning import plan_scheme
-from wsnsim.plots import plot_schedule, plot_trajectories
 from wsnsim.results import plan_summary, schedule_table, trajectory_table
 from wsnsim.scenario import build
 
@@ -68,13 +67,21 @@ _DEPENDENCIES = (
 )
 
 
-def make_plans(config: Config, progress: ProgressFactory | None = None) -> list[Plan]:
-    """One Plan per configured scheme; `progress(scheme, max_iterations)` may give a callback."""
+def make_plans(
+    config: Config,
+    progress: ProgressFactory | None = None,
+    battery_j: Sequence[float] | None = None,
+) -> list[Plan]:
+    """One Plan per configured scheme; `progress(scheme, max_iterations)` may give a callback.
+
+    `battery_j` (K,), J: the nodes' remaining usable energy for the lifetime
+    objective (`planner.objective: lifetime`, scheme adaptive); see `plan_scheme`.
+    """
     scenario = build(config)
     plans = []
     for scheme in config.planner.schemes:
         callback = progress(scheme, config.planner.max_outer_iterations) if progress else None
-        plans.append(plan_scheme(scenario, scheme, progress=callback))
+        plans.append(plan_scheme(scenario, scheme, progress=callback, battery_j=battery_j))
     return plans
 
 
@@ -83,6 +90,9 @@ def write_plans(plans: Sequence[Plan], out: Path, figures: bool = True) -> None:
 
     `figures=False` skips the PNGs (about 0.6 s for three schemes), as sweeps do by default.
     """
+    if figures:  # matplotlib only when drawing: sweep cells and workers never import it
+        from wsnsim.plots import plot_schedule, plot_trajectories
+
     plan_summary(plans).to_csv(out / "plan_summary.csv", index=False)
     for plan in plans:
         d = out / plan.scheme
