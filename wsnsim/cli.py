@@ -1,7 +1,10 @@
-"""`wsnsim` command line: a thin shell over `wsnsim.pipeline` and friends.
+"""wsnsim: plan and simulate energy-efficient UAV data collection from battery-powered
+sensor nodes (Zhan, Zeng & Zhang, IEEE WCL 2018, and beyond).
 
-Exit codes: 0 done; 2 bad config or arguments (one line naming the key);
-1 anything else.
+Plan the UAV trajectory and the sensors' wake-up schedule of each scheme (optimized,
+straight flight, static hovering), simulate them mission after mission on real batteries,
+radios, fading and traffic, and sweep any config key. Every output folder gets tables (CSV,
+Parquet), figures and a manifest.json; the column reference is docs/outputs.md.
 """
 
 from __future__ import annotations
@@ -9,42 +12,15 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 if TYPE_CHECKING:  # imported where used: `--help` and bad arguments need neither
-    from tqdm import tqdm
-
     from wsnsim.config import Config
     from wsnsim.plan import Plan
 
 __all__ = ["main"]
-
-
-def _progress(scheme: str, total: int) -> Callable[[int, float], None] | None:
-    """A tqdm counter of Algorithm 2's outer iterations, `total` at most (baselines have none).
-
-    Open-ended: the iteration cap is a limit, not an estimate of when it converges.
-    """
-    if scheme != "optimized":
-        return None
-    from tqdm import tqdm
-
-    bar = tqdm(
-        desc=f"plan {scheme} (at most {total} it)",
-        unit="it",
-        leave=False,
-        file=sys.stderr,
-        disable=None,
-    )
-
-    def update(iteration: int, theta_j: float) -> None:
-        bar.n = iteration
-        bar.set_postfix_str(f"theta={theta_j:.6g} J")
-        bar.refresh()
-
-    return update
 
 
 def _config(args: argparse.Namespace) -> Config:
@@ -56,10 +32,13 @@ def _config(args: argparse.Namespace) -> Config:
 def _plan(config: Config, folder: Path) -> list[Plan]:
     """Plan every scheme into `folder` and print the summary."""
     from wsnsim.pipeline import make_plans, write_plans
+    from wsnsim.progress import debug, plan_progress
     from wsnsim.results import plan_summary
 
     reason = _precheck(config)
-    plans = make_plans(config, _progress)
+    plans = make_plans(config, plan_progress)
+    for plan in plans:
+        debug(f"planned {plan.scheme} in {plan.solve_s:.3g} s (feasible: {plan.feasible})")
     write_plans(plans, folder)
     _print_summary(plan_summary(plans), reason)
     return plans
@@ -71,37 +50,54 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     with staged_output(args.out, config, "plan", args.force) as tmp:
         _plan(config, tmp)
+    _print_outputs(args.out)
     return 0
 
 
-def _mission_bar(config: Config, n_plans: int) -> tqdm:
-    """A tqdm bar over simulated missions (open-ended when the run stops on deaths)."""
-    from tqdm import tqdm
+def _table(table) -> str:
+    return table.to_string(index=False, float_format=lambda v: f"{v:.6g}")
 
-    missions = config.simulation.missions
-    total = missions * n_plans if missions and not config.simulation.until else None
-    return tqdm(total=total, desc="simulate", unit="mission", file=sys.stderr, disable=None)
+
+def _say(text: str) -> None:
+    """Results on stdout, unless --quiet."""
+    from wsnsim.progress import verbosity
+
+    if verbosity() >= 1:
+        print(text, flush=True)
 
 
 def _simulate(config: Config, plans, out: Path) -> None:
+    from wsnsim.progress import mission_progress
     from wsnsim.sim import simulate, write_simulation
 
-    with _mission_bar(config, sum(p.feasible for p in plans)) as bar:
+    missions = config.simulation.missions
+    feasible = sum(p.feasible for p in plans)
+    total = missions * feasible if missions and not config.simulation.until else None
+    with mission_progress(total) as bar:
         result = simulate(config, plans, progress=bar.update)
     write_simulation(result, out)
-    cols = ["scheme", "theta_design_j", "energy_mean_j", "delivery_ratio", "outage_rate"]
+    # like with like: the design theta is a max over nodes of the radiated (TX) energy
+    cols = [
+        "scheme",
+        "theta_design_j",
+        "energy_tx_max_j",
+        "energy_max_j",
+        "energy_mean_j",
+        "delivery_ratio",
+        "outage_rate",
+    ]
     summary = result.summary
-    print(
-        summary[[c for c in cols if c in summary]].to_string(
-            index=False, float_format=lambda v: f"{v:.6g}"
-        )
+    _say(
+        "energy per node and mission, J: the design theta (max over nodes, radiated) next to "
+        "the simulated max over nodes while transmitting (energy_tx_max_j: drawn from the "
+        "battery, so above theta unless radio.profile is paper) and in all radio states "
+        "(energy_max_j); energy_mean_j is the mean over nodes"
     )
+    _say(_table(summary[[c for c in cols if c in summary]]))
     life = result.lifetime
-    print(
-        life[
-            [c for c in ("scheme", "fnd_round", "hnd_round", "lnd_round", "fnd_days") if c in life]
-        ].to_string(index=False)
-    )
+    cols = ["scheme", "fnd_round", "hnd_round", "lnd_round", "fnd_days", "lnd_days"]
+    _say("lifetime: rounds (missions) until the first, half and last node died (<NA>: not reached)")
+    _say(_table(life[[c for c in cols if c in life]]))
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -112,6 +108,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     inputs = [args.plan] if args.plan else []
     with staged_output(args.out, config, "simulate", args.force, inputs) as tmp:
         _simulate(config, saved or _plan(config, tmp), tmp)
+    _print_outputs(args.out)
     return 0
 
 
@@ -121,22 +118,19 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     with staged_output(args.out, config, "run", args.force) as tmp:
         _simulate(config, _plan(config, tmp), tmp)
+    _print_outputs(args.out)
     return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     config = _config(args)
-    from tqdm import tqdm
-
+    from wsnsim.progress import Progress
     from wsnsim.sweep import run_sweep
 
-    with tqdm(desc="sweep", unit="cell", file=sys.stderr, disable=None) as bar:
+    with Progress("sweep", unit="cell") as bar:
 
         def progress(done: int, total: int, left_s: float | None) -> None:
-            bar.total, bar.n = total, done
-            if left_s is not None:
-                bar.set_postfix_str(f"~{left_s:.0f} s left")
-            bar.refresh()
+            bar.set(done, total)
 
         table = run_sweep(
             config,
@@ -158,12 +152,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
         if c in table
     ]
-    print(table[cols].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
+    _say(_table(table[cols]))
     failed = table[~table["feasible"].astype(bool)] if "feasible" in table else table.iloc[:0]
     if len(failed):
-        print(
+        _say(
             f"{len(failed)} rows infeasible or failed (see the reason column of sweep.csv/parquet)"
         )
+    _print_outputs(args.out, listed=False)
     return 0
 
 
@@ -171,7 +166,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from wsnsim.report import report
 
     for path in report(args.folder):
-        print(path)
+        _say(str(path))
     return 0
 
 
@@ -181,7 +176,9 @@ def _precheck(config: Config) -> str | None:
 
     reason = build(config).infeasibility()
     if reason:
-        print(f"wsnsim: no trajectory can meet the data targets: {reason}", file=sys.stderr)
+        from wsnsim.progress import info
+
+        info(f"no trajectory can meet the data targets: {reason}")
     return reason
 
 
@@ -195,66 +192,224 @@ def _print_summary(table, reason: str | None) -> None:
         "outer_iterations",
         "solve_s",
     ]
-    print(table[cols].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
+    _say("design per scheme (theta: min-max energy per node and mission, J)")
+    _say(_table(table[cols]))
     if not reason:
         for row in table.itertuples():
             if not row.feasible:
-                print(f"{row.scheme}: infeasible: {row.reason}")
+                _say(f"{row.scheme}: infeasible: {row.reason}")
+
+
+_OUTPUTS = {
+    "plan_summary.csv": "design of each scheme: theta, lower bound, iterations, solve time",
+    "trajectories.png": "the UAV trajectories of every scheme over the sensors",
+    "summary.csv": "simulated energy, delivery and outage of each scheme",
+    "lifetime.csv": "rounds and days until the first, half and last node died",
+    "rounds.parquet": "one row per scheme, round and node: energy by radio state, bits, battery",
+    "alive.png": "alive nodes against rounds",
+    "energy_by_state.png": "energy per radio state and scheme",
+    "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
+    "manifest.json": "config, versions, seed, times and the files of this run",
+}
+_SCHEME_FILES = {
+    "trajectory.csv": "UAV position per slot",
+    "schedule.csv": "wake-up share, blocks and rate per slot and node",
+    "plan.npz": "the plan (for simulate --plan)",
+    "schedule.png": "the wake-up schedule",
+}
+
+
+def _print_outputs(out: Path, listed: bool = True) -> None:
+    """Where each output is, with what it holds (columns: docs/outputs.md)."""
+    from wsnsim.pipeline import owned_files
+
+    files = (owned_files(out) if listed else None) or sorted(
+        p.name for p in Path(out).iterdir() if not p.name.startswith(".") and p.is_file()
+    )
+    top = [f for f in files if "/" not in f] + ["manifest.json"] * ("manifest.json" not in files)
+    schemes = sorted({f.split("/")[0] for f in files if f.count("/") == 1})
+    lines = [f"outputs in {out}/ (every column is explained in docs/outputs.md):"]
+    width = max([len(f) for f in top] + [len("<scheme>/") + 14])
+    for name in top:
+        lines.append(f"  {name:<{width}}  {_OUTPUTS.get(name, '')}".rstrip())
+    if schemes:
+        lines.append(f"  {'<scheme>/':<{width}}  one folder per scheme: {', '.join(schemes)}")
+        names = sorted({f.split("/")[1] for f in files if f.count("/") == 1})
+        for name in names:
+            lines.append(f"    {name:<{width - 2}}  {_SCHEME_FILES.get(name, '')}".rstrip())
+    if Path(out, "cells").is_dir():
+        lines.append(f"  {'cells/':<{width}}  one folder per sweep cell (resumable)")
+    _say("\n".join(lines))
+
+
+_EXAMPLES = {
+    "plan": """examples:
+  wsnsim plan configs/paper.yaml --out runs/plan
+  wsnsim plan configs/paper.yaml --out runs/plan50 --set sensors.data_bits=50e6
+  wsnsim plan configs/paper.yaml --out runs/rayleigh --set 'link.fading={model: rayleigh}'""",
+    "simulate": """examples:
+  wsnsim simulate configs/paper.yaml --plan runs/plan --out runs/sim --set simulation.missions=24
+  wsnsim simulate configs/paper.yaml --plan runs/plan --out runs/life \\
+      --set battery.capacity_j=50 --set simulation.missions=null --set simulation.until=first_dead""",
+    "run": """examples:
+  wsnsim run configs/paper.yaml --out runs/paper
+  wsnsim run configs/lifetime.yaml --out runs/lifetime --set battery.capacity_j=500""",
+    "sweep": """examples:
+  wsnsim sweep configs/paper_fig2a.yaml --out runs/fig2a --workers 2
+  wsnsim sweep configs/paper.yaml --out runs/eps \\
+      --set 'sweep.axes={link.outage_target: [0.1, 0.01, 0.001]}'
+  (a sweep resumes where it stopped: run the same command again)""",
+    "report": """examples:
+  wsnsim report runs/paper     # redraw the figures of a plan/simulate/run folder
+  wsnsim report runs/fig2a     # ... or of a sweep folder""",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments: one line and exit 2, like bad config values."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"wsnsim: error: {message} (see `{self.prog} --help`)\n")
+
+
+def _version() -> str:
+    from wsnsim import __version__
+
+    return f"wsnsim {__version__} (Python {sys.version.split()[0]})"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wsnsim", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    raw = argparse.RawDescriptionHelpFormatter
+    parser = _Parser(
+        prog="wsnsim",
+        description=__doc__,
+        formatter_class=raw,
+        epilog="examples:\n  wsnsim run configs/paper.yaml --out runs/paper\n"
+        "  wsnsim plan --help\n\n"
+        "exit codes: 0 done; 2 bad config, arguments or files (one line naming the key or\n"
+        "file); 1 anything else; 130/143 interrupted by Ctrl-C/SIGTERM (the output folder\n"
+        "is then left as it was)",
+    )
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def loudness(p: argparse.ArgumentParser) -> None:
+        g = p.add_mutually_exclusive_group()
+        g.add_argument(
+            "-q", "--quiet", action="store_true", help="print nothing but errors (no progress)"
+        )
+        g.add_argument(
+            "-v",
+            "--verbose",
+            action="store_true",
+            help="also log each step, and progress every second",
+        )
 
     def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("config", type=Path, help="YAML config file")
+        p.add_argument("config", type=Path, help="YAML config file, e.g. configs/paper.yaml")
         p.add_argument(
             "--set",
             action="append",
             default=[],
             metavar="KEY=VALUE",
-            help="override a config key (VALUE parsed as YAML); repeatable",
+            help="override a config key; VALUE is YAML, so write a section as "
+            "'{model: rayleigh}' with a space after each colon; repeatable",
         )
-        p.add_argument("--out", type=Path, required=True, help="output folder")
+        p.add_argument(
+            "--out",
+            type=Path,
+            required=True,
+            help="output folder (created; its parents too). wsnsim only ever replaces the "
+            "files its manifest.json lists there",
+        )
         p.add_argument(
             "--force",
             action="store_true",
-            help="replace an output folder made from a different config",
+            help="replace results of a different config, or add wsnsim's files to a folder "
+            "it did not write (nothing of yours is deleted)",
+        )
+        loudness(p)
+
+    def command(name: str, help: str, description: str) -> argparse.ArgumentParser:
+        return sub.add_parser(
+            name,
+            help=help,
+            description=description,
+            epilog=_EXAMPLES[name],
+            formatter_class=raw,
         )
 
-    p = sub.add_parser("plan", help="design the trajectory and wake-up schedule of each scheme")
+    p = command(
+        "plan",
+        "design the trajectory and wake-up schedule of each scheme",
+        "Design each scheme's UAV trajectory and sensor wake-up schedule (Algorithm 2 for "
+        "optimized), write tables, figures and the plans.",
+    )
     common(p)
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("simulate", help="execute plans in the discrete-event simulation")
+    p = command(
+        "simulate",
+        "execute plans in the discrete-event simulation",
+        "Simulate missions of saved plans (--plan) or of plans made first, on the config's "
+        "batteries, radios, fading and traffic; write rounds, summary and lifetime tables.",
+    )
     common(p)
-    p.add_argument("--plan", type=Path, help="folder of saved plans (default: plan first)")
+    p.add_argument(
+        "--plan",
+        type=Path,
+        metavar="FOLDER",
+        help="output folder of `wsnsim plan` (or run) whose plans to simulate; they must be "
+        "made for the same scenario (default: plan first)",
+    )
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("run", help="plan, simulate and report in one folder")
+    p = command(
+        "run",
+        "plan, simulate and report in one folder",
+        "Plan every scheme, simulate the plans and draw the figures, all in one output folder.",
+    )
     common(p)
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("sweep", help="run the config's sweep grid (resumable)")
+    p = command(
+        "sweep",
+        "run the config's sweep grid (resumable)",
+        "Run every cell of the config's sweep section (each combination of the swept keys, "
+        "times replicates); finished cells are kept, so a stopped sweep resumes.",
+    )
     common(p)
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--dask", action="store_true", help="run on a local Dask cluster of --workers")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a running Dask cluster")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a running Dask cluster, e.g. tcp://host:8786"
+    )
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("report", help="redraw the figures of an output folder from its tables")
-    p.add_argument("folder", type=Path)
+    p = command(
+        "report",
+        "redraw the figures of an output folder from its tables",
+        "Redraw every figure of an output folder of plan, simulate, run or sweep from the "
+        "tables in it (nothing is recomputed).",
+    )
+    p.add_argument(
+        "folder", type=Path, help="an output folder of wsnsim plan, simulate, run or sweep"
+    )
+    loudness(p)
     p.set_defaults(func=cmd_report)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `wsnsim` console script."""
-    from wsnsim.pipeline import terminate_like_interrupt
-
-    args = build_parser().parse_args(argv)
+    """Entry point of the `wsnsim` console script; returns the exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help, --version, bad arguments
+        return stop.code if isinstance(stop.code, int) else 2
     from wsnsim.config import ConfigError
+    from wsnsim.progress import set_verbosity, terminate_like_interrupt
 
+    set_verbosity(0 if args.quiet else 2 if args.verbose else 1)
     try:
         with terminate_like_interrupt():
             return args.func(args)
@@ -265,6 +420,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         signum = getattr(err, "signum", signal.SIGINT)
         print(f"wsnsim: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
         return 128 + signum
+    except MemoryError:
+        print("wsnsim: error: out of memory", file=sys.stderr)
+        return 1
+    except OSError as err:  # e.g. a full disk while writing
+        where = f": {err.filename}" if err.filename else ""
+        print(f"wsnsim: error: {err.strerror or err}{where}", file=sys.stderr)
+        return 1
+    finally:
+        set_verbosity(1)
 
 
 if __name__ == "__main__":

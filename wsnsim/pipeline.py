@@ -14,11 +14,9 @@ import json
 import os
 import platform
 import shutil
-import signal
 import socket
 import subprocess
 import tempfile
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -32,6 +30,7 @@ from wsnsim import __version__
 from wsnsim.config import Config, ConfigError
 from wsnsim.plan import Plan, load_plan, save_plan
 from wsnsim.planning import plan_scheme
+from wsnsim.progress import Terminated, terminate_like_interrupt
 from wsnsim.results import plan_summary, schedule_table, trajectory_table
 from wsnsim.scenario import build
 
@@ -214,39 +213,6 @@ MANIFEST = "manifest.json"
 _LOCK_SUFFIX = ".wsnsim-lock"
 _STAGING_MARK = ".wsnsim-staging"
 _MANIFEST_MAX_BYTES = 16 << 20
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (or SIGHUP) received: unwinds like Ctrl-C, so staging folders are removed."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"signal {signum}")
-        self.signum = signum
-
-
-@contextmanager
-def terminate_like_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM and SIGHUP raise `Terminated` (main thread only; else a no-op).
-
-    Later signals of the same kind are ignored while the first unwinds (cleanup is not cut short).
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: object) -> None:
-        signal.signal(signum, signal.SIG_IGN)
-        raise Terminated(signum)
-
-    previous = {}
-    for signum in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
-        if signum is not None and signal.getsignal(signum) is signal.SIG_DFL:
-            previous[signum] = signal.signal(signum, handler)
-    try:
-        yield
-    finally:
-        for signum, old in previous.items():
-            signal.signal(signum, old)
 
 
 def folder_mode() -> int:

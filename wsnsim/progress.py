@@ -1,0 +1,226 @@
+"""Feedback for long steps, everywhere: a tqdm bar in a terminal; otherwise (pipes, CI, nohup,
+notebooks) a log line on stderr every few seconds with what is done, the rate and the time
+left. Light to import (no numpy): the command line loads it before anything heavy.
+
+    with Progress("simulate", total=300, unit="mission") as bar:
+        for ...: bar.update()
+
+`set_verbosity(0)` (`--quiet`) silences it, `2` (`--verbose`) logs every second and
+`info()`/`debug()` lines go to stderr at levels 1 and 2. Also SIGTERM handling
+(`terminate_like_interrupt`), shared by the command line and sweeps.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import IO, Any
+
+__all__ = [
+    "Progress",
+    "Terminated",
+    "debug",
+    "info",
+    "mission_progress",
+    "plan_progress",
+    "set_verbosity",
+    "terminate_like_interrupt",
+    "verbosity",
+]
+
+_state = {"verbosity": 1}
+
+
+def set_verbosity(level: int) -> None:
+    """0 quiet (errors only), 1 normal, 2 verbose."""
+    _state["verbosity"] = level
+
+
+def verbosity() -> int:
+    return _state["verbosity"]
+
+
+def _interval_s() -> float:
+    """Seconds between log lines off a terminal: WSNSIM_PROGRESS_S, else 5 (1 when verbose)."""
+    try:
+        return float(os.environ["WSNSIM_PROGRESS_S"])
+    except (KeyError, ValueError):
+        return 1.0 if verbosity() >= 2 else 5.0
+
+
+def info(message: str) -> None:
+    """A line on stderr unless quiet."""
+    if verbosity() >= 1:
+        print(f"wsnsim: {message}", file=sys.stderr, flush=True)
+
+
+def debug(message: str) -> None:
+    """A line on stderr when verbose."""
+    if verbosity() >= 2:
+        print(f"wsnsim: {message}", file=sys.stderr, flush=True)
+
+
+def duration(seconds: float) -> str:
+    """`42 s`, `3 min 20 s`, `2 h 05 min`."""
+    if not math.isfinite(seconds):
+        return "?"
+    s = round(seconds)
+    if s < 60:
+        return f"{max(seconds, 0):.0f} s" if seconds >= 1 else f"{max(seconds, 0):.1f} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
+
+
+class Progress:
+    """Progress of `done` out of `total` units (`total=None`: open-ended, no time left)."""
+
+    def __init__(
+        self,
+        desc: str,
+        total: float | None = None,
+        unit: str = "it",
+        stream: IO[str] | None = None,
+        leave: bool = True,
+    ) -> None:
+        self.desc, self.total, self.unit = desc, total, unit
+        self.done = 0.0
+        self.note = ""
+        self.stream = stream if stream is not None else sys.stderr
+        self.start = self._last = time.monotonic()
+        self._bar: Any = None
+        self.enabled = verbosity() >= 1
+        if self.enabled and _isatty(self.stream):
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=desc, unit=unit, file=self.stream, leave=leave)
+
+    def update(self, n: float = 1) -> None:
+        """`n` more units done (tqdm's signature, so it can be passed as a callback)."""
+        self.set(self.done + n)
+
+    def set(self, done: float, total: float | None = None, note: str | None = None) -> None:
+        """Absolute progress; optionally a new total and a short note (e.g. `theta=0.61 J`)."""
+        self.done = done
+        if total is not None:
+            self.total = total
+        if note is not None:
+            self.note = note
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.total, self._bar.n = self.total, done
+            if note is not None:
+                self._bar.set_postfix_str(note, refresh=False)
+            self._bar.refresh()
+            return
+        now = time.monotonic()
+        if now - self._last >= _interval_s():
+            self._last = now
+            self._log(self.line(now))
+
+    def line(self, now: float | None = None) -> str:
+        """The log line: `simulate: 120/300 missions (40 %), 23.1 missions/s, ~8 s left`."""
+        elapsed = (time.monotonic() if now is None else now) - self.start
+        rate = self.done / elapsed if elapsed > 0 else math.nan
+        units = _plural(self.unit)
+        if self.total:
+            done = f"{self.done:g}/{self.total:g} {units} ({100 * self.done / self.total:.0f} %)"
+            left = (self.total - self.done) / rate if rate > 0 else math.inf
+            tail = f", ~{duration(left)} left"
+        else:
+            done, tail = f"{self.done:g} {units}", f", {duration(elapsed)} so far"
+        note = f", {self.note}" if self.note else ""
+        return f"{self.desc}: {done}, {rate:.3g} {self.unit}/s{tail}{note}"
+
+    def _log(self, text: str) -> None:
+        print(f"wsnsim: {text}", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        elif self.enabled and self.done and time.monotonic() - self.start >= _interval_s():
+            units = _plural(self.unit)
+            elapsed = duration(time.monotonic() - self.start)
+            note = f", {self.note}" if self.note else ""
+            self._log(f"{self.desc}: done, {self.done:g} {units} in {elapsed}{note}")
+        self.enabled = False
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _plural(unit: str) -> str:
+    return unit if unit in ("it", "B") or unit.endswith("s") else f"{unit}s"
+
+
+def _isatty(stream: IO[str]) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+def plan_progress(scheme: str, total: int) -> Callable[[int, float], None] | None:
+    """A `make_plans` progress factory: Algorithm 2's outer iterations (open-ended: the cap
+    `total` is a limit, not an estimate) with the current theta. Baselines have none."""
+    if scheme != "optimized":
+        return None
+    bar = Progress(f"plan {scheme} (at most {total} outer iterations)", unit="it", leave=False)
+
+    def update(iteration: int, theta_j: float) -> None:
+        bar.set(iteration, note=f"theta={theta_j:.6g} J")
+        if iteration >= total:
+            bar.close()
+
+    return update
+
+
+def mission_progress(total: int | None) -> Progress:
+    """A bar over simulated missions (`total=None` when the run stops on deaths); pass its
+    `update` as `simulate(..., progress=bar.update)`."""
+    return Progress("simulate", total=total, unit="mission")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (or SIGHUP) received: unwinds like Ctrl-C, so staging folders are removed."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
+@contextmanager
+def terminate_like_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM and SIGHUP raise `Terminated` (main thread only; else a no-op).
+
+    Further signals of the same kind are ignored while the first unwinds (cleanup is not cut
+    short). Signals set to anything but the default (e.g. SIGHUP under nohup) are left alone.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        signal.signal(signum, signal.SIG_IGN)
+        raise Terminated(signum)
+
+    previous = {}
+    for signum in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if signum is not None and signal.getsignal(signum) is signal.SIG_DFL:
+            previous[signum] = signal.signal(signum, handler)
+    try:
+        yield
+    finally:
+        for signum, old in previous.items():
+            signal.signal(signum, old)
