@@ -163,9 +163,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from wsnsim.config import ConfigError
     from wsnsim.report import report
 
-    for path in report(args.folder):
+    try:
+        paths = report(args.folder)
+    except (ValueError, OSError, KeyError) as err:  # a table there is broken (ArrowInvalid too)
+        if isinstance(err, ConfigError):
+            raise
+        first = (str(err).splitlines() or [type(err).__name__])[0][:160]
+        raise ConfigError(f"{args.folder}: cannot redraw its figures: {first}") from None
+    for path in paths:
         _say(str(path))
     return 0
 

@@ -714,14 +714,18 @@ class Config(_Frozen):
 
 # --------------------------------------------------------------------------- loading
 MAX_FILE_BYTES = 1 << 20  # a config file; the shipped ones are a few kB
-MAX_YAML_NODES = 100_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
+MAX_YAML_NODES = 50_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
 MAX_YAML_DEPTH = 64
 MAX_ERROR_CHARS = 300
 
 
-class _Loader(yaml.SafeLoader):
-    """The safe loader, reading `1e-3` as a float as YAML 1.2 does (1.1 wants `1.0e-3`),
-    refusing duplicate keys and documents whose aliases expand past MAX_YAML_NODES nodes."""
+_SafeBase: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: 50x faster parsing
+
+
+class _Loader(_SafeBase):
+    """The safe loader (libyaml's when installed), reading `1e-3` as a float as YAML 1.2 does
+    (1.1 wants `1.0e-3`) and refusing duplicate keys. `_load_yaml` also refuses documents
+    whose aliases expand past MAX_YAML_NODES nodes, before anything is constructed."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen: dict[Any, yaml.Node] = {}
@@ -741,11 +745,6 @@ class _Loader(yaml.SafeLoader):
                     key_node.start_mark,
                 )
         return super().construct_mapping(node, deep)
-
-    def compose_document(self) -> yaml.Node | None:
-        node = super().compose_document()
-        _expanded_size(node)
-        return node
 
 
 def _expanded_size(root: yaml.Node | None) -> int:
@@ -795,8 +794,15 @@ def _yaml_problem(err: BaseException) -> str:
 
 
 def _load_yaml(text: str) -> Any:
-    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError)."""
-    return yaml.load(text, _Loader)
+    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError): compose the
+    node graph, measure it with aliases expanded (without expanding them), then construct."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        _expanded_size(node)
+        return None if node is None else loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 # tags of the tagged unions (fading model, battery kind, traffic model): never key names

@@ -16,7 +16,7 @@ from tests.conftest import PAPER
 from wsnsim.cli import main
 
 FAST = ["--set", "planner.schemes=[static]", "--set", "mission.duration_s=40"]
-LONG = [*FAST, "--set", "simulation.missions=1000000", "--set", "simulation.period_s=3600"]
+LONG = [*FAST, "--set", "simulation.missions=1000000", "--set", "simulation.until=null"]
 
 
 def _hashes(root: Path) -> dict[str, str]:
