@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -129,3 +130,88 @@ def test_sweep_command(tmp_path) -> None:
     table = pd.read_parquet(out / "sweep.parquet")
     assert len(table) == 2 and table.theta_j.iloc[1] == pytest.approx(2 * table.theta_j.iloc[0])
     assert main([*args, "--workers", "0"]) == 2
+
+
+def test_version(capsys) -> None:
+    from wsnsim import __version__
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith(f"wsnsim {__version__} ")
+
+
+def test_help_has_a_description_examples_and_help_for_every_argument(capsys) -> None:
+    from wsnsim.cli import build_parser
+
+    assert main(["--help"]) == 0
+    top = capsys.readouterr().out
+    assert "thin shell" not in top and "plan and simulate" in top and "examples:" in top
+    parser = build_parser()
+    commands = parser._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+    assert set(commands) == {"plan", "simulate", "run", "sweep", "report"}
+    for name, sub in commands.items():
+        assert sub.description and f"wsnsim {name} " in sub.epilog
+        for action in sub._actions:
+            assert action.help, f"{name} {action.dest} has no help"
+
+
+def test_bad_arguments_are_one_line(capsys) -> None:
+    assert main(["run", "--bogus"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("wsnsim: error:")
+
+
+def test_progress_lines_when_stderr_is_not_a_terminal(tmp_path) -> None:
+    """Piped stderr gets log lines with what is done, the rate and the time left."""
+    out = tmp_path / "o"
+    args = ["run", str(PAPER), "--out", str(out), "--set", "planner.schemes=[straight]",
+            "--set", "simulation.missions=400", "--set", "simulation.until=null"]  # fmt: skip
+    env = {**__import__("os").environ, "WSNSIM_PROGRESS_S": "0"}
+    r = subprocess.run(
+        [sys.executable, "-m", "wsnsim.cli", *args], capture_output=True, text=True, env=env
+    )
+    assert r.returncode == 0, r.stderr
+    lines = [x for x in r.stderr.splitlines() if x.startswith("wsnsim: simulate: ")]
+    assert len(lines) > 10
+    mid = lines[len(lines) // 2]
+    assert re.search(r"simulate: \d+/400 missions \(\d+ %\), [\d.e+]+ mission/s, ~.* left", mid)
+    assert "\r" not in r.stderr  # no terminal bar redraws
+    # the run ends by saying where each output is
+    assert f"outputs in {out}/" in r.stdout
+    for name in ("plan_summary.csv", "summary.csv", "lifetime.csv", "rounds.parquet", "plan.npz"):
+        assert name in r.stdout
+    # like with like: design theta next to the simulated max, not the mean alone
+    header = next(x for x in r.stdout.splitlines() if "theta_design_j" in x).split()
+    assert header[1:4] == ["theta_design_j", "energy_tx_max_j", "energy_max_j"]
+
+
+def test_quiet_prints_nothing_and_verbose_logs_steps(tmp_path) -> None:
+    base = ["plan", str(PAPER), "--set", "planner.schemes=[straight]"]
+    q = subprocess.run(
+        [sys.executable, "-m", "wsnsim.cli", *base, "--out", str(tmp_path / "q"), "-q"],
+        capture_output=True,
+        text=True,
+    )
+    assert q.returncode == 0 and q.stdout == "" and q.stderr == ""
+    v = subprocess.run(
+        [sys.executable, "-m", "wsnsim.cli", *base, "--out", str(tmp_path / "v"), "-v"],
+        capture_output=True,
+        text=True,
+    )
+    assert v.returncode == 0 and "wsnsim: planned straight in" in v.stderr
+
+
+def test_progress_log_line_and_rate() -> None:
+    """The log line's numbers: a fake clock, 30 of 120 done after 10 s -> 3/s, 30 s left."""
+    import io
+
+    from wsnsim import progress
+
+    stream = io.StringIO()
+    bar = progress.Progress("simulate", total=120, unit="mission", stream=stream)
+    bar.start = 0.0
+    bar.done = 30
+    assert bar.line(now=10.0) == "simulate: 30/120 missions (25 %), 3 mission/s, ~30 s left"
+    open_ended = progress.Progress("sweep", unit="cell", stream=stream)
+    open_ended.start, open_ended.done = 0.0, 5
+    assert open_ended.line(now=125.0) == "sweep: 5 cells, 0.04 cell/s, 2 min 05 s so far"
+    assert stream.getvalue() == ""  # nothing logged before the interval
