@@ -649,6 +649,50 @@ class Config(_Frozen):
         return self
 
     @model_validator(mode="after")
+    def _ends(self) -> Config:
+        """A run bounded only by deaths must end within MAX_NODE_MISSIONS node-rounds."""
+        sim = self.simulation
+        if sim.until is None or sim.missions is not None or sim.duration_s is not None:
+            return self
+        missions = self.missions_to_deaths()
+        k = self.sensors.count
+        if missions * k > MAX_NODE_MISSIONS:
+            raise ValueError(
+                f"simulation.until: {sim.until} can take up to {missions:.3g} missions (battery "
+                "capacity over the least energy a node can spend per mission), more than "
+                f"{MAX_NODE_MISSIONS // k} for {k} nodes: bound the run with simulation.missions "
+                "or simulation.duration_s"
+            )
+        return self
+
+    def missions_to_deaths(self) -> float:
+        """Upper bound on the missions until `simulation.until` deaths (inf when none is
+        certain): each node spends at least P_k S_k / (B R_k(d=H)) radiated per mission, plus
+        its sleep power between missions. Nominal capacity (no rate-capacity gain)."""
+        from wsnsim.scenario import build
+
+        s = build(self)
+        data = s.data_bits
+        traffic = self.traffic
+        if getattr(traffic, "model", "fixed") != "fixed":
+            rate = getattr(traffic, "rate_hz", 0.0) * getattr(traffic, "packet_bits", 0.0)
+            data = np.full(s.n_nodes, rate * self.simulation.period_s)
+            if getattr(traffic, "buffer_bits", None):
+                data = np.minimum(data, traffic.buffer_bits)
+        per_mission = s.tx_power_w * data / (s.bandwidth_hz * s.overhead_rates())
+        idle = self.simulation.period_s - self.mission.duration_s
+        per_mission = per_mission + self.radio.values()["sleep_power_w"] * idle
+        with np.errstate(divide="ignore"):
+            missions = np.sort(
+                np.asarray(getattr(self.battery, "capacity_j", np.inf))
+                * np.asarray(getattr(self.battery, "initial_soc", 1.0))
+                / per_mission
+            )
+        k = len(missions)
+        needed = {"first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
+        return float(missions[needed.get(self.simulation.until, k) - 1])
+
+    @model_validator(mode="after")
     def _reachable(self) -> Config:
         q0, qf = np.asarray(self.uav.start_m), np.asarray(self.uav.end_m)
         reach = self.uav.max_speed_mps * (self.mission.duration_s - self.mission.slot_s)
@@ -677,14 +721,18 @@ class Config(_Frozen):
 
 # --------------------------------------------------------------------------- loading
 MAX_FILE_BYTES = 1 << 20  # a config file; the shipped ones are a few kB
-MAX_YAML_NODES = 100_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
+MAX_YAML_NODES = 50_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
 MAX_YAML_DEPTH = 64
 MAX_ERROR_CHARS = 300
 
 
-class _Loader(yaml.SafeLoader):
-    """The safe loader, reading `1e-3` as a float as YAML 1.2 does (1.1 wants `1.0e-3`),
-    refusing duplicate keys and documents whose aliases expand past MAX_YAML_NODES nodes."""
+_SafeBase: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: 50x faster parsing
+
+
+class _Loader(_SafeBase):
+    """The safe loader (libyaml's when installed), reading `1e-3` as a float as YAML 1.2 does
+    (1.1 wants `1.0e-3`) and refusing duplicate keys. `_load_yaml` also refuses documents
+    whose aliases expand past MAX_YAML_NODES nodes, before anything is constructed."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen: dict[Any, yaml.Node] = {}
@@ -704,11 +752,6 @@ class _Loader(yaml.SafeLoader):
                     key_node.start_mark,
                 )
         return super().construct_mapping(node, deep)
-
-    def compose_document(self) -> yaml.Node | None:
-        node = super().compose_document()
-        _expanded_size(node)
-        return node
 
 
 def _expanded_size(root: yaml.Node | None) -> int:
@@ -758,8 +801,15 @@ def _yaml_problem(err: BaseException) -> str:
 
 
 def _load_yaml(text: str) -> Any:
-    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError)."""
-    return yaml.load(text, _Loader)
+    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError): compose the
+    node graph, measure it with aliases expanded (without expanding them), then construct."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        _expanded_size(node)
+        return None if node is None else loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 # tags of the tagged unions (fading model, battery kind, traffic model): never key names
