@@ -1,12 +1,12 @@
 # Network lifetime (first node dead, in missions and days) of the three schemes
 # for the three battery models (ideal tank, Peukert's rate-capacity effect, KiBaM's
-# rate-capacity and recovery effects; parameters in wsnsim.energy), realistic radio,
+# rate-capacity and recovery effects; parameters in wsnsim.energy), ESP8266 radio,
 # hourly missions.   wsnsim sweep configs/lifetime_battery.yaml --out runs/lifetime_battery
 seed: 2018
 sensors:
   positions_m: [[-600, 400], [-300, -500], [200, 500], [600, -400]]
   data_bits: 10.0e6        # S_k: scalar or one per node
-  tx_power_w: 0.1          # P_k: scalar or one per node
+  tx_power_w: 0.0708       # P_k radiated: 18.5 dBm, the ESP8266's 11 Mbit/s level
 uav:
   altitude_m: 100.0        # H
   max_speed_mps: 50.0      # V_max
@@ -27,8 +27,11 @@ link:
 planner:
   schemes: [optimized, straight, static]
 radio:
-  profile: realistic
-battery: {kind: linear, capacity_j: 18720.0}  # two AA cells (Castalia)
+  # Espressif ESP8266 (datasheet values and source: wsnsim.energy.radios): the paper's
+  # 1 MHz link at up to ~5.1 Mbit/s needs a Wi-Fi-class radio; at +18.5 dBm (802.11b,
+  # at most 11 Mbit/s) it runs it, and all three schemes stay feasible.
+  profile: esp8266
+battery: {kind: linear, capacity_j: 18720.0, chemistry: alkaline}  # two AA cells (Castalia)
 simulation:
   missions: null           # run every scheme until its first node is dead
   until: first_dead

@@ -299,32 +299,26 @@ RADIO_KEYS = (
 RADIO_PROFILES: dict[str, dict[str, float]] = {
     # Only the radiated P_k counts, so simulated energy equals the plan's.
     "paper": dict.fromkeys(RADIO_KEYS, 0.0) | {"pa_efficiency": 1.0},
-    # A composite of published numbers; the voltage is taken as 3.3 V where a source gives currents.
-    "realistic": {
-        # TX draw = P_k / eta + P_c, a least-squares line through LoRaEnergySim's measured SX1276
-        # draw {2: 91.8, 5: 95.9, 8: 101.6, 11: 120.8, 14: 146.5} mW per dBm radiated
-        # (github GillesC/LoRaEnergySim, tx_power_mW): eta = 0.425, P_c = 88.4 mW
-        # (324 mW at the paper's 20 dBm).
-        "pa_efficiency": 0.425,
-        "tx_circuit_power_w": 0.0884,
-        # awake between own blocks: LoRa standby 1.4 mA (ns-3 lorawan, lora-radio-energy-model.cc)
-        "idle_power_w": 0.0014 * 3.3,
-        # LoRaEnergySim EnergyProfile(sleep_power = 5.7e-3 mW)
-        "sleep_power_w": 5.7e-6,
-        # 868 MHz wake-up receiver, 5.71 uW (Fromm et al., Sensors 23(19) 8188, 2023)
-        "wakeup_receiver_power_w": 5.71e-6,
-        # SLEEP -> TX in 0.194 ms at 62 mW (github boulis/Castalia, Parameters/Radio/CC2420.txt)
-        "wakeup_s": 0.194e-3,
-        "wakeup_power_w": 0.062,
-    },
 }
+"""The scalar presets. The datasheet radios (cc2420, nrf24l01p, esp8266) are in
+`wsnsim.energy.radios.RADIOS`, with their sources."""
+
+DATASHEET_RADIOS = ("cc2420", "nrf24l01p", "esp8266")
 
 
 class Radio(_Frozen):
-    """SN radio state powers. `paper` and `realistic` are fixed presets (values in
-    `RADIO_PROFILES`, with sources); `custom` takes any field, the rest from `realistic`."""
+    """SN radio state powers.
 
-    profile: Literal["paper", "realistic", "custom"] = "paper"
+    `paper`: only the radiated P_k (the plan's energy). `cc2420`, `nrf24l01p`,
+    `esp8266`: the numbers of one real radio each (`wsnsim.energy.radios`: TX
+    current per output power, idle, sleep, wake-up, supply voltage), and the
+    config's link must be one that radio can run (output power within its range,
+    bandwidth within its channel, planned bit rates within its maximum). `custom`:
+    TX = P_k / pa_efficiency + tx_circuit_power_w and the other fields as given,
+    the rest from `paper` (no datasheet, so no link check).
+    """
+
+    profile: Literal["paper", "cc2420", "nrf24l01p", "esp8266", "custom"] = "paper"
     pa_efficiency: float | None = Field(None, gt=0, le=1)  # eta: radiated / drawn by the PA
     tx_circuit_power_w: NonNegative | None = None  # drawn while transmitting, besides the PA
     idle_power_w: NonNegative | None = None  # awake within a burst, between own blocks
@@ -332,6 +326,17 @@ class Radio(_Frozen):
     wakeup_receiver_power_w: NonNegative | None = None  # added while asleep
     wakeup_s: NonNegative | None = None  # SLEEP -> TX transition time
     wakeup_power_w: NonNegative | None = None  # drawn during that transition
+
+    @field_validator("profile", mode="before")
+    @classmethod
+    def _retired(cls, v: Any) -> Any:
+        if v == "realistic":
+            raise ValueError(
+                "'realistic' was retired (it mixed an SX1276 TX fit, CC2420 wake-up timing and "
+                "a link neither radio runs): use cc2420, nrf24l01p or esp8266 (datasheet "
+                "radios) or custom"
+            )
+        return v
 
     @model_validator(mode="after")
     def _custom_only(self) -> Radio:
@@ -341,9 +346,32 @@ class Radio(_Frozen):
                 raise ValueError(f"{given[0]} can only be set with profile: custom")
         return self
 
+    def datasheet(self) -> Any:
+        """The `wsnsim.energy.radios.Datasheet` of a datasheet profile, else None."""
+        if self.profile not in DATASHEET_RADIOS:
+            return None
+        from wsnsim.energy.radios import RADIOS
+
+        return RADIOS[self.profile]
+
     def values(self) -> dict[str, float]:
-        """Every radio value of this section, presets filled in."""
-        base = RADIO_PROFILES["realistic" if self.profile == "custom" else self.profile]
+        """Every scalar radio value of this section, presets filled in (W, s).
+
+        A datasheet radio's TX draw is its table, not P / eta + P_c: its
+        pa_efficiency and tx_circuit_power_w are NaN here.
+        """
+        sheet = self.datasheet()
+        if sheet is not None:
+            return {
+                "pa_efficiency": math.nan,
+                "tx_circuit_power_w": math.nan,
+                "idle_power_w": sheet.idle_power_w,
+                "sleep_power_w": sheet.sleep_power_w,
+                "wakeup_receiver_power_w": 0.0,  # the node wakes on its own timer
+                "wakeup_s": sheet.wakeup_s,
+                "wakeup_power_w": sheet.wakeup_power_w,
+            }
+        base = RADIO_PROFILES["paper"]
         return {k: base[k] if getattr(self, k) is None else getattr(self, k) for k in RADIO_KEYS}
 
 
@@ -499,6 +527,32 @@ class Config(_Frozen):
                 "simulation.period_s must be >= mission.duration_s + radio.wakeup_s "
                 "(missions may not overlap)"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _radio_runs_link(self) -> Config:
+        sheet = self.radio.datasheet()
+        if sheet is None:
+            return self
+        from wsnsim.channel import db_to_linear, dbm_to_w, fading_law, rate_bps_hz
+        from wsnsim.energy.radios import link_problem
+
+        link = self.link
+        power = self.per_node("tx_power_w")
+        peak = rate_bps_hz(
+            np.zeros(2),
+            np.zeros(2),
+            tx_power_w=power,
+            altitude_m=self.uav.altitude_m,
+            ref_gain=float(db_to_linear(link.ref_gain_db)),
+            exponent=link.pathloss_exponent,
+            noise_w=float(dbm_to_w(link.noise_dbm)),
+            snr_gap=float(db_to_linear(link.snr_gap_db)),
+            outage_quantile=float(fading_law(link.fading).ppf(link.outage_target)),
+        )
+        problem = link_problem(sheet, power, link.bandwidth_hz, peak)
+        if problem is not None:
+            raise ValueError(f"{problem[0]}: {problem[1]} (radio.profile: {sheet.name})")
         return self
 
     @model_validator(mode="after")

@@ -23,7 +23,7 @@ def _plan(scheme: str):
 overrides = st.fixed_dictionaries(
     {
         "seed": st.integers(0, 2**31),
-        "radio.profile": st.sampled_from(["paper", "realistic", "custom"]),
+        "radio.profile": st.sampled_from(["paper", "custom"]),
         "battery.kind": st.sampled_from(["linear", "peukert", "kibam"]),
         "battery.capacity_j": st.floats(0.5, 30.0),
         "simulation.arq": st.booleans(),
@@ -47,8 +47,15 @@ overrides = st.fixed_dictionaries(
 @given(overrides, st.sampled_from(["straight", "static"]))
 def test_energy_bits_and_blocks_are_conserved(over, scheme):
     items = [f"{k}={v}" for k, v in over.items()]
-    if over["radio.profile"] == "custom":
-        items.append("radio.sleep_power_w=0.002")
+    if over["radio.profile"] == "custom":  # an affine radio drawing power in every state
+        items += [
+            "radio.pa_efficiency=0.425",
+            "radio.tx_circuit_power_w=0.0884",
+            "radio.idle_power_w=0.00462",
+            "radio.sleep_power_w=0.002",
+            "radio.wakeup_s=0.000194",
+            "radio.wakeup_power_w=0.062",
+        ]
     config = load_config(PAPER, items)
     result = simulate(config, [_plan(scheme)])
     r = result.rounds

@@ -156,6 +156,18 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
     return out, death
 
 
+# an affine radio with every state drawing power (the former `realistic` numbers, as custom)
+AFFINE_RADIO = [
+    "radio.profile=custom",
+    "radio.pa_efficiency=0.425",
+    "radio.tx_circuit_power_w=0.0884",
+    "radio.idle_power_w=0.00462",
+    "radio.sleep_power_w=5.7e-6",
+    "radio.wakeup_receiver_power_w=5.71e-6",
+    "radio.wakeup_s=0.000194",
+    "radio.wakeup_power_w=0.062",
+]
+
 CASES = {
     "paper": [],
     "realistic-dying-noarq-poisson": [
@@ -170,14 +182,14 @@ CASES = {
         "traffic.buffer_bits=1.2e7",
     ],
     "kibam-mismatch": [
-        "radio.profile=realistic",
+        *AFFINE_RADIO,
         "battery.kind=kibam",
         "battery.capacity_j=9.0",
         "simulation.fading.model=rayleigh",
         "simulation.period_s=600",
     ],
     "peukert-nakagami": [
-        "radio.profile=realistic",
+        *AFFINE_RADIO,
         "battery.kind=peukert",
         "battery.capacity_j=12.0",
         "simulation.fading={model: nakagami, m: 2.0}",

@@ -35,10 +35,12 @@ def test_battery_kind_defaults_to_linear():
 def test_radio_presets_and_custom():
     paper = RadioProfile.from_config(load_config(PAPER).radio)
     assert paper.tx_power_w(0.1) == 0.1 and paper.asleep_power_w == 0.0
-    real = RadioProfile.from_config(load_config(PAPER, ["radio.profile=realistic"]).radio)
-    assert real.tx_power_w(0.1) == pytest.approx(0.1 / 0.425 + 0.0884)
+    esp = load_config(PAPER, ["radio.profile=esp8266", "sensors.tx_power_w=0.0708"]).radio
+    assert RadioProfile.from_config(esp).tx_power_w(10**1.85 / 1e3) == pytest.approx(3.3 * 0.197)
     custom = load_config(PAPER, ["radio.profile=custom", "radio.sleep_power_w=0.001"]).radio
-    assert custom.values() == RADIO_PROFILES["realistic"] | {"sleep_power_w": 0.001}
+    assert custom.values() == RADIO_PROFILES["paper"] | {"sleep_power_w": 0.001}
+    with pytest.raises(ConfigError, match=r"radio\.profile: 'realistic' was retired"):
+        load_config(PAPER, ["radio.profile=realistic"])
 
 
 @pytest.mark.parametrize(

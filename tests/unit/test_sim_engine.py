@@ -12,6 +12,17 @@ from wsnsim.scenario import build
 from wsnsim.sim import simulate, write_simulation
 
 PAPER = "configs/paper.yaml"
+# an affine radio with every state drawing power (the former `realistic` numbers, as custom)
+AFFINE_RADIO = [
+    "radio.profile=custom",
+    "radio.pa_efficiency=0.425",
+    "radio.tx_circuit_power_w=0.0884",
+    "radio.idle_power_w=0.00462",
+    "radio.sleep_power_w=5.7e-6",
+    "radio.wakeup_receiver_power_w=5.71e-6",
+    "radio.wakeup_s=0.000194",
+    "radio.wakeup_power_w=0.062",
+]
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +64,7 @@ def test_linear_battery_under_constant_load_dies_at_e0_over_p(plans):
 
 
 def test_same_seed_same_tables_other_seed_other_draws(plans):
-    config = load_config(PAPER, ["simulation.missions=2", "radio.profile=realistic"])
+    config = load_config(PAPER, ["simulation.missions=2", *AFFINE_RADIO])
     a, b = simulate(config, plans[1:]), simulate(config, plans[1:])
     for name in ("rounds", "lifetime", "summary"):
         pd.testing.assert_frame_equal(getattr(a, name), getattr(b, name), check_exact=True)

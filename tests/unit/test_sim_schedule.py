@@ -21,7 +21,10 @@ def test_offsets_hand_over_from_the_earlier_burst():
 
 @pytest.fixture(scope="module", params=["straight", "static"])
 def laid_out(request):
-    config = load_config("configs/paper.yaml", ["radio.profile=realistic"])
+    # a datasheet radio (wake-up 2 ms) at a power it has, 18.5 dBm
+    config = load_config(
+        "configs/paper.yaml", ["radio.profile=esp8266", "sensors.tx_power_w=0.0708"]
+    )
     sc = build(config)
     plan = plan_scheme(sc, request.param)
     return (

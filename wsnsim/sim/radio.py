@@ -1,17 +1,23 @@
 """Sensor-node radio: its states and the power drawn in each.
 
 A node's radio runs SLEEP -> WAKEUP -> TX (with IDLE gaps between its own
-blocks inside a burst) -> SLEEP. The numbers of the `paper` and `realistic`
-profiles, with their sources, are in `wsnsim.config.RADIO_PROFILES`.
+blocks inside a burst) -> SLEEP. The `paper` preset is in
+`wsnsim.config.RADIO_PROFILES`; the datasheet radios (cc2420, nrf24l01p,
+esp8266), with their sources, in `wsnsim.energy.radios.RADIOS`: their TX draw
+is the datasheet's current at the node's output power times the supply voltage,
+their wake-up one segment of the datasheet's wake-up time at its mean power
+(so its energy is exact).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from wsnsim.config import Radio
+from wsnsim.energy.radios import Datasheet
 
 __all__ = ["IDLE", "SLEEP", "STATES", "TX", "WAKEUP", "RadioProfile"]
 
@@ -31,15 +37,23 @@ class RadioProfile:
     wakeup_receiver_power_w: float
     wakeup_s: float
     wakeup_power_w: float
+    datasheet: Datasheet | None = None  # a datasheet radio's TX table (then eta, P_c are NaN)
 
     @classmethod
     def from_config(cls, section: Radio) -> RadioProfile:
         """The profile a config `radio` section names, presets filled in."""
-        return cls(section.profile, **section.values())
+        return cls(section.profile, **section.values(), datasheet=section.datasheet())
 
     def tx_power_w(self, radiated_w: np.ndarray) -> np.ndarray:
-        """Power drawn while transmitting `radiated_w` (W): P / eta + P_circuit, W."""
+        """Power drawn while transmitting `radiated_w` (W), W: the datasheet's V I_tx(P),
+        else P / eta + P_circuit."""
+        if self.datasheet is not None:
+            return self.datasheet.tx_power_w(radiated_w)
         return np.asarray(radiated_w, float) / self.pa_efficiency + self.tx_circuit_power_w
+
+    def __post_init__(self) -> None:
+        if self.datasheet is None and not math.isfinite(self.pa_efficiency):
+            raise ValueError("a radio without a datasheet needs a finite pa_efficiency")
 
     @property
     def asleep_power_w(self) -> float:
