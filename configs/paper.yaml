@@ -25,3 +25,24 @@ link:
   fading: {model: rician, k_factor: 10.0}
 planner:
   schemes: [optimized, straight, static]
+# ---------------------------------------------------------------- simulation (not in the paper)
+# The paper stops at the design energy theta. `wsnsim run` also flies the three plans
+# mission after mission in the discrete-event simulator until every SN's battery is
+# empty, so the lifetime the design buys is visible. None of this changes the plans.
+radio:
+  # The paper counts only the radiated P_k, and so does this run. A real SN radio draws
+  # more, but no datasheet radio runs the paper's link (+20 dBm at up to ~6 Mbit/s in
+  # 1 MHz): the closest, the ESP8266 (profile esp8266), runs it at +18.5 dBm (see
+  # configs/lifetime.yaml); cc2420 and nrf24l01p need 0 dBm and a lower bit rate.
+  profile: paper
+battery:
+  # A 100 mAh, 3.7 V lithium-polymer cell, the small end of what powers a LoRa-class SN:
+  # 0.1 A h x 3600 s/h x 3.7 V = 1332 J. Linear (an ideal tank) so the lifetime can be
+  # checked by hand: capacity / energy drawn per mission. Small on purpose: every node is
+  # dead within ~2,200 missions, simulated in a few seconds.
+  kind: linear
+  capacity_j: 1332.0
+simulation:
+  period_s: 3600.0         # one data-collection mission an hour
+  missions: null           # no mission limit:
+  until: all_dead          # run each scheme until its last SN is dead

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.cli import main
 from wsnsim.config import ConfigError, load_config
 from wsnsim.energy.radios import RADIOS
@@ -14,7 +15,7 @@ from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 PERIOD_S = 3600.0
 
 # One node on the straight flight line, so the UAV passes right above it; each radio at
@@ -186,7 +187,16 @@ def test_link_the_radio_cannot_run_is_a_config_error(overrides, key, what):
 
 
 def test_cli_exits_2_naming_the_key(tmp_path, capsys):
-    code = main(["plan", PAPER, "--set", "radio.profile=cc2420", "--out", str(tmp_path / "x")])
+    code = main(
+        [
+            "plan",
+            "configs/paper.yaml",
+            "--set",
+            "radio.profile=cc2420",
+            "--out",
+            str(tmp_path / "x"),
+        ]
+    )
     assert code == 2
     assert "sensors.tx_power_w" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
