@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.conftest import PAPER_DEFAULTS
 from wsnsim.cli import main
@@ -207,3 +209,16 @@ def test_shipped_configs_run_their_radio():
         config = load_config(f"configs/{name}.yaml")
         assert config.radio.profile == "esp8266"
         assert math.isclose(config.sensors.tx_power_w, 0.0708)
+
+
+@given(st.sampled_from(sorted(RADIOS)), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+@settings(max_examples=200, deadline=None)
+def test_tx_draw_grows_with_output_power_within_the_table(name, a, b):
+    sheet = RADIOS[name]
+    lo, hi = sheet.tx_dbm[0], sheet.tx_dbm[-1]
+    p_a, p_b = (1e-3 * 10 ** ((lo + (hi - lo) * x) / 10) for x in sorted((a, b)))
+    i_a, i_b = sheet.tx_current(p_a), sheet.tx_current(p_b)
+    assert min(sheet.tx_current_a) - 1e-15 <= i_a <= i_b + 1e-15 <= max(sheet.tx_current_a) + 2e-15
+    assert sheet.max_bit_rate_at(p_a) >= sheet.max_bit_rate_at(p_b)
+    # the radio draws more than it radiates
+    assert sheet.tx_power_w(p_b) > p_b

@@ -133,3 +133,43 @@ def test_node_batteries_resolve_chemistry_and_share_equal_models():
     assert node_batteries(nimh, 1)[0] == LinearBattery(self_discharge_per_month=0.3)
     own = load_config(PAPER, ["battery.chemistry=nimh", "battery.self_discharge_per_month=0.1"])
     assert node_batteries(own.battery, 1)[0].self_discharge_per_month == 0.1
+
+
+@pytest.mark.parametrize("sleep_w", [0.0, 20e-6])
+def test_idle_node_follows_the_self_discharge_closed_form_over_years(sleep_w):
+    """A node with no blocks only sleeps: its battery over 5 years of monthly rounds is
+    dQ/dt = -lambda Q - P solved by hand, Q(t) = (Q0 + P/lambda) e^(-lambda t) - P/lambda,
+    lambda = -ln(1 - f) / month (P = 0: Q0 (1 - f) ** months)."""
+    import dataclasses
+
+    from wsnsim.config import load_config
+    from wsnsim.planning import plan_scheme
+    from wsnsim.scenario import build
+    from wsnsim.sim import simulate
+
+    month, f, q0 = 365.25 / 12 * 86400.0, 0.02, 9000.0
+    config = load_config(
+        PAPER,
+        [
+            "radio.profile=custom",
+            f"radio.sleep_power_w={sleep_w}",
+            f"battery.capacity_j={q0}",
+            "battery.self_discharge_per_month=0.02",
+            f"simulation.period_s={month}",
+            "simulation.missions=60",
+        ],
+    )
+    plan = plan_scheme(build(config), "static")
+    blocks = np.array(plan.blocks)
+    blocks[3] = 0  # node 3 is never scheduled: it sleeps for the whole run
+    plan = dataclasses.replace(plan, blocks=blocks)
+    rounds = simulate(config, [plan]).rounds
+    idle = rounds[rounds["node"] == 3].sort_values("round")
+    t = idle["round"].to_numpy() * month  # each round ends a month later
+    lam = -math.log(1 - f) / month
+    if sleep_w:
+        want = (q0 + sleep_w / lam) * np.exp(-lam * t) - sleep_w / lam
+    else:
+        want = q0 * (1 - f) ** idle["round"].to_numpy()
+    np.testing.assert_allclose(idle["battery_j"], want, rtol=1e-9)
+    assert idle["alive"].all() and (idle["energy_tx_j"] == 0).all()
