@@ -132,7 +132,7 @@ ROUND_TALLIES = [  # summed over a round, per node
     "blocks_sent",
     "blocks_outage",
 ]
-ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "alive"]  # at the round's end
+ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "battery_reported_j", "alive"]  # round's end
 
 ROUNDS_COLUMNS = [
     "scheme",
@@ -486,6 +486,12 @@ TABLES: dict[str, Table] = {
                 *(Column(c, u, m) for c, (u, m) in _TALLIES.items()),
                 Column("backlog_bits", "bit", "bits buffered at the round's end"),
                 Column("battery_j", "J", "charge left in the battery at the round's end"),
+                Column(
+                    "battery_reported_j",
+                    "J",
+                    "usable energy the node itself reports at the round's end: its state of "
+                    "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
+                ),
                 Column("alive", "", "whether the node is alive at the round's end"),
                 *_PARAMETERS,
             ),

@@ -17,7 +17,7 @@ import pytest
 from tests.conftest import PAPER_DEFAULTS
 from wsnsim.channel import fading_law
 from wsnsim.config import load_config
-from wsnsim.energy import make_battery
+from wsnsim.energy import make_battery, reported_energy_j
 from wsnsim.planning import plan_scheme
 from wsnsim.results import ROUND_SNAPSHOTS, ROUND_TALLIES
 from wsnsim.scenario import build
@@ -102,6 +102,7 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
             for k in range(k_nodes):
                 out["backlog_bits"][n - 1, k] = buffer[k]
                 out["battery_j"][n - 1, k] = battery.remaining_j(state[k])
+                out["battery_reported_j"][n - 1, k] = reported_energy_j(battery, state[k])
                 out["alive"][n - 1, k] = alive[k]
         if traffic.model == "poisson":
             packets = traffic_rng.poisson(traffic.rate_hz * sim.period_s, k_nodes)
@@ -153,6 +154,7 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
             run(k, sim.missions - 1, p_sleep, end - t_last[k], "sleep")
         out["backlog_bits"][-1, k] = buffer[k]
         out["battery_j"][-1, k] = battery.remaining_j(state[k])
+        out["battery_reported_j"][-1, k] = reported_energy_j(battery, state[k])
         out["alive"][-1, k] = alive[k]
     return out, death
 

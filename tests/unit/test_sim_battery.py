@@ -100,6 +100,11 @@ def test_per_node_capacity_and_soc_reach_the_nodes():
     want = np.array(caps) * np.array(socs) - rounds["energy_j"].to_numpy()
     np.testing.assert_allclose(rounds["battery_j"], want, rtol=1e-12)
     assert set(rounds["battery_capacity_j"]) == {"5,10,20,40"}
+    # what each node reports: its state of charge in whole percent, rounded down
+    soc = rounds["battery_j"].to_numpy() / np.array(caps)
+    np.testing.assert_allclose(
+        rounds["battery_reported_j"], np.floor(soc * 100 + 1e-9) / 100 * np.array(caps)
+    )
 
 
 @pytest.mark.parametrize(

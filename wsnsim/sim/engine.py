@@ -21,6 +21,7 @@ import simpy
 
 from wsnsim.channel import fading_law
 from wsnsim.config import Config, ConfigError
+from wsnsim.energy import reported_energy_j
 from wsnsim.plan import Plan
 from wsnsim.results import (
     ROUND_SNAPSHOTS,
@@ -143,6 +144,9 @@ class _Book:
         row = {c: np.array([n.tally[c] for n in self.nodes]) for c in ROUND_TALLIES}
         row["backlog_bits"] = np.array([n.buffer_bits for n in self.nodes])
         row["battery_j"] = np.array([n.battery.remaining_j(n.state) for n in self.nodes])
+        row["battery_reported_j"] = np.array(
+            [reported_energy_j(n.battery, n.state) for n in self.nodes]
+        )
         row["alive"] = np.array([n.alive for n in self.nodes])
         self.rows.append(row)
         self.length_s.append(now - self.start_s[-1])
