@@ -120,7 +120,8 @@ def throughput(missions: int) -> None:
 
 
 def lifetime(missions: int) -> None:
-    config = load_config(PAPER, ["radio.profile=realistic"])
+    # a datasheet radio on the paper's link at a power it runs (+18.5 dBm)
+    config = load_config(PAPER, ["radio.profile=esp8266", "sensors.tx_power_w=0.0708"])
     config = config.model_copy(update={"simulation": _missions(config, missions)})
     sc = build(config)
     plans = [plan_scheme(sc, s) for s in config.planner.schemes]
@@ -130,8 +131,8 @@ def lifetime(missions: int) -> None:
     wall = time.perf_counter() - t
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     print(
-        f"\nLifetime run: {missions:,} missions of each scheme, paper scenario with the realistic "
-        f"radio profile and the default battery (linear, {config.battery.capacity_j:g} J), "
+        f"\nLifetime run: {missions:,} missions of each scheme, paper scenario with the ESP8266 "
+        f"radio profile at +18.5 dBm and the default battery (linear, {config.battery.capacity_j:g} J), "
         f"hourly missions.\n"
     )
     print(

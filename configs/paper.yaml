@@ -31,11 +31,11 @@ planner:
 # mission after mission in the discrete-event simulator until every SN's battery is
 # empty, so the lifetime the design buys is visible. None of this changes the plans.
 radio:
-  # The paper counts only the radiated P_k. A real SN radio draws more: the realistic
-  # profile's sourced numbers (PA efficiency 0.425 and 88 mW circuit power while
-  # transmitting, so 0.32 W for P_k = 0.1 W; LoRa standby, sleep and a wake-up receiver;
-  # sources in wsnsim.config.RADIO_PROFILES).
-  profile: realistic
+  # The paper counts only the radiated P_k, and so does this run. A real SN radio draws
+  # more, but no datasheet radio runs the paper's link (+20 dBm at up to ~6 Mbit/s in
+  # 1 MHz): the closest, the ESP8266 (profile esp8266), runs it at +18.5 dBm (see
+  # configs/lifetime.yaml); cc2420 and nrf24l01p need 0 dBm and a lower bit rate.
+  profile: paper
 battery:
   # A 100 mAh, 3.7 V lithium-polymer cell, the small end of what powers a LoRa-class SN:
   # 0.1 A h x 3600 s/h x 3.7 V = 1332 J. Linear (an ideal tank) so the lifetime can be

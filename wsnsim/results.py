@@ -132,7 +132,7 @@ ROUND_TALLIES = [  # summed over a round, per node
     "blocks_sent",
     "blocks_outage",
 ]
-ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "alive"]  # at the round's end
+ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "battery_reported_j", "alive"]  # round's end
 
 ROUNDS_COLUMNS = [
     "scheme",
@@ -352,8 +352,16 @@ _PARAMETERS = (
     Column("fading_real", "", "fading law the simulator draws (`simulation.fading`, else planned)"),
     Column("arq", "", "True: bits of a block in outage stay buffered; False: they are lost"),
     Column("battery", "", "battery model: `linear`, `peukert` or `kibam`"),
-    Column("battery_capacity_j", "J", "each node's battery capacity at the start"),
-    Column("radio_profile", "", "radio power profile: `paper`, `realistic` or `custom`"),
+    Column(
+        "battery_capacity_j",
+        "J",
+        "each node's rated battery capacity (`a,b,...`, one per node, when they differ)",
+    ),
+    Column(
+        "radio_profile",
+        "",
+        "radio power profile: `paper`, `cc2420`, `nrf24l01p`, `esp8266` or `custom`",
+    ),
     Column("traffic", "", "traffic model: `fixed` (S_k per mission) or `poisson`"),
     Column("period_s", "s", "time from one mission's start to the next's"),
 )
@@ -484,6 +492,12 @@ TABLES: dict[str, Table] = {
                 *(Column(c, u, m) for c, (u, m) in _TALLIES.items()),
                 Column("backlog_bits", "bit", "bits buffered at the round's end"),
                 Column("battery_j", "J", "charge left in the battery at the round's end"),
+                Column(
+                    "battery_reported_j",
+                    "J",
+                    "usable energy the node itself reports at the round's end: its state of "
+                    "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
+                ),
                 Column("alive", "", "whether the node is alive at the round's end"),
                 *_PARAMETERS,
             ),

@@ -80,7 +80,7 @@ def test_load_start_times():
 
 # --- per-node batteries and initial state of charge ----------------------------------
 
-PAPER = PAPER_DEFAULTS  # the paper scenario with the simulator's own defaults
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 
 
 def test_per_node_capacity_and_soc_reach_the_nodes():
@@ -100,6 +100,11 @@ def test_per_node_capacity_and_soc_reach_the_nodes():
     want = np.array(caps) * np.array(socs) - rounds["energy_j"].to_numpy()
     np.testing.assert_allclose(rounds["battery_j"], want, rtol=1e-12)
     assert set(rounds["battery_capacity_j"]) == {"5,10,20,40"}
+    # what each node reports: its state of charge in whole percent, rounded down
+    soc = rounds["battery_j"].to_numpy() / np.array(caps)
+    np.testing.assert_allclose(
+        rounds["battery_reported_j"], np.floor(soc * 100 + 1e-9) / 100 * np.array(caps)
+    )
 
 
 @pytest.mark.parametrize(
@@ -133,3 +138,43 @@ def test_node_batteries_resolve_chemistry_and_share_equal_models():
     assert node_batteries(nimh, 1)[0] == LinearBattery(self_discharge_per_month=0.3)
     own = load_config(PAPER, ["battery.chemistry=nimh", "battery.self_discharge_per_month=0.1"])
     assert node_batteries(own.battery, 1)[0].self_discharge_per_month == 0.1
+
+
+@pytest.mark.parametrize("sleep_w", [0.0, 20e-6])
+def test_idle_node_follows_the_self_discharge_closed_form_over_years(sleep_w):
+    """A node with no blocks only sleeps: its battery over 5 years of monthly rounds is
+    dQ/dt = -lambda Q - P solved by hand, Q(t) = (Q0 + P/lambda) e^(-lambda t) - P/lambda,
+    lambda = -ln(1 - f) / month (P = 0: Q0 (1 - f) ** months)."""
+    import dataclasses
+
+    from wsnsim.config import load_config
+    from wsnsim.planning import plan_scheme
+    from wsnsim.scenario import build
+    from wsnsim.sim import simulate
+
+    month, f, q0 = 365.25 / 12 * 86400.0, 0.02, 9000.0
+    config = load_config(
+        PAPER,
+        [
+            "radio.profile=custom",
+            f"radio.sleep_power_w={sleep_w}",
+            f"battery.capacity_j={q0}",
+            "battery.self_discharge_per_month=0.02",
+            f"simulation.period_s={month}",
+            "simulation.missions=60",
+        ],
+    )
+    plan = plan_scheme(build(config), "static")
+    blocks = np.array(plan.blocks)
+    blocks[3] = 0  # node 3 is never scheduled: it sleeps for the whole run
+    plan = dataclasses.replace(plan, blocks=blocks)
+    rounds = simulate(config, [plan]).rounds
+    idle = rounds[rounds["node"] == 3].sort_values("round")
+    t = idle["round"].to_numpy() * month  # each round ends a month later
+    lam = -math.log(1 - f) / month
+    if sleep_w:
+        want = (q0 + sleep_w / lam) * np.exp(-lam * t) - sleep_w / lam
+    else:
+        want = q0 * (1 - f) ** idle["round"].to_numpy()
+    np.testing.assert_allclose(idle["battery_j"], want, rtol=1e-9)
+    assert idle["alive"].all() and (idle["energy_tx_j"] == 0).all()
