@@ -6,16 +6,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
 from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
-from wsnsim.planning.trajectory import flyable_start, run_sca
+from wsnsim.planning.trajectory import flight_infeasibility, flyable_start, run_sca
 from wsnsim.scenario import Scenario
 
 __all__ = ["Design", "Progress", "optimize", "plan_scheme"]
@@ -124,13 +126,34 @@ def _lp_on(scenario: Scenario, trajectory_m: np.ndarray) -> Design:
     return Design(trajectory_m, x, theta, theta_history_j=[theta], solver_s=t)
 
 
+def _unbudgeted(scenario: Scenario) -> Scenario:
+    """The baselines are not designed for `planner.uav_energy_budget_j`."""
+    planner = scenario.config.planner.model_copy(update={"uav_energy_budget_j": None})
+    config = scenario.config.model_copy(update={"planner": planner})
+    return dataclasses.replace(scenario, config=config)
+
+
+def _check_battery(scenario: Scenario, trajectory_m: np.ndarray) -> None:
+    """InfeasibleError when a mission needs more propulsion energy than `uav.battery_j`."""
+    battery = scenario.config.uav.battery_j
+    need = uav_energy_j(scenario.config, trajectory_m)
+    if battery is not None and need > battery:
+        raise InfeasibleError(
+            f"the plan needs {need:.6g} J of propulsion per mission, more than "
+            f"uav.battery_j = {battery:.6g} J"
+        )
+
+
 def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = None) -> Plan:
     """Design one scheme and return its Plan (feasible or with the reason it is not)."""
     t0 = time.perf_counter()
     k, m = scenario.n_nodes, scenario.slots
     base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
-    reason = scenario.infeasibility() or (scheme != "static" and scenario.straight_infeasibility())
+    reason = scenario.infeasibility()
+    if not reason and scheme != "static":  # the UAV's limits and budget (issue 9)
+        flight = scenario if scheme == "optimized" else _unbudgeted(scenario)
+        reason = flight_infeasibility(flight, scenario.config.planner.qcqp_solver)
     try:
         if reason:
             raise InfeasibleError(reason)
@@ -143,6 +166,7 @@ def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = Non
                 raise InfeasibleError(f"(P2) is infeasible on the {scheme} trajectory") from None
         else:
             raise ValueError(f"unknown scheme {scheme!r}")
+        _check_battery(scenario, d.trajectory_m)
         rates = scenario.rates(d.trajectory_m)
         blocks = block_schedule(d.x, rates, scenario.required_bps_hz, scenario.blocks_per_slot)
     except PlanningError as err:

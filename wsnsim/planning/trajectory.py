@@ -16,18 +16,26 @@ build (it runs out of memory at K=50, M=2000).
 
 from __future__ import annotations
 
+import functools
+
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
+from wsnsim.energy.propulsion import RotaryWing, uav_energy_j
+from wsnsim.planning.errors import PlanningError
 from wsnsim.planning.solve import QCQP_SOLVERS, solve
 from wsnsim.scenario import Scenario
 
 __all__ = [
     "accel_steps_m",
+    "energy_bound_j",
     "flight_constraints",
+    "flight_infeasibility",
     "flyable",
     "flyable_projection",
+    "flyable_start",
+    "least_energy_trajectory",
     "run_sca",
     "sca_step",
     "taylor_terms",
@@ -36,6 +44,7 @@ __all__ = [
 
 _KM = 1000.0
 _MARGIN = 1e-6  # constraints are posed this much (relative) tighter than the limits they keep
+_BINDING = 1e-3  # a local point within this (relative) of the energy budget: the budget binds
 
 
 def accel_steps_m(trajectory_m: np.ndarray) -> np.ndarray:
@@ -92,12 +101,119 @@ def flyable_projection(
     return q_new
 
 
+def energy_bound_j(
+    scenario: Scenario, q: cp.Variable, local_m: np.ndarray
+) -> tuple[cp.Expression, list[cp.Constraint]]:
+    """A convex upper bound (J) on `uav_energy_j` of trajectory `q` (M, 2, km), tight at `local_m`.
+
+    Zeng, Xu & Zhang (2019), Sec. IV: the induced term Pi (sqrt(1 + V^4/(4 v0^4)) -
+    V^2/(2 v0^2))^(1/2) of slot m is replaced by Pi y[m] with the slack
+    y[m] >= 0 subject to y[m]^-2 <= y[m]^2 + V[m]^2 / v0^2; its right-hand side,
+    convex, is replaced by its first-order expansion at the local point, which
+    only shrinks the feasible set, so y[m] is at least the true induced factor
+    (equal at the local point). The kinetic-energy gain of slot m,
+    max(0, V[m]^2 - V[m-1]^2) m / 2, gets a slack e[m] with V[m-1]^2 replaced by
+    its (lower) linearisation. Blade and parasite terms are convex as they are.
+    Returns (the bound in J, the slack constraints).
+    """
+    model = RotaryWing(**scenario.config.uav.propulsion.model_dump())
+    dt, n = scenario.slot_s, scenario.slots - 1
+    v0 = model.hover_induced_velocity_mps
+    v = (q[1:] - q[:-1]) * (_KM / dt)  # (M-1, 2), m/s
+    v_l = np.diff(local_m, axis=0) / dt
+    v2_l = np.sum(v_l**2, axis=1)
+    x = v2_l / (2 * v0**2)
+    y_l = np.sqrt(1.0 / (np.sqrt(1.0 + x * x) + x))  # the true induced factor at Q^l
+    v2 = cp.sum(cp.square(v), axis=1)
+    v2_lin = 2 * cp.sum(cp.multiply(v_l, v), axis=1) - v2_l  # <= ||v||^2, tight at Q^l
+    y = cp.Variable(n, name="induced")
+    e = cp.Variable(n, nonneg=True, name="kinetic_j")
+    previous = cp.hstack([np.zeros(1), v2_lin[:-1]]) if n > 1 else np.zeros(1)
+    cons = [
+        cp.power(y, -2) <= y_l**2 + cp.multiply(2 * y_l, y - y_l) + v2_lin / v0**2,
+        e >= 0.5 * model.mass_kg * (v2 - previous),
+    ]
+    parasite = 0.5 * model.fuselage_drag_ratio * model._rho_s_a
+    power = (
+        model.blade_power_w * (1 + 3 * v2 / model.tip_speed_mps**2)
+        + model.induced_power_w * y
+        + parasite * cp.power(cp.norm(v, 2, axis=1), 3)
+    )
+    hover_w = float(model.power_w(0.0))  # the last slot, over q_F
+    return dt * (cp.sum(power) + hover_w) + cp.sum(e), cons
+
+
+def _energy_budget(scenario: Scenario, q: cp.Variable, local_m: np.ndarray) -> list[cp.Constraint]:
+    budget = scenario.config.planner.uav_energy_budget_j
+    if budget is None:
+        return []
+    energy, cons = energy_bound_j(scenario, q, local_m)
+    return [*cons, energy / _KM <= budget * (1 - _MARGIN) / _KM]  # in kJ, for the solver
+
+
+@functools.lru_cache(maxsize=8)
+def least_energy_trajectory(
+    scenario: Scenario, solver: str = "clarabel", tolerance: float = 1e-7, max_iterations: int = 50
+) -> tuple[np.ndarray, float]:
+    """The least propulsion energy (J) of a flyable flight q_0 -> q_F in T, and that flight (M, 2) m.
+
+    Successive convex approximation on `energy_bound_j` from the straight
+    flight: each step minimises an upper bound tight at the current point, so
+    the true energy never rises; stops when it falls by less than `tolerance`
+    (relative). A local optimum in general; on a straight line at an average
+    speed above the least-power speed (about 10.2 m/s with Zeng's values) it is
+    the least energy any trajectory can use, see the tests.
+    """
+    q_l = scenario.straight_trajectory()
+    energy_l = uav_energy_j(scenario.config, q_l)
+    for _ in range(max_iterations):
+        q = cp.Variable((scenario.slots, 2), name="q_km")
+        bound, cons = energy_bound_j(scenario, q, q_l)
+        problem = cp.Problem(cp.Minimize(bound / _KM), [*cons, *flight_constraints(scenario, q)])
+        try:
+            solve(problem, _order(solver))
+        except PlanningError:
+            break
+        q_new = q.value * _KM
+        q_new[0], q_new[-1] = scenario.start_m, scenario.end_m
+        energy = uav_energy_j(scenario.config, q_new)
+        if energy >= energy_l or not flyable(scenario, q_new):
+            break
+        done = (energy_l - energy) / energy_l < tolerance
+        q_l, energy_l = q_new, energy
+        if done:
+            break
+    q_l = np.array(q_l)
+    q_l.setflags(write=False)
+    return q_l, energy_l
+
+
+def flight_infeasibility(scenario: Scenario, solver: str = "clarabel") -> str | None:
+    """Why no trajectory flies q_0 -> q_F in T within the UAV limits and the energy budget."""
+    reason = scenario.straight_infeasibility()
+    budget = scenario.config.planner.uav_energy_budget_j
+    if reason or budget is None:
+        return reason
+    _, least = least_energy_trajectory(scenario, solver)
+    if budget < least:
+        return (
+            f"planner.uav_energy_budget_j = {budget:.6g} J is below the least propulsion energy "
+            f"of any flight from q_0 to q_F in {scenario.slots * scenario.slot_s:g} s: {least:.6g} J"
+        )
+    return None
+
+
 def flyable_start(
     scenario: Scenario, trajectory_m: np.ndarray, solver: str = "clarabel"
 ) -> np.ndarray:
     """A starting trajectory for Algorithm 2 that every later iterate can improve on:
-    `trajectory_m` made flyable (`flyable_projection`)."""
-    return flyable_projection(scenario, np.asarray(trajectory_m, float), solver)
+    `trajectory_m` made flyable (`flyable_projection`), or the least-energy flight
+    when that needs more than `planner.uav_energy_budget_j`."""
+    q = flyable_projection(scenario, np.asarray(trajectory_m, float), solver)
+    budget = scenario.config.planner.uav_energy_budget_j
+    if budget is not None and uav_energy_j(scenario.config, q) > budget * (1 - _MARGIN):
+        q = np.array(least_energy_trajectory(scenario, solver)[0])
+    return q
 
 
 def _order(solver: str) -> list:
@@ -126,7 +242,13 @@ def throughput_ratio(scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray
 def sca_step(
     scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray, solver: str = "clarabel"
 ) -> tuple[float, np.ndarray, float]:
-    """Solve (P4) at Q^l = trajectory_m for schedule x: (eta_lb, Q^{l+1} (M, 2) m, seconds)."""
+    """Solve (P4) at Q^l = trajectory_m for schedule x: (eta_lb, Q^{l+1} (M, 2) m, seconds).
+
+    With `planner.uav_energy_budget_j`, (P4) without the budget is solved first
+    and its answer kept when it is within the budget (so a budget that does not
+    bind changes nothing); otherwise (P4) with the budget (`energy_bound_j`),
+    directly when Q^l already uses the budget to within 0.1 %.
+    """
     s = scenario
     k_idx, m_idx = np.nonzero(x > 0)
     a, i = taylor_terms(s, trajectory_m)
@@ -145,17 +267,25 @@ def sca_step(
     sq = cp.Variable(s.slots, name="sq_km2")  # >= ||q[m]||^2, tight where it matters
     eta = cp.Variable(name="eta_lb")
     u = 2.0 * cp.sum(cp.multiply(w / _KM, q[m_idx]), axis=1) - sq[m_idx]
-    problem = cp.Problem(
-        cp.Maximize(eta),
-        [
-            g / s.required_bps_hz + agg @ u >= eta,  # (17)
-            cp.sum(cp.square(q), axis=1) <= sq,
-            *flight_constraints(s, q),
-        ],
-    )
-    seconds = solve(problem, _order(solver))
-    q_new = q.value * _KM
-    q_new[0], q_new[-1] = s.start_m, s.end_m  # exact end points, not to solver tolerance
+    p4 = [
+        g / s.required_bps_hz + agg @ u >= eta,  # (17)
+        cp.sum(cp.square(q), axis=1) <= sq,
+        *flight_constraints(s, q),
+    ]
+    budget = s.config.planner.uav_energy_budget_j
+    seconds = 0.0
+    tries: tuple[list[cp.Constraint], ...] = ([],)
+    if budget is not None:
+        # a budget already (nearly) reached at Q^l binds: skip the unbudgeted attempt
+        binding = uav_energy_j(s.config, trajectory_m) > budget * (1 - _BINDING)
+        budgeted = _energy_budget(s, q, trajectory_m)
+        tries = (budgeted,) if binding else ([], budgeted)
+    for extra in tries:
+        seconds += solve(cp.Problem(cp.Maximize(eta), p4 + extra), _order(solver))
+        q_new = q.value * _KM
+        q_new[0], q_new[-1] = s.start_m, s.end_m  # exact end points, not to solver tolerance
+        if budget is None or uav_energy_j(s.config, q_new) <= budget * (1 - _MARGIN):
+            break
     return float(eta.value), q_new, seconds
 
 
@@ -171,17 +301,30 @@ def run_sca(
 
     Stops when the fractional increase of the true (P3) objective is below
     `tolerance`. A step is accepted only if it does not lower that objective
-    (the SCA guarantee, kept against solver inaccuracy).
+    (the SCA guarantee, kept against solver inaccuracy) and, with UAV limits set,
+    only if it is flyable and within `planner.uav_energy_budget_j` (true energy);
+    with a budget, a (P4) the solver cannot solve ends the iterations at the last
+    accepted point.
     Returns (Q, true eta after each accepted step, seconds in the solver).
     """
+    budget = scenario.config.planner.uav_energy_budget_j
     q = trajectory_m
     eta = throughput_ratio(scenario, x, q)
     history, seconds = [], 0.0
     for _ in range(max_iterations):
-        _, q_new, t = sca_step(scenario, x, q, solver)
+        try:
+            _, q_new, t = sca_step(scenario, x, q, solver)
+        except PlanningError:
+            if budget is None:
+                raise
+            break
         seconds += t
         eta_new = throughput_ratio(scenario, x, q_new)
         if eta_new < eta:
+            break
+        if scenario.max_accel_step_m is not None and not flyable(scenario, q_new):
+            break
+        if budget is not None and uav_energy_j(scenario.config, q_new) > budget:
             break
         gain = (eta_new - eta) / abs(eta) if eta else np.inf
         q, eta = q_new, eta_new

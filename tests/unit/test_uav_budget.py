@@ -1,0 +1,115 @@
+"""The UAV energy budget in (P4) (Zeng 2019's slack reformulation), its pre-check, uav.battery_j."""
+
+from __future__ import annotations
+
+import math
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from tests.conftest import paper_config
+from tests.unit.test_flyable import SMALL
+from wsnsim.energy import uav_energy_j
+from wsnsim.planning import plan_scheme
+from wsnsim.planning.trajectory import energy_bound_j, flyable, least_energy_trajectory
+from wsnsim.scenario import build
+
+MASS_KG = 20.0 / 9.80665
+
+
+def _zeng_rotary(v):
+    """Zeng, Xu, Zhang (2019), P(V) with Table I's values, written out again."""
+    p0 = 0.012 / 8 * 1.225 * 0.05 * 0.503 * 300**3 * 0.4**3
+    pi = 1.1 * 20**1.5 / math.sqrt(2 * 1.225 * 0.503)
+    return (
+        p0 * (1 + 3 * v**2 / 120**2)
+        + pi * math.sqrt(math.sqrt(1 + v**4 / (4 * 4.03**4)) - v**2 / (2 * 4.03**2))
+        + 0.5 * 0.6 * 1.225 * 0.05 * 0.503 * v**3
+    )
+
+
+def _small(**extra):
+    return build(paper_config(**(SMALL | {"planner.tolerance": 1e-3} | extra)))
+
+
+def _bound_at(s, q_value, local):
+    q = cp.Variable((s.slots, 2))
+    bound, cons = energy_bound_j(s, q, local)
+    problem = cp.Problem(cp.Minimize(bound), [*cons, q == q_value / 1000.0])
+    problem.solve(solver=cp.CLARABEL)
+    return problem.value
+
+
+def test_energy_bound_is_an_upper_bound_tight_at_the_local_point():
+    s = _small()
+    rng = np.random.default_rng(3)
+    line = s.straight_trajectory()
+    for _ in range(3):
+        local = line + np.vstack([[0, 0], rng.normal(0, 6, (s.slots - 2, 2)), [0, 0]])
+        other = line + np.vstack([[0, 0], rng.normal(0, 6, (s.slots - 2, 2)), [0, 0]])
+        assert _bound_at(s, local, local) == pytest.approx(uav_energy_j(s.config, local), rel=1e-5)
+        assert _bound_at(s, other, local) >= uav_energy_j(s.config, other) * (1 - 1e-7)
+
+
+def test_least_energy_of_the_paper_flight_by_hand():
+    # 1600 m in 199 slots of 0.5 s: constant speed is least (P is convex above ~10.2 m/s,
+    # Jensen), one start from rest, and the last slot hovers over q_F
+    s = build(paper_config())
+    v = 1600.0 / 99.5
+    want = 99.5 * _zeng_rotary(v) + 0.5 * _zeng_rotary(0.0) + 0.5 * MASS_KG * v**2
+    _, least = least_energy_trajectory(s)
+    assert least == pytest.approx(want, rel=1e-9)
+    # with an acceleration limit it can only cost more, and still reach q_F
+    s5 = build(paper_config(**{"uav.max_accel_mps2": 5.0}))
+    q5, least5 = least_energy_trajectory(s5)
+    assert least5 > least and flyable(s5, q5)
+
+
+def test_budget_below_the_least_energy_is_said_before_solving():
+    s = _small()
+    _, least = least_energy_trajectory(s)
+    plan = plan_scheme(_small(**{"planner.uav_energy_budget_j": 0.9 * least}), "optimized")
+    assert not plan.feasible
+    assert "below the least propulsion energy" in plan.reason and f"{least:.6g} J" in plan.reason
+    assert plan.outer_iterations == 0 and plan.solver_s == 0.0
+    # the baselines are not designed for the budget
+    assert plan_scheme(_small(**{"planner.uav_energy_budget_j": 0.9 * least}), "straight").feasible
+
+
+@pytest.mark.slow
+def test_budgeted_design_within_budget_and_between_the_baselines():
+    base = {"uav.max_accel_mps2": 3.0}
+    free = plan_scheme(_small(**base), "optimized")
+    straight = plan_scheme(_small(**base), "straight")
+    e_free = uav_energy_j(free.config, free.trajectory_m)
+    e_straight = uav_energy_j(straight.config, straight.trajectory_m)
+    assert e_straight < e_free
+    budget = (e_straight + e_free) / 2
+    s = _small(**base, **{"planner.uav_energy_budget_j": budget})
+    plan = plan_scheme(s, "optimized")
+    assert plan.feasible
+    assert uav_energy_j(s.config, plan.trajectory_m) <= budget + 1e-3
+    assert free.theta_j * (1 - 1e-6) <= plan.theta_j <= straight.theta_j * (1 + 1e-6)
+    assert np.all(np.diff(plan.theta_history_j) <= 0)
+    assert flyable(s, plan.trajectory_m)
+
+
+def test_a_budget_that_does_not_bind_changes_nothing():
+    free = plan_scheme(_small(), "optimized")
+    loose = plan_scheme(_small(**{"planner.uav_energy_budget_j": 1e9}), "optimized")
+    assert loose.theta_j == pytest.approx(free.theta_j, rel=1e-9)
+    assert np.allclose(loose.trajectory_m, free.trajectory_m)
+
+
+def test_battery_too_small_is_a_reason_for_every_scheme():
+    s = _small()
+    need = {
+        k: uav_energy_j(s.config, plan_scheme(s, k).trajectory_m) for k in ("straight", "static")
+    }
+    small = _small(**{"uav.battery_j": 0.99 * min(need.values())})
+    for scheme in ("optimized", "straight", "static"):
+        plan = plan_scheme(small, scheme)
+        assert not plan.feasible and "uav.battery_j" in plan.reason
+    assert "needs" in plan_scheme(small, "straight").reason
+    assert plan_scheme(_small(**{"uav.battery_j": 1.01 * need["straight"]}), "straight").feasible
