@@ -175,6 +175,9 @@ SIMULATION_SUMMARY_COLUMNS = [
     "outage_meets_target",  # outage_rate <= outage_upper
     "blocks_sent",
     "uav_energy_j",  # rotary-wing propulsion energy per mission
+    "uav_depleted_missions",  # missions in which uav.battery_j ran out before the end
+    "uav_depleted_s",  # when it ran out, s after slot 0 (NaN: it lasted)
+    "uav_warning",  # e.g. the plan breaks uav.max_accel_mps2 ("" if none)
     "reason",
     *[p for p in SIMULATION_PARAMETERS if p != "outage_target"],
 ]
@@ -194,6 +197,9 @@ class SimulationRecord:
     death_s: np.ndarray  # (K,) when each node died, inf if it did not
     theta_design_j: float
     uav_energy_j: float
+    uav_depleted_missions: int = 0
+    uav_depleted_s: float = float("nan")
+    uav_warning: str = ""
 
 
 def rounds_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
@@ -282,6 +288,9 @@ def simulation_summary(records: Iterable[SimulationRecord]) -> pd.DataFrame:
                 "outage_meets_target": bool(sent and outage <= upper),
                 "blocks_sent": int(sent),
                 "uav_energy_j": r.uav_energy_j,
+                "uav_depleted_missions": r.uav_depleted_missions,
+                "uav_depleted_s": r.uav_depleted_s,
+                "uav_warning": r.uav_warning,
             }
         rows.append(row)
     table = pd.DataFrame(rows, columns=SIMULATION_SUMMARY_COLUMNS)

@@ -14,6 +14,7 @@ from wsnsim.energy.propulsion import (
     PropulsionModel,
     RotaryWing,
     mission_energy_j,
+    slot_energy_j,
     slot_speeds_mps,
     uav_energy_j,
 )
@@ -30,6 +31,7 @@ __all__ = [
     "RotaryWing",
     "make_battery",
     "mission_energy_j",
+    "slot_energy_j",
     "slot_speeds_mps",
     "uav_energy_j",
 ]

@@ -29,6 +29,7 @@ __all__ = [
     "PropulsionModel",
     "RotaryWing",
     "mission_energy_j",
+    "slot_energy_j",
     "slot_speeds_mps",
     "uav_energy_j",
 ]
@@ -230,12 +231,18 @@ def mission_energy_j(model: PropulsionModel, positions_m: ArrayLike, slot_s: flo
     slot_s : float
         Slot length (s), positive.
     """
+    return float(np.sum(slot_energy_j(model, positions_m, slot_s)))
+
+
+def slot_energy_j(
+    model: PropulsionModel, positions_m: ArrayLike, slot_s: float
+) -> NDArray[np.float64]:
+    """The terms of :func:`mission_energy_j` slot by slot (J), shape (M,): what the UAV
+    spends in slot m, the kinetic-energy gain at its start included."""
     v = slot_speeds_mps(positions_m, slot_s)
-    if len(v) == 0:
-        return 0.0
     v2 = v * v
     gains = np.maximum(np.diff(v2, prepend=0.0), 0.0)
-    return float(slot_s * np.sum(model.power_w(v)) + 0.5 * model.mass_kg * np.sum(gains))
+    return slot_s * model.power_w(v) + 0.5 * model.mass_kg * gains
 
 
 def uav_energy_j(config: Config, trajectory_m: ArrayLike) -> float:

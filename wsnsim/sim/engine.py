@@ -36,7 +36,7 @@ from wsnsim.sim.node import Clock, Node, node_process
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.schedule import bursts
 from wsnsim.sim.traffic import traffic_source
-from wsnsim.sim.uav import Uav, propulsion_energy_j, uav_process
+from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, propulsion_energy_j, uav_process
 
 __all__ = ["SimulationResult", "fading_label", "simulate", "write_simulation"]
 
@@ -216,9 +216,13 @@ def _run(
         if progress is not None:
             progress(1)
 
-    env.process(
-        uav_process(env, Uav.for_bursts(mission), nodes, clock, start_round, end_mission, stop)
-    )
+    depleted: list[float] = []  # issue 9: missions in which the UAV's energy ran out
+
+    def on_depleted(n: int, t: float) -> None:
+        depleted.append(t)
+
+    uav = Uav.for_bursts(mission, depletion_s(config, plan.trajectory_m))
+    env.process(uav_process(env, uav, nodes, clock, start_round, end_mission, stop, on_depleted))
     for node in nodes:
         env.process(node_process(env, node))
     if sim.duration_s is not None:
@@ -239,6 +243,9 @@ def _run(
         death_s=np.array([node.death_s for node in nodes]),
         theta_design_j=plan.theta_block_j,
         uav_energy_j=propulsion_energy_j(config, plan.trajectory_m),
+        uav_depleted_missions=len(depleted),
+        uav_depleted_s=depleted[0] if depleted else math.nan,
+        uav_warning=plan_warnings(config, plan.trajectory_m),
     )
 
 

@@ -2,11 +2,15 @@
 
 Its position in slot m is the plan's q[m] (the paper's discretisation); the
 channel each block sees there is fixed per plan and lives in the bursts
-(`wsnsim.sim.schedule`). Its propulsion energy is reported, not optimised.
+(`wsnsim.sim.schedule`). Its propulsion energy is reported with the planner's
+function; with `uav.battery_j` the on-board energy is drained slot by slot in
+every mission (recharged between missions) and, when it runs out, the UAV
+sends no more wake-up beacons that mission (bursts under way finish).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from itertools import groupby
@@ -16,11 +20,11 @@ import numpy as np
 import simpy
 
 from wsnsim.config import Config
-from wsnsim.energy import uav_energy_j
+from wsnsim.energy import RotaryWing, slot_energy_j, uav_energy_j
 from wsnsim.sim.node import Clock, Node
 from wsnsim.sim.schedule import Burst
 
-__all__ = ["Uav", "propulsion_energy_j", "uav_process"]
+__all__ = ["Uav", "depletion_s", "plan_warnings", "propulsion_energy_j", "uav_process"]
 
 
 @dataclass(frozen=True)
@@ -28,12 +32,14 @@ class Uav:
     """The UAV's commands of one mission: (time after slot 0 in s, [(node, burst or -1)]).
 
     A burst index wakes that node for that burst; -1 tells it to sleep.
+    `depleted_s`: when its on-board energy runs out, s after slot 0 (inf: never).
     """
 
     commands: tuple[tuple[float, tuple[tuple[int, int], ...]], ...]
+    depleted_s: float = math.inf
 
     @classmethod
-    def for_bursts(cls, bursts: Sequence[Burst]) -> Uav:
+    def for_bursts(cls, bursts: Sequence[Burst], depleted_s: float = math.inf) -> Uav:
         """Beacons at each burst's wake-up and sleep commands at its end, in time order.
 
         A node's bursts are numbered in time order, as in `Node.bursts`.
@@ -48,7 +54,7 @@ class Uav:
             (t, tuple((node, burst) for _, _, node, burst in group))
             for t, group in groupby(actions, key=lambda a: a[0])
         )
-        return cls(commands)
+        return cls(commands, depleted_s)
 
 
 def propulsion_energy_j(config: Config, trajectory_m: np.ndarray) -> float:
@@ -59,6 +65,50 @@ def propulsion_energy_j(config: Config, trajectory_m: np.ndarray) -> float:
     return uav_energy_j(config, trajectory_m)
 
 
+def depletion_s(config: Config, trajectory_m: np.ndarray) -> float:
+    """When `uav.battery_j` runs out along `trajectory_m`, s after slot 0 (inf: it lasts).
+
+    Slot m's energy (`wsnsim.energy.slot_energy_j`) is spent at a constant rate
+    over the slot.
+    """
+    battery = config.uav.battery_j
+    if battery is None:
+        return math.inf
+    slot = config.mission.slot_s
+    per_slot = slot_energy_j(RotaryWing(**config.uav.propulsion.model_dump()), trajectory_m, slot)
+    spent = np.cumsum(per_slot)
+    m = int(np.searchsorted(spent, battery, side="right"))
+    if m >= len(spent):
+        return math.inf
+    before = spent[m - 1] if m else 0.0
+    return float(slot * (m + (battery - before) / per_slot[m]))
+
+
+def plan_warnings(config: Config, trajectory_m: np.ndarray, rtol: float = 1e-6) -> str:
+    """What a plan (made for another config) breaks of this config's UAV, "; "-joined, or "".
+
+    Accelerations above `uav.max_accel_mps2` (from rest to rest, as the planner
+    poses them) and a mission needing more than `uav.battery_j`.
+    """
+    out = []
+    a_max, battery = config.uav.max_accel_mps2, config.uav.battery_j
+    if a_max is not None and len(trajectory_m) >= 2:
+        q = np.vstack([trajectory_m[:1], trajectory_m, trajectory_m[-1:]])
+        accel = np.linalg.norm(q[2:] - 2.0 * q[1:-1] + q[:-2], axis=1) / config.mission.slot_s**2
+        over = accel > a_max * (1 + rtol)
+        if over.any():
+            out.append(
+                f"the plan accelerates at up to {accel.max():.4g} m/s^2 in {int(over.sum())} "
+                f"slots, more than uav.max_accel_mps2 = {a_max:g}"
+            )
+    if battery is not None and (need := uav_energy_j(config, trajectory_m)) > battery:
+        out.append(
+            f"the plan needs {need:.6g} J of propulsion per mission, more than "
+            f"uav.battery_j = {battery:.6g} J"
+        )
+    return "; ".join(out)
+
+
 def uav_process(
     env: simpy.Environment,
     uav: Uav,
@@ -67,23 +117,35 @@ def uav_process(
     start_round: Callable[[int], None],
     end_mission: Callable[[int], None],
     done: simpy.Event,
+    on_depleted: Callable[[int, float], None] | None = None,
 ) -> Generator[simpy.Event, Any, None]:
     """Fly one mission per round until the clock says stop; then trigger `done`.
 
     `start_round(n)` books the round as the UAV sets off; `end_mission(n)` after
-    its last command.
+    its last command; `on_depleted(n, t)` when its energy runs out in mission n,
+    t s after slot 0 (no wake-up beacon is sent after that in the mission).
     """
     n = 0
     while clock.flies(n):
         yield env.timeout(clock.round_start_s(n) - env.now)
         start_round(n)
+        flying = True
         for t, group in uav.commands:
+            if flying and t >= uav.depleted_s:
+                yield env.timeout(clock.at_s(n, uav.depleted_s) - env.now)
+                flying = False
+                if on_depleted is not None:
+                    on_depleted(n, uav.depleted_s)
             yield env.timeout(clock.at_s(n, t) - env.now)
             for k, burst in group:
                 if burst < 0:
                     nodes[k].go_to_sleep()
-                else:
+                elif flying:
                     nodes[k].wake_up(burst)
+        if flying and math.isfinite(uav.depleted_s):  # after the last command
+            yield env.timeout(max(clock.at_s(n, uav.depleted_s) - env.now, 0.0))
+            if on_depleted is not None:
+                on_depleted(n, uav.depleted_s)
         end_mission(n)
         n += 1
     yield env.timeout(clock.round_start_s(n) - env.now)
