@@ -217,8 +217,9 @@ class Range(_Frozen):
 class SweepFigure(_Frozen):
     """A figure that `wsnsim.report` draws from a sweep's tables."""
 
-    kind: Literal["theta", "lifetime", "trajectories", "schedule"]
-    x: str | None = None  # theta, lifetime: the swept key on the x axis (default: the only axis)
+    # front: theta against uav_energy_j, one line per value of the other axes (issue 9)
+    kind: Literal["theta", "lifetime", "trajectories", "schedule", "front"]
+    x: str | None = None  # theta, lifetime, front: the swept key (default: the only axis)
     scheme: Scheme = "optimized"  # trajectories, schedule: whose plans are drawn
     where: dict[str, Any] = {}  # swept key -> value: the cells drawn (schedule: exactly one)
     name: str | None = None  # file stem in the sweep folder (default `<kind>_<x>`)

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
 
-__all__ = ["axis_label", "legend_label", "plot_lifetime", "plot_theta"]
+__all__ = ["axis_label", "legend_label", "plot_front", "plot_lifetime", "plot_theta"]
 
 # swept key -> (axis label, legend template, scale from SI to the unit shown)
 _AXES: dict[str, tuple[str, str, float]] = {
@@ -29,6 +29,7 @@ _AXES: dict[str, tuple[str, str, float]] = {
     "simulation.period_s": ("mission period (h)", "period {:g} h", 1 / 3600),
     "battery.kind": ("battery model", "{}", 1.0),
     "battery.capacity_j": ("battery capacity (J)", "{:g} J", 1.0),
+    "planner.uav_energy_budget_j": ("UAV energy budget (kJ)", "budget {:g} kJ", 1e-3),
 }
 _STYLE = {  # as in the public reproduction of the paper's figures
     "static": dict(color="k", marker="+"),
@@ -132,6 +133,41 @@ def plot_lifetime(
         ax.legend(fontsize=8)
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path:
+    """The SN-versus-UAV energy trade-off: theta (J) against the UAV's propulsion energy
+    per mission (kJ). The optimised designs as a line per series (sorted by UAV energy),
+    the straight and static schemes as markers, the lower bound dashed.
+
+    Columns: scheme, feasible, theta_j, uav_energy_j, lower_bound_j, optionally series.
+    """
+    data = data.assign(_series=_series(data))
+    data = data[data["feasible"].astype(bool)].astype({"theta_j": float, "uav_energy_j": float})
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (series, g) in enumerate(data.groupby("_series", sort=False)):
+        suffix = f", {series}" if series else ""
+        color = colors[i % len(colors)] if series else "tab:red"
+        opt = g[g["scheme"] == "optimized"].sort_values("uav_energy_j")
+        ax.plot(opt["uav_energy_j"] * 1e-3, opt["theta_j"], "-x", color=color, lw=1.3,
+                label=f"optimized (budgeted){suffix}")  # fmt: skip
+        for scheme, marker in (("straight", "o"), ("static", "s")):
+            b = g[g["scheme"] == scheme]
+            if not b.empty:
+                ax.plot(b["uav_energy_j"].mean() * 1e-3, b["theta_j"].mean(), marker, ms=8,
+                        mfc="none", mew=1.6, color=color, label=f"{scheme}{suffix}")  # fmt: skip
+        ax.axhline(g["lower_bound_j"].mean(), ls="--", color=color, alpha=0.6, lw=1.0,
+                   label=f"lower bound{suffix}")  # fmt: skip
+    ax.set(xlabel="UAV propulsion energy per mission (kJ)",
+           ylabel=r"min-max SN energy $\theta$ (J)", title=title or "")  # fmt: skip
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

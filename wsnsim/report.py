@@ -25,7 +25,7 @@ from wsnsim.plots import (
     plot_trajectories,
     plot_trajectory_overlay,
 )
-from wsnsim.plots_sweep import legend_label, plot_lifetime, plot_theta
+from wsnsim.plots_sweep import legend_label, plot_front, plot_lifetime, plot_theta
 from wsnsim.sweep import WALL_TIME_COLUMNS, _column_value, read_sweep
 
 __all__ = ["figure_name", "figures", "report"]
@@ -47,7 +47,7 @@ def figure_name(fig: SweepFigure, sweep: Sweep) -> str:
     """File stem of a figure: its name, or `<kind>_<x>` (`theta_data_bits`)."""
     if fig.name:
         return fig.name
-    if fig.kind in ("theta", "lifetime"):
+    if fig.kind in ("theta", "lifetime", "front"):
         return f"{fig.kind}_{_x(fig, sweep).rsplit('.', 1)[-1]}"
     return f"{fig.kind}_{fig.scheme}"
 
@@ -98,6 +98,19 @@ def _against(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) 
     csv, png = folder / f"{name}.csv", folder / f"{name}.png"
     data.to_csv(csv, index=False)
     (plot_theta if fig.kind == "theta" else plot_lifetime)(data, x, png, **scale, title=fig.title)
+    return [png, csv]
+
+
+def _front(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) -> list[Path]:
+    """Theta against the UAV's energy per mission, swept over key `x` (the budget), one
+    line per value of the other keys (issue 9)."""
+    x, name = _x(fig, sweep), figure_name(fig, sweep)
+    data = _select(table, fig.where)
+    data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
+    data = data.drop(columns=[c for c in WALL_TIME_COLUMNS if c in data])
+    csv, png = folder / f"{name}.csv", folder / f"{name}.png"
+    data.to_csv(csv, index=False)
+    plot_front(data, png, title=fig.title)
     return [png, csv]
 
 
@@ -155,6 +168,7 @@ _DRAW = {
     "lifetime": _against,
     "trajectories": _trajectories,
     "schedule": _schedules,
+    "front": _front,
 }
 
 

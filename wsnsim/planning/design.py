@@ -144,8 +144,16 @@ def _check_battery(scenario: Scenario, trajectory_m: np.ndarray) -> None:
         )
 
 
-def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = None) -> Plan:
-    """Design one scheme and return its Plan (feasible or with the reason it is not)."""
+def plan_scheme(
+    scenario: Scenario,
+    scheme: str,
+    progress: Progress | None = None,
+    start_m: np.ndarray | None = None,
+) -> Plan:
+    """Design one scheme and return its Plan (feasible or with the reason it is not).
+
+    `start_m`: the optimised scheme's starting trajectory (default as `optimize`).
+    """
     t0 = time.perf_counter()
     k, m = scenario.n_nodes, scenario.slots
     base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
@@ -158,7 +166,7 @@ def plan_scheme(scenario: Scenario, scheme: str, progress: Progress | None = Non
         if reason:
             raise InfeasibleError(reason)
         if scheme == "optimized":
-            d = optimize(scenario, progress=progress)
+            d = optimize(scenario, start_m, progress)
         elif scheme in trajectories:
             try:
                 d = _lp_on(scenario, trajectories[scheme]())
