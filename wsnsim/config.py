@@ -388,14 +388,33 @@ Battery = Annotated[
 ]
 
 
-class FixedTraffic(_Frozen):
+class _TrafficDesign(_Frozen):
+    """What the planner designs for (the S_k of (P2)), derived from the traffic model.
+
+    design: `data_bits` plans sensors.data_bits; `mean` the bits generated per period
+    on average; `quantile` the `design_quantile` of the bits generated per period
+    (Poisson: of the packet count; fixed traffic: S_k either way). arq_margin, with
+    ARQ: `none` plans that as is (the paper; the queue then grows by about eps S_k a
+    mission); `mean` divides by (1 - eps), so the expected delivery equals it;
+    `quantile` plans enough that one mission delivers it with probability
+    `arq_quantile` (wsnsim.traffic.design_bits).
+    """
+
+    design: Literal["data_bits", "mean", "quantile"] = "data_bits"
+    design_quantile: float = Field(0.95, gt=0, lt=1)
+    arq_margin: Literal["none", "mean", "quantile"] = "none"
+    arq_quantile: float = Field(0.99, gt=0, lt=1)
+
+
+class FixedTraffic(_TrafficDesign):
     """The paper's traffic: S_k (sensors.data_bits) new bits per node per mission."""
 
     model: Literal["fixed"] = "fixed"
     buffer_bits: Positive | None = None  # None: unbounded
+    packet_bits: Positive = 8000.0  # sensed evenly over the period in packets of this size
 
 
-class PoissonTraffic(_Frozen):
+class PoissonTraffic(_TrafficDesign):
     """Poisson packet arrivals per node into a finite buffer; overflow is dropped."""
 
     model: Literal["poisson"] = "poisson"
@@ -427,7 +446,8 @@ class Simulation(_Frozen):
     arq: bool = True  # outage bits stay buffered (True) or are lost (False)
     # schedule: every planned block is sent and paid for (the paper); backlog: only what the
     # buffer holds, then back to sleep (see wsnsim.sim.node)
-    transmit: Literal["schedule", "backlog"] = "schedule"
+    transmit: Literal["schedule", "backlog"] = "backlog"
+    delay: bool = True  # track each packet's delay and the age of information (delay.csv)
 
     @model_validator(mode="after")
     def _stops(self) -> Simulation:

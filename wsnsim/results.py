@@ -6,8 +6,10 @@ tables from many runs concatenate with `pandas.concat`.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -85,12 +87,15 @@ def schedule_table(plan: Plan) -> pd.DataFrame:
 # Every row repeats the run's parameters (`SIMULATION_PARAMETERS`).
 
 __all__ += [
+    "DELAY_COLUMNS",
     "ENERGY_STATE_COLUMNS",
     "LIFETIME_COLUMNS",
     "ROUNDS_COLUMNS",
+    "ROUND_AOI",
     "SIMULATION_PARAMETERS",
     "SIMULATION_SUMMARY_COLUMNS",
     "SimulationRecord",
+    "delay_table",
     "lifetime_table",
     "rounds_table",
     "simulation_summary",
@@ -110,6 +115,7 @@ SIMULATION_PARAMETERS = [
     "radio_profile",
     "traffic",
     "period_s",
+    "transmit",  # schedule: every planned block sent; backlog: only the bits held
 ]
 
 ENERGY_STATE_COLUMNS = [  # energy per radio state (wsnsim.sim.radio.STATES), J
@@ -129,6 +135,10 @@ ROUND_TALLIES = [  # summed over a round, per node
     "blocks_outage",
 ]
 ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "alive"]  # at the round's end
+ROUND_AOI = [  # age of information of the node's data at the UAV, s (NaN: nothing delivered)
+    "aoi_s",  # right after the round's collection: its last delivery less the newest generation
+    "peak_aoi_s",  # just before it: its first delivery less the newest generation delivered before
+]
 
 ROUNDS_COLUMNS = [
     "scheme",
@@ -139,6 +149,7 @@ ROUNDS_COLUMNS = [
     "energy_j",  # all radio states
     *ROUND_TALLIES,
     *ROUND_SNAPSHOTS,
+    *ROUND_AOI,
     *SIMULATION_PARAMETERS,
 ]
 
@@ -172,8 +183,30 @@ SIMULATION_SUMMARY_COLUMNS = [
     "outage_meets_target",  # outage_rate <= outage_upper
     "blocks_sent",
     "uav_energy_j",  # rotary-wing propulsion energy per mission
+    "backlog_growth_max_bits",  # the fastest-growing node's mean backlog growth per mission
+    "queues_stable",  # no node's backlog grows significantly (delay.csv: per node)
     "reason",
     *[p for p in SIMULATION_PARAMETERS if p != "outage_target"],
+]
+
+STABILITY_CONFIDENCE = 0.95  # of the interval on the mean backlog growth per mission
+STABILITY_BATCHES = 20  # batch means over this many batches of rounds (fewer rounds: each one)
+DELAY_COLUMNS = [
+    "scheme",
+    "node",
+    "packets_delivered",
+    "delay_mean_s",  # generation to delivery of each delivered packet (FIFO), exact
+    "delay_p50_s",  # quantiles: to within 0.23 % (log histogram, wsnsim.sim.delay)
+    "delay_p95_s",
+    "delay_p99_s",
+    "delay_max_s",  # exact
+    "aoi_mean_s",  # age of information right after a collection, mean over rounds
+    "peak_aoi_mean_s",  # just before a collection (rounds' peak_aoi_s), mean
+    "peak_aoi_max_s",  # and largest
+    "backlog_growth_bits",  # mean growth of the backlog per mission (whole rounds alive)
+    "backlog_growth_ci_bits",  # half-width of its 95 % confidence interval (batch means)
+    "queue_stable",  # growth - half-width <= 0: no significant growth
+    *SIMULATION_PARAMETERS,
 ]
 
 
@@ -191,6 +224,7 @@ class SimulationRecord:
     death_s: np.ndarray  # (K,) when each node died, inf if it did not
     theta_design_j: float
     uav_energy_j: float
+    delays: Sequence[Any] | None = None  # per node, a wsnsim.sim.delay.LogHistogram
 
 
 def rounds_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
@@ -211,6 +245,7 @@ def rounds_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
             ).ravel(),
         }
         cols |= {c: r.per_round[c].ravel() for c in ROUND_TALLIES + ROUND_SNAPSHOTS}
+        cols |= {c: r.per_round[c].ravel() if c in r.per_round else np.nan for c in ROUND_AOI}
         for c in ("blocks_scheduled", "blocks_sent", "blocks_outage"):
             cols[c] = cols[c].astype(np.int64)
         cols["alive"] = cols["alive"].astype(bool)
@@ -285,8 +320,77 @@ def simulation_summary(records: Iterable[SimulationRecord]) -> pd.DataFrame:
                 "blocks_sent": int(sent),
                 "uav_energy_j": r.uav_energy_j,
             }
+            growth = [backlog_growth(r, k)[0] for k in range(pr["alive"].shape[1])]
+            stable = [backlog_growth(r, k)[2] for k in range(pr["alive"].shape[1])]
+            row["backlog_growth_max_bits"] = (
+                float(np.nanmax(growth)) if any(np.isfinite(growth)) else np.nan
+            )
+            row["queues_stable"] = bool(all(stable))
         rows.append(row)
     table = pd.DataFrame(rows, columns=SIMULATION_SUMMARY_COLUMNS)
     table["rounds"] = table["rounds"].astype("Int64")
     table["blocks_sent"] = table["blocks_sent"].astype("Int64")
+    return table
+
+
+def backlog_growth(r: SimulationRecord, node: int) -> tuple[float, float, bool]:
+    """Mean backlog growth per mission of one node, the half-width of its confidence
+    interval (bits), and whether it is stable (no significant growth).
+
+    Over the whole rounds at whose end the node lives; increments from the empty
+    buffer at the start. Batch means over `STABILITY_BATCHES` batches (the increments
+    of a stable queue are correlated); with fewer rounds than twice that, the
+    increments themselves. NaN with fewer than two rounds.
+    """
+    pr = r.per_round
+    keep = pr["alive"][:, node].astype(bool) & (r.round_s >= float(r.params["period_s"]) - 1e-9)
+    n = int(np.argmin(keep)) if not keep.all() else len(keep)  # the leading run of such rounds
+    if n < 2:
+        return math.nan, math.nan, True
+    steps = np.diff(np.r_[0.0, pr["backlog_bits"][:n, node]])
+    if n >= 2 * STABILITY_BATCHES:
+        size = n // STABILITY_BATCHES
+        steps = steps[n - size * STABILITY_BATCHES :].reshape(STABILITY_BATCHES, size).mean(axis=1)
+    mean = float(steps.mean())
+    se = float(steps.std(ddof=1)) / math.sqrt(len(steps))
+    half = float(stats.t.ppf(0.5 + STABILITY_CONFIDENCE / 2, len(steps) - 1)) * se
+    return mean, half, bool(mean - half <= 0.0)
+
+
+def delay_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
+    """Per (scheme, node): packet delay statistics, age of information, queue stability."""
+    rows = []
+    for r in records:
+        if not r.feasible:
+            continue
+        k_nodes = r.per_round["alive"].shape[1]
+        for k in range(k_nodes):
+            row: dict[str, object] = {"scheme": r.scheme, "node": k}
+            h = r.delays[k] if r.delays is not None else None
+            if h is not None:
+                row |= {
+                    "packets_delivered": h.count,
+                    "delay_mean_s": h.mean,
+                    "delay_p50_s": h.quantile(0.50),
+                    "delay_p95_s": h.quantile(0.95),
+                    "delay_p99_s": h.quantile(0.99),
+                    "delay_max_s": h.max if h.count else np.nan,
+                }
+            aoi = r.per_round.get("aoi_s")
+            peak = r.per_round.get("peak_aoi_s")
+            with np.errstate(all="ignore"):
+                if aoi is not None and np.isfinite(aoi[:, k]).any():
+                    row["aoi_mean_s"] = float(np.nanmean(aoi[:, k]))
+                if peak is not None and np.isfinite(peak[:, k]).any():
+                    row["peak_aoi_mean_s"] = float(np.nanmean(peak[:, k]))
+                    row["peak_aoi_max_s"] = float(np.nanmax(peak[:, k]))
+            growth, half, stable = backlog_growth(r, k)
+            row |= {
+                "backlog_growth_bits": growth,
+                "backlog_growth_ci_bits": half,
+                "queue_stable": stable,
+            }
+            rows.append(row | r.params)
+    table = pd.DataFrame(rows, columns=DELAY_COLUMNS)
+    table["packets_delivered"] = table["packets_delivered"].astype("Int64")
     return table

@@ -27,6 +27,7 @@ overrides = st.fixed_dictionaries(
         "battery.kind": st.sampled_from(["linear", "peukert", "kibam"]),
         "battery.capacity_j": st.floats(0.5, 30.0),
         "simulation.arq": st.booleans(),
+        "simulation.transmit": st.sampled_from(["schedule", "backlog"]),
         "simulation.missions": st.integers(1, 4),
         "simulation.period_s": st.floats(101.0, 5000.0),
         "simulation.fading": st.sampled_from(
@@ -37,6 +38,7 @@ overrides = st.fixed_dictionaries(
                 "{model: fixed}",
                 "{model: fixed, buffer_bits: 1.5e7}",
                 "{model: poisson, rate_hz: 2.0, packet_bits: 16000, buffer_bits: 2.0e7}",
+                "{model: poisson, rate_hz: 0.3, packet_bits: 8000, buffer_bits: 1.0e6}",
             ]
         ),
     }
@@ -55,12 +57,10 @@ def test_energy_bits_and_blocks_are_conserved(over, scheme):
     by_node = r.groupby("node")
     last = r[r["round"] == r["round"].max()].set_index("node")
 
-    # bits: generated = dropped + delivered + lost + still buffered
-    sums = by_node[["bits_generated", "bits_dropped", "bits_delivered", "bits_lost"]].sum()
-    balance = (
-        sums["bits_generated"] - sums["bits_dropped"] - sums["bits_delivered"] - sums["bits_lost"]
-    )
-    np.testing.assert_allclose(balance, last["backlog_bits"], rtol=1e-9, atol=1e-3)
+    # bits, per node and round: generated = dropped + delivered + lost + backlog change
+    flow = r["bits_generated"] - r["bits_dropped"] - r["bits_delivered"] - r["bits_lost"]
+    change = r["backlog_bits"] - r.groupby("node")["backlog_bits"].shift(fill_value=0.0)
+    np.testing.assert_allclose(flow, change, rtol=1e-9, atol=1e-3)
     assert (r["backlog_bits"] >= -1e-6).all()
     # blocks
     assert (r["blocks_outage"] <= r["blocks_sent"]).all()

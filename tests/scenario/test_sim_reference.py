@@ -60,6 +60,7 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
     fading_rngs = [np.random.default_rng(s) for s in seeds[:k_nodes]]
     traffic_rng = np.random.default_rng(seeds[-1])
     traffic = config.traffic
+    backlog = sim.transmit == "backlog"
     cap = math.inf if traffic.buffer_bits is None else traffic.buffer_bits
     layout = _block_layout(np.asarray(plan.blocks))
 
@@ -112,7 +113,8 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
                 admitted = min(new, cap - buffer[k])
             else:
                 new = packets[k] * traffic.packet_bits
-                admitted = min(packets[k], math.floor((cap - buffer[k]) / traffic.packet_bits))
+                room = (cap - buffer[k]) / traffic.packet_bits
+                admitted = packets[k] if math.isinf(room) else min(packets[k], math.floor(room))
                 admitted *= traffic.packet_bits
             buffer[k] += admitted
             out["bits_generated"][n, k] += new
@@ -120,9 +122,16 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
             out["blocks_scheduled"][n, k] += len(layout[k])
             gains = law.sample(fading_rngs[k], len(layout[k]))
             previous_slot = None
+            resting = False  # backlog mode: asleep for the rest of this burst
             for (m, pos), g in zip(layout[k], gains, strict=True):
                 start = t0 + w + m * dt + pos * tau
-                if previous_slot is None or m > previous_slot + 1:  # a new burst: wake up
+                new_burst = previous_slot is None or m > previous_slot + 1
+                if backlog and (resting and not new_burst or new_burst and buffer[k] <= 0):
+                    resting = True
+                    previous_slot = m
+                    continue
+                resting = False
+                if new_burst:  # wake up
                     if not run(k, n, p_sleep, start - w - t_last[k], "sleep"):
                         break
                     if not run(k, n, p_wake, w, "wakeup"):
@@ -146,6 +155,9 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
                     if not sim.arq:
                         out["bits_lost"][n, k] += send
                         buffer[k] -= send
+                if backlog and buffer[k] <= 1e-6:  # empty: back to sleep after this block
+                    buffer[k] = 0.0
+                    resting = True
     end = sim.missions * sim.period_s
     for k in range(k_nodes):
         if alive[k]:
@@ -192,10 +204,39 @@ def paper_plans():
     return {s: plan_scheme(sc, s) for s in ("straight", "static")}
 
 
-@pytest.mark.parametrize("case", CASES)
+BACKLOG_CASES = {  # loads the buffers empty in: each node's buffer runs dry in some bursts
+    "poisson-light-arq": [
+        "radio.profile=realistic",
+        "traffic={model: poisson, rate_hz: 0.1, packet_bits: 8000}",
+    ],
+    "poisson-noarq-dying": [
+        "radio.profile=custom",
+        "radio.sleep_power_w=0.004",
+        "battery.capacity_j=9.0",
+        "simulation.arq=false",
+        "simulation.period_s=400",
+        "traffic={model: poisson, rate_hz: 2.0, packet_bits: 8000}",
+    ],
+    "fixed-kibam-rayleigh": [
+        "radio.profile=realistic",
+        "battery.kind=kibam",
+        "battery.capacity_j=3.0",
+        "sensors.data_bits=4.0e6",
+        "simulation.fading.model=rayleigh",
+        "simulation.period_s=600",
+    ],
+}
+ALL_CASES = {
+    **{f"{c}-schedule": [*v, "simulation.transmit=schedule"] for c, v in CASES.items()},
+    **{f"{c}-backlog": [*v, "simulation.transmit=backlog"] for c, v in CASES.items()},
+    **{f"{c}-backlog": [*v, "simulation.transmit=backlog"] for c, v in BACKLOG_CASES.items()},
+}
+
+
+@pytest.mark.parametrize("case", ALL_CASES)
 @pytest.mark.parametrize("scheme", ["straight", "static"])
 def test_simulator_equals_block_by_block_reference(case, scheme, paper_plans):
-    config = load_config(PAPER, [*CASES[case], "simulation.missions=4"])
+    config = load_config(PAPER, [*ALL_CASES[case], "simulation.missions=4"])
     plan = paper_plans[scheme]
     got = simulate(config, [plan])
     want, death = reference(config, plan)
@@ -210,5 +251,7 @@ def test_simulator_equals_block_by_block_reference(case, scheme, paper_plans):
             assert pd.isna(life[f"{metric}_s"])
         else:
             assert life[f"{metric}_s"] == pytest.approx(t, rel=1e-12)
-    if case != "paper":
+    if not case.startswith(("paper", "poisson-light")):
         assert not rounds["alive"].all()  # the case exercises deaths
+    if case in {f"{c}-backlog" for c in BACKLOG_CASES}:  # and idle buffers
+        assert (rounds["blocks_sent"] < rounds["blocks_scheduled"]).any()

@@ -21,7 +21,9 @@ def plans():
 
 
 def test_paper_profile_tx_energy_is_the_plans(plans):
-    result = simulate(load_config(PAPER, ["simulation.missions=3"]), plans)
+    result = simulate(
+        load_config(PAPER, ["simulation.missions=3", "simulation.transmit=schedule"]), plans
+    )
     for plan in plans:
         rows = result.rounds[result.rounds["scheme"] == plan.scheme]
         tx = rows.pivot(index="round", columns="node", values="energy_tx_j").to_numpy()

@@ -2,8 +2,9 @@
 
 Each scheme gets its own SimPy environment with one UAV and K node processes.
 Randomness comes only from generators spawned from the scenario seed (spawn key
-(1,); the random layout uses (0,)): one fading stream per node and one traffic
-stream, the same for every scheme, so schemes see comparable draws.
+(1,); the random layout uses (0,)): one fading stream per node, one traffic
+stream and one for the packets' generation times, the same for every scheme, so
+schemes see comparable draws.
 """
 
 from __future__ import annotations
@@ -24,15 +25,17 @@ from wsnsim.config import Config, ConfigError
 from wsnsim.energy import make_battery
 from wsnsim.plan import Plan
 from wsnsim.results import (
+    ROUND_AOI,
     ROUND_SNAPSHOTS,
     ROUND_TALLIES,
     SimulationRecord,
+    delay_table,
     lifetime_table,
     rounds_table,
     simulation_summary,
 )
 from wsnsim.scenario import Scenario, build
-from wsnsim.sim.node import Clock, Node, node_process
+from wsnsim.sim.node import AOI_KEYS, Clock, Node, node_process
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.schedule import bursts
 from wsnsim.sim.traffic import traffic_source
@@ -50,6 +53,8 @@ class SimulationResult:
     rounds: pd.DataFrame
     lifetime: pd.DataFrame
     summary: pd.DataFrame
+    delay: pd.DataFrame | None = None  # per (scheme, node): delay, age of information, queue
+    delay_histograms: dict[str, list[Any]] | None = None  # per scheme, per node (LogHistogram)
 
 
 def simulate(
@@ -65,7 +70,11 @@ def simulate(
         for plan in plans
     ]
     return SimulationResult(
-        rounds_table(records), lifetime_table(records), simulation_summary(records)
+        rounds_table(records),
+        lifetime_table(records),
+        simulation_summary(records),
+        delay_table(records),
+        {r.scheme: r.delays for r in records if r.feasible},
     )
 
 
@@ -90,6 +99,7 @@ def _params(config: Config, plan: Plan) -> dict[str, object]:
         "radio_profile": config.radio.profile,
         "traffic": config.traffic.model,
         "period_s": config.simulation.period_s,
+        "transmit": config.simulation.transmit,
     }
 
 
@@ -139,13 +149,17 @@ class _Book:
         row["backlog_bits"] = np.array([n.buffer_bits for n in self.nodes])
         row["battery_j"] = np.array([n.battery.remaining_j(n.state) for n in self.nodes])
         row["alive"] = np.array([n.alive for n in self.nodes])
+        for c in AOI_KEYS:
+            row[c] = np.array([n.aoi[c] for n in self.nodes])
         self.rows.append(row)
         self.length_s.append(now - self.start_s[-1])
         for n in self.nodes:
             n.tally = dict.fromkeys(n.tally, 0.0)
+            n.aoi = dict.fromkeys(AOI_KEYS, math.nan)
 
     def per_round(self) -> dict[str, np.ndarray]:
-        return {c: np.array([r[c] for r in self.rows]) for c in ROUND_TALLIES + ROUND_SNAPSHOTS}
+        columns = ROUND_TALLIES + ROUND_SNAPSHOTS + ROUND_AOI
+        return {c: np.array([r[c] for r in self.rows]) for c in columns}
 
 
 def _alarm(env: simpy.Environment, at_s: float, stop: simpy.Event) -> Generator:
@@ -164,10 +178,11 @@ def _run(
     battery = make_battery(**config.battery.model_dump())
     law = fading_law(sim.fading or config.link.fading)
     traffic = traffic_source(config)
-    *fading_seeds, traffic_seed = np.random.SeedSequence(
+    *fading_seeds, traffic_seed, times_seed = np.random.SeedSequence(
         config.seed, spawn_key=SIM_SPAWN_KEY
-    ).spawn(k + 1)
+    ).spawn(k + 2)  # the first k + 1 streams are those of a run without generation times
     traffic_rng = np.random.default_rng(traffic_seed)
+    times_rng = np.random.default_rng(times_seed) if sim.delay else None
 
     env = simpy.Environment()
     stop = env.event()
@@ -194,6 +209,8 @@ def _run(
             arq=sim.arq,
             clock=clock,
             on_death=on_death,
+            transmit=sim.transmit,
+            track_delay=sim.delay,
         )
         for i in range(k)
     ]
@@ -206,11 +223,14 @@ def _run(
                     node.settle(env.now)
             book.close(env.now)
         book.open(env.now)
-        new = traffic.arrive(traffic_rng, np.array([node.buffer_bits for node in nodes]))
+        new = traffic.arrive(
+            traffic_rng, np.array([node.buffer_bits for node in nodes]), env.now, times_rng
+        )
         for node in nodes:
             if node.alive:
                 i = node.index
-                node.start_round(new.admitted[i], new.generated[i], new.dropped[i])
+                packets = None if new.packets is None else new.packets[i]
+                node.start_round(new.admitted[i], new.generated[i], new.dropped[i], packets)
 
     def end_mission(n: int) -> None:
         if progress is not None:
@@ -239,6 +259,7 @@ def _run(
         death_s=np.array([node.death_s for node in nodes]),
         theta_design_j=plan.theta_block_j,
         uav_energy_j=propulsion_energy_j(config, plan.trajectory_m),
+        delays=[node.delays for node in nodes] if sim.delay else None,
     )
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["deliver", "outage_threshold"]
+__all__ = ["block_flow", "deliver", "outage_threshold"]
 
 
 def outage_threshold(
@@ -44,3 +44,16 @@ def deliver(
         return float(np.dot(block_bits, success)), total
     sent = np.diff(np.minimum(np.cumsum(block_bits), buffer_bits), prepend=0.0)
     return float(np.dot(sent, success)), buffer_bits
+
+
+def block_flow(
+    success: np.ndarray, block_bits: np.ndarray, buffer_bits: float, arq: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per block, in order: bits taken from a buffer of `buffer_bits` and bits delivered.
+
+    The rule of `deliver`, block by block: a block carries min(its capacity, what is
+    left); in outage it takes nothing with ARQ, and loses what it takes without.
+    """
+    carried = block_bits * success if arq else block_bits
+    removed = np.diff(np.minimum(np.cumsum(carried), buffer_bits), prepend=0.0)
+    return removed, removed * success

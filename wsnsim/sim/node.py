@@ -18,6 +18,17 @@ SimPy processes first. A battery left with less than `EMPTY_RTOL` of its
 capacity (rounding after a whole number of missions) counts as empty at the end
 of the burst that drained it; a death within `TIME_TOL_S` of a block's end
 completes that block.
+
+Transmit modes (`simulation.transmit`). `schedule` (the paper): every planned
+block is sent and paid for, empty or not. `backlog`: the node sends what its
+buffer holds when the burst begins, block by block in schedule order (with ARQ
+until every bit got through), and goes back to sleep as soon as the block that
+empties its buffer ends; a node with an empty buffer does not wake at all (its
+wake-up receiver hears the beacon, the node stays asleep). A block is a
+fixed-length frame: the last one is padded, not shortened (the node learns of an
+outage only after a block, so with ARQ it cannot size a retransmission either).
+The blocks it leaves stay unused: the UAV keeps to the plan, so no other node
+takes them, and the node draws sleep power through them.
 """
 
 from __future__ import annotations
@@ -33,7 +44,8 @@ import simpy
 from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
-from wsnsim.sim.link import deliver
+from wsnsim.sim.delay import BIT_TOL, LogHistogram, fifo_departures
+from wsnsim.sim.link import block_flow
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
 
@@ -53,6 +65,7 @@ TALLIES = (
     "blocks_sent",
     "blocks_outage",
 )
+AOI_KEYS = ("aoi_s", "peak_aoi_s")  # per round: age after the collection, and just before it
 
 
 @dataclass(frozen=True)
@@ -102,8 +115,11 @@ class Node:
         arq: bool,
         clock: Clock,
         on_death: Callable[[Node], None],
+        transmit: str = "schedule",
+        track_delay: bool = False,
     ) -> None:
         self.index = index
+        self.transmit, self.track_delay = transmit, track_delay
         self.battery, self.law, self.rng, self.arq, self.clock = battery, law, rng, arq, clock
         self.on_death = on_death
         powers = np.array([tx_power_w, radio.idle_power_w, radio.wakeup_power_w, 0.0])
@@ -133,6 +149,15 @@ class Node:
         self._success = np.zeros(0, bool)
         self._buffer0 = 0.0
         self._empty_s = math.inf  # when the battery empties, s after the wake-up
+        self._stop_s: float | None = None  # backlog mode: the buffer is empty then, s after
+        self._stop_blocks = 0  # blocks (the last maybe in part) sent by then
+        # FIFO of packets: end of each, bits from the head of the buffer; generation time, s
+        self._q_end = np.zeros(0)
+        self._q_gen = np.zeros(0)
+        self._head_lost = False  # the head packet, partly sent, lost bits on the way
+        self._fresh_gen_s = -math.inf  # generation time of the newest packet delivered
+        self.delays = LogHistogram()  # delay of every delivered packet, s
+        self.aoi = dict.fromkeys(AOI_KEYS, math.nan)  # this round's
 
     # --------------------------------------------------------------- schedule
     def next_beacon_s(self, now: float) -> float:
@@ -147,8 +172,18 @@ class Node:
                     return t
         return math.inf
 
-    def start_round(self, admitted_bits: float, generated_bits: float, dropped_bits: float) -> None:
-        """New data in the buffer and this mission's fading draws."""
+    def start_round(
+        self,
+        admitted_bits: float,
+        generated_bits: float,
+        dropped_bits: float,
+        packets: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """New data in the buffer (and its packets: ends from the batch start, generation
+        times) and this mission's fading draws."""
+        if self.track_delay and packets is not None and len(packets[0]):
+            self._q_end = np.concatenate([self._q_end, self.buffer_bits + packets[0]])
+            self._q_gen = np.concatenate([self._q_gen, packets[1]])
         self.buffer_bits += admitted_bits
         self.tally["bits_generated"] += generated_bits
         self.tally["bits_dropped"] += dropped_bits
@@ -196,31 +231,52 @@ class Node:
         """The UAV's sleep command at the end of a burst."""
         self.command("sleep")
 
-    def wake(self, now: float, burst_index: int) -> float:
+    def wake(self, now: float, burst_index: int) -> float | None:
         """Work out the whole burst (outages, deliveries, battery) at its beacon.
 
-        Returns when the battery empties during it, s from now (inf: it lasts).
+        Returns when the burst ends on its own, s from now: the battery empties, or
+        (backlog mode) the buffer does; None: at the UAV's sleep command. The node is
+        left asleep (returns None) if it is dead or, in backlog mode, has nothing to send.
         """
         self.settle(now)
         if not self.alive:
-            return math.inf
+            return None
         plan = self.bursts[burst_index]
         b = plan.burst
-        self.awake, self._current, self._t_wake, self._state0 = True, plan, now, self.state
         gains = self.gains[b.first_block : b.first_block + b.blocks]
-        self._success = gains >= b.threshold
-        self._buffer0 = self.buffer_bits
-        self._end_state, self._empty_s = drain(self.battery, self.state, plan.load)
-        end_s = float(plan.load.end_s[-1])
+        success = gains >= b.threshold
+        stop_s, stop_blocks = None, b.blocks
+        if self.transmit == "backlog":
+            if self.buffer_bits <= BIT_TOL:
+                return None
+            carried = b.block_bits * success if self.arq else b.block_bits
+            cum = np.cumsum(carried)
+            n = int(np.searchsorted(cum, self.buffer_bits - BIT_TOL, side="left"))
+            if n < b.blocks - 1:
+                stop_s, stop_blocks = float(b.block_end_s[n]), n + 1
+        self.awake, self._current, self._t_wake, self._state0 = True, plan, now, self.state
+        self._success, self._buffer0 = success, self.buffer_bits
+        self._stop_s, self._stop_blocks = stop_s, stop_blocks
+        end_s = float(plan.load.end_s[-1]) if stop_s is None else stop_s
+        self._end_state, self._empty_s = drain(self.battery, self.state, plan.load, end_s)
         if end_s - TIME_TOL_S <= self._empty_s < math.inf or (
             self._empty_s == math.inf and self._holds_nothing(self._end_state)
         ):
-            self._empty_s = end_s  # empty at the end of the burst: the burst completes
-        return self._empty_s
+            self._empty_s = end_s  # empty as the burst ends: the burst completes
+        if self._empty_s < math.inf:
+            return self._empty_s
+        return stop_s
 
     def _holds_nothing(self, state: Any) -> bool:
         """Less than `EMPTY_RTOL` of the capacity left: empty but for rounding."""
         return self.battery.remaining_j(state) <= EMPTY_RTOL * self.battery.capacity_j
+
+    def end_burst(self, now: float) -> None:
+        """The burst ends on its own timer: the battery is empty, or the buffer is."""
+        if self._empty_s < math.inf:
+            self.die_in_burst()
+        else:
+            self.finish(now)
 
     def die_in_burst(self) -> None:
         """The battery empties mid-burst: the blocks done count, the rest is not sent."""
@@ -239,23 +295,59 @@ class Node:
         """Book the burst: all of it, or its first `elapsed_s` s (death, end of the run)."""
         plan = self._current
         b, load = plan.burst, plan.load
-        if elapsed_s is None:
+        stop = self._stop_s
+        if elapsed_s is None and stop is None:
             energy, done, self.state = plan.energy_j, b.blocks, self._end_state
+            elapsed = float(load.end_s[-1])
         else:
-            self.state, _ = drain(self.battery, self._state0, load, elapsed_s)
-            overlap = np.clip(elapsed_s - load.start_s, 0.0, load.duration_s)
+            elapsed = (
+                stop if elapsed_s is None else min(elapsed_s, math.inf if stop is None else stop)
+            )
+            if elapsed_s is None:
+                self.state = self._end_state
+            else:
+                self.state, _ = drain(self.battery, self._state0, load, elapsed)
+            overlap = np.clip(elapsed - load.start_s, 0.0, load.duration_s)
             energy = np.bincount(b.state, weights=load.power_w * overlap, minlength=len(STATES))
-            done = int(np.searchsorted(b.block_end_s, elapsed_s + TIME_TOL_S, side="right"))
+            if stop is not None and elapsed >= stop - TIME_TOL_S:
+                done = self._stop_blocks
+            else:
+                done = int(np.searchsorted(b.block_end_s, elapsed + TIME_TOL_S, side="right"))
         for key, e in zip(_ENERGY_KEYS, energy.tolist(), strict=True):
             self.tally[key] += e
         if done:
-            delivered, removed = deliver(self._success, b.block_bits, self._buffer0, self.arq, done)
-            self.buffer_bits -= removed
-            self.tally["bits_delivered"] += delivered
-            self.tally["bits_lost"] += removed - delivered
+            success = self._success[:done]
+            removed, delivered = block_flow(success, b.block_bits[:done], self._buffer0, self.arq)
+            taken = float(removed.sum())
+            self.buffer_bits -= taken
+            self.tally["bits_delivered"] += float(delivered.sum())
+            self.tally["bits_lost"] += taken - float(delivered.sum())
             self.tally["blocks_sent"] += done
-            self.tally["blocks_outage"] += done - int(np.count_nonzero(self._success[:done]))
+            self.tally["blocks_outage"] += done - int(np.count_nonzero(success))
+            if self.track_delay and len(self._q_end):
+                times = self._t_wake + np.minimum(b.block_end_s[:done], elapsed)
+                self._depart(removed, delivered, times, taken)
         self.awake, self._current, self.t_last = False, None, now
+
+    def _depart(
+        self, removed: np.ndarray, delivered: np.ndarray, times: np.ndarray, taken: float
+    ) -> None:
+        """Delays of the packets this burst completed, and the age of information."""
+        count, departure, lost, self._head_lost = fifo_departures(
+            self._q_end, 0.0, removed, delivered, times, self._head_lost
+        )
+        if count:
+            ok = ~lost
+            gen = self._q_gen[:count][ok]
+            if len(gen):
+                dep = departure[ok]
+                self.delays.add(dep - gen)
+                if math.isnan(self.aoi["peak_aoi_s"]) and self._fresh_gen_s > -math.inf:
+                    self.aoi["peak_aoi_s"] = float(dep[0]) - self._fresh_gen_s
+                self._fresh_gen_s = float(gen[-1])
+                self.aoi["aoi_s"] = float(dep[-1]) - self._fresh_gen_s
+            self._q_end, self._q_gen = self._q_end[count:], self._q_gen[count:]
+        self._q_end = self._q_end - taken
 
     def die(self, t: float) -> None:
         """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""
@@ -264,6 +356,7 @@ class Node:
         self._waiting = None
         self.tally["bits_lost"] += self.buffer_bits
         self.buffer_bits = 0.0
+        self._q_end, self._q_gen = np.zeros(0), np.zeros(0)
         self.alive, self.awake, self.death_s, self.t_last = False, False, t, t
         self.on_death(self)
 
@@ -279,12 +372,12 @@ def node_process(env: simpy.Environment, node: Node) -> Generator[simpy.Event, A
                 node.expire()
             return
         burst_index = yield node.await_command(env, "beacon")
-        t_empty = node.wake(env.now, burst_index)
-        if not node.alive:
-            return
-        if t_empty < math.inf:
-            yield env.timeout(t_empty)  # the sleep command, if it comes now, is not heard
-            node.die_in_burst()
-            return
-        yield node.await_command(env, "sleep")
-        node.finish(env.now)
+        ends_in = node.wake(env.now, burst_index)
+        if not node.awake:  # dead, or nothing to send
+            continue
+        if ends_in is None:
+            yield node.await_command(env, "sleep")
+            node.finish(env.now)
+        else:
+            yield env.timeout(ends_in)  # the sleep command, if it comes now, is not heard
+            node.end_burst(env.now)

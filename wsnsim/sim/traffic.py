@@ -3,7 +3,14 @@
 The data a node senses during a period is handed to its radio buffer at the
 start of the next mission (at time 0 for the first): the paper's fixed S_k
 bits, or a Poisson number of packets. Whatever does not fit the buffer is
-dropped (whole packets); what a mission does not collect waits for the next.
+dropped (tail drop: the latest packets of the period); what a mission does not
+collect waits for the next. No data arrives while a mission is under way.
+
+For the delay statistics each packet also has a generation time in the period
+before its hand-over: fixed traffic is sensed at a constant rate (S_k bits
+spread evenly over the period, cut into packets of `packet_bits`, the last one
+shorter), Poisson packets at uniform order statistics of the period (drawn from
+their own stream, so the counts are those of a run without delays).
 """
 
 from __future__ import annotations
@@ -20,11 +27,13 @@ __all__ = ["Arrivals", "TrafficSource", "traffic_source"]
 
 @dataclass(frozen=True)
 class Arrivals:
-    """One round's new data per node, (K,) bits each."""
+    """One round's new data per node, (K,) bits each, and the admitted packets."""
 
     generated: np.ndarray
     admitted: np.ndarray
     dropped: np.ndarray
+    # per node: (end of each admitted packet, bits from the batch start; its generation time, s)
+    packets: list[tuple[np.ndarray, np.ndarray]] | None = None
 
 
 @dataclass(frozen=True)
@@ -34,25 +43,58 @@ class TrafficSource:
     data_bits: np.ndarray  # (K,) fixed bits per round, or the packet size (broadcast)
     packets_per_round: float | None  # Poisson mean lambda * period_s; None for fixed traffic
     buffer_bits: float  # capacity of each node's buffer (inf: unbounded)
+    packet_bits: float = 8000.0  # packet size (fixed traffic: for the delay statistics only)
+    period_s: float = 3600.0
 
-    def arrive(self, rng: np.random.Generator, backlog_bits: np.ndarray) -> Arrivals:
-        """New data for buffers holding `backlog_bits` (K,). Draws from `rng` only if Poisson."""
+    def arrive(
+        self,
+        rng: np.random.Generator,
+        backlog_bits: np.ndarray,
+        start_s: float = 0.0,
+        times_rng: np.random.Generator | None = None,
+    ) -> Arrivals:
+        """New data for buffers holding `backlog_bits` (K,), handed over at `start_s`.
+
+        Draws from `rng` only if Poisson. With `times_rng` the admitted packets and
+        their generation times (in [start_s - period_s, start_s)) come too.
+        """
         free = self.buffer_bits - backlog_bits
+        t0 = start_s - self.period_s
+        packets = None
         if self.packets_per_round is None:
             generated = self.data_bits.copy()
             admitted = np.minimum(generated, free)
+            if times_rng is not None:
+                packets = [
+                    self._fixed_packets(s, a, t0) for s, a in zip(generated, admitted, strict=False)
+                ]
         else:
-            packets = rng.poisson(self.packets_per_round, len(backlog_bits))
-            generated = packets * self.data_bits
-            admitted = np.minimum(packets, np.floor(free / self.data_bits)) * self.data_bits
-        return Arrivals(generated, admitted, generated - admitted)
+            counts = rng.poisson(self.packets_per_round, len(backlog_bits))
+            generated = counts * self.data_bits
+            kept = np.minimum(counts, np.floor(free / self.data_bits)).astype(np.int64)
+            admitted = kept * self.data_bits
+            if times_rng is not None:
+                packets = []
+                for n, a, size in zip(counts.tolist(), kept.tolist(), self.data_bits, strict=False):
+                    times = np.sort(times_rng.random(n))[:a] * self.period_s + t0
+                    packets.append((np.arange(1, a + 1) * size, times))
+        return Arrivals(generated, admitted, generated - admitted, packets)
+
+    def _fixed_packets(
+        self, generated: float, admitted: float, t0: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """S bits sensed evenly over the period, cut into packets; the first `admitted` kept."""
+        n = math.ceil(admitted / self.packet_bits - 1e-9) if admitted > 0 else 0
+        ends = np.minimum(np.arange(1, n + 1) * self.packet_bits, admitted)
+        return ends, t0 + self.period_s * ends / generated
 
 
 def traffic_source(config: Config) -> TrafficSource:
     """The source a config's `traffic` section describes."""
     t = config.traffic
     buffer = math.inf if t.buffer_bits is None else t.buffer_bits
+    period = config.simulation.period_s
     if t.model == "fixed":
-        return TrafficSource(config.per_node("data_bits"), None, buffer)
+        return TrafficSource(config.per_node("data_bits"), None, buffer, t.packet_bits, period)
     packet = np.full(config.sensors.count, t.packet_bits)
-    return TrafficSource(packet, t.rate_hz * config.simulation.period_s, buffer)
+    return TrafficSource(packet, t.rate_hz * period, buffer, t.packet_bits, period)

@@ -1,0 +1,131 @@
+"""Packet delay from the arrival and departure curves of a FIFO buffer, and its statistics.
+
+A node's buffer is one FIFO line of bits. Packet i occupies the bits up to the
+absolute position ``end_bits[i]`` (bits ever admitted before it and with it);
+the departure curve of a burst is the position reached after each block. A
+packet leaves when its last bit does, so its departure is the first block whose
+cumulative position reaches its end: one `searchsorted` per burst, no Python
+object per packet. Without ARQ a block in outage loses the bits it takes; a
+packet that lost any bit is lost, not delivered, and has no delay.
+
+Delays are kept in a logarithmic histogram (`LogHistogram`): count, mean, min
+and max are exact; quantiles are exact to the bin, a relative error of at most
+``10**(1/BINS_PER_DECADE) - 1`` (0.23 %), in memory that does not grow with the
+number of packets.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["BINS_PER_DECADE", "LogHistogram", "fifo_departures"]
+
+BINS_PER_DECADE = 1000
+LOG10_LOW = -6.0  # the first bin starts at 1 us; shorter delays go into it
+DECADES = 17  # up to 1e11 s
+BIT_TOL = 1e-6  # positions this close are the same bit
+
+
+def fifo_departures(
+    end_bits: np.ndarray,
+    head_bits: float,
+    removed_bits: np.ndarray,
+    delivered_bits: np.ndarray,
+    time_s: np.ndarray,
+    head_lost: bool = False,
+) -> tuple[int, np.ndarray, np.ndarray, bool]:
+    """The packets one burst completes, in FIFO order.
+
+    end_bits: (n,) increasing absolute position of each queued packet's last bit.
+    head_bits: position of the next bit to leave, before the burst. removed_bits,
+    delivered_bits, time_s: (b,) per block, bits taken from the buffer, bits that
+    arrived, and the time they arrived, s. head_lost: the first queued packet already
+    lost bits in an earlier burst.
+
+    Returns (count, departure_s (count,), lost (count,) bool, whether the packet now
+    at the head, if partly sent, has lost bits).
+    """
+    if len(removed_bits) == 0:
+        return 0, np.zeros(0), np.zeros(0, bool), head_lost
+    cum = head_bits + np.cumsum(removed_bits)
+    count = int(np.searchsorted(end_bits, cum[-1] + BIT_TOL, side="right"))
+    ends = end_bits[:count]
+    block = np.minimum(np.searchsorted(cum, ends - BIT_TOL, side="left"), len(cum) - 1)
+    departure = time_s[block]
+    lossy = removed_bits - delivered_bits
+    if not np.any(lossy > BIT_TOL):
+        lost = np.zeros(count, bool)
+        if count:
+            lost[0] = head_lost
+        return count, departure, lost, head_lost and count == 0
+    position = np.r_[head_bits, cum]
+    lost_bits = np.r_[0.0, np.cumsum(lossy)]
+    starts = np.maximum(np.r_[head_bits, ends[:-1]], head_bits)
+    lost = np.interp(ends, position, lost_bits) - np.interp(starts, position, lost_bits) > BIT_TOL
+    if count:
+        lost[0] |= head_lost
+    partial_start = max(float(ends[-1]) if count else head_bits, head_bits)
+    partial = float(np.interp(cum[-1], position, lost_bits)) - float(
+        np.interp(partial_start, position, lost_bits)
+    )
+    new_head_lost = partial > BIT_TOL or (head_lost and count == 0)
+    return count, departure, lost, new_head_lost
+
+
+class LogHistogram:
+    """Counts of positive values (s) in logarithmic bins, with exact count, sum, min, max."""
+
+    def __init__(self) -> None:
+        self.counts = np.zeros(BINS_PER_DECADE * DECADES, np.int64)
+        self.count = 0
+        self.sum = 0.0
+        self.min = math.inf
+        self.max = -math.inf
+        self._pending: list[np.ndarray] = []
+        self._pending_n = 0
+
+    def add(self, values: np.ndarray) -> None:
+        if len(values) == 0:
+            return
+        self.count += len(values)
+        self.sum += float(values.sum())
+        self.min = min(self.min, float(values.min()))
+        self.max = max(self.max, float(values.max()))
+        self._pending.append(values)
+        self._pending_n += len(values)
+        if self._pending_n > 1 << 18:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self._pending:
+            return
+        v = np.concatenate(self._pending)
+        self._pending, self._pending_n = [], 0
+        idx = np.floor((np.log10(np.maximum(v, 1e-300)) - LOG10_LOW) * BINS_PER_DECADE)
+        idx = np.clip(idx, 0, len(self.counts) - 1).astype(np.int64)
+        self.counts += np.bincount(idx, minlength=len(self.counts))
+
+    @property
+    def mean(self) -> float:
+        return self.sum / self.count if self.count else math.nan
+
+    def quantile(self, q: float) -> float:
+        """The q-quantile (0 <= q <= 1): the centre of the bin holding it, within [min, max]."""
+        if not self.count:
+            return math.nan
+        self._flush()
+        rank = max(1, math.ceil(q * self.count))
+        i = int(np.searchsorted(np.cumsum(self.counts), rank))
+        centre = 10.0 ** (LOG10_LOW + (i + 0.5) / BINS_PER_DECADE)
+        return min(max(centre, self.min), self.max)
+
+    def edges_s(self) -> np.ndarray:
+        """Bin edges, s, (bins + 1,)."""
+        return 10.0 ** (LOG10_LOW + np.arange(len(self.counts) + 1) / BINS_PER_DECADE)
+
+    def histogram(self) -> np.ndarray:
+        """Counts per bin (all values added so far)."""
+        self._flush()
+        return self.counts.copy()
