@@ -126,7 +126,7 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
             for (m, pos), g in zip(layout[k], gains, strict=True):
                 start = t0 + w + m * dt + pos * tau
                 new_burst = previous_slot is None or m > previous_slot + 1
-                if backlog and (resting and not new_burst or new_burst and buffer[k] <= 0):
+                if backlog and ((resting and not new_burst) or (new_burst and buffer[k] <= 0)):
                     resting = True
                     previous_slot = m
                     continue
