@@ -7,12 +7,13 @@ cvxpy nor simpy.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from wsnsim.channel import FadingLaw, db_to_linear, dbm_to_w, fading_law, rate_bps_hz
 from wsnsim.config import Config
+from wsnsim.traffic import design_bits
 
 __all__ = ["Scenario", "build"]
 
@@ -164,9 +165,12 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 def build(config: Config) -> Scenario:
-    """Convert a validated config into a `Scenario` (dB -> linear, layouts drawn)."""
+    """Convert a validated config into a `Scenario` (dB -> linear, layouts drawn).
+
+    Its data targets S_k come from the traffic model (`wsnsim.traffic.design_bits`).
+    """
     law = fading_law(config.link.fading)
-    return Scenario(
+    scenario = Scenario(
         config=config,
         nodes_m=_frozen(config.sensor_positions_m()),
         tx_power_w=_frozen(config.per_node("tx_power_w")),
@@ -187,3 +191,7 @@ def build(config: Config) -> Scenario:
         fading=law,
         outage_quantile=float(law.ppf(config.link.outage_target)),
     )
+    t = config.traffic
+    if t.design == "data_bits" and (t.arq_margin == "none" or not config.simulation.arq):
+        return scenario  # the paper's S_k as given
+    return replace(scenario, data_bits=_frozen(design_bits(config, scenario)))

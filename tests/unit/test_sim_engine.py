@@ -119,8 +119,10 @@ def test_write_simulation(plans, tmp_path):
         "rounds.parquet",
         "lifetime.csv",
         "summary.csv",
+        "delay.csv",
         "alive.png",
         "energy_by_state.png",
+        "delay.png",
     }
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(names)  # no temporaries
     pd.testing.assert_frame_equal(

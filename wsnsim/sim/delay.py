@@ -42,7 +42,8 @@ def fifo_departures(
     head_bits: position of the next bit to leave, before the burst. removed_bits,
     delivered_bits, time_s: (b,) per block, bits taken from the buffer, bits that
     arrived, and the time they arrived, s. head_lost: the first queued packet already
-    lost bits in an earlier burst.
+    lost bits in an earlier burst. Pass `delivered_bits is removed_bits` for a lossless
+    burst (ARQ) to skip the loss bookkeeping.
 
     Returns (count, departure_s (count,), lost (count,) bool, whether the packet now
     at the head, if partly sent, has lost bits).
@@ -54,8 +55,8 @@ def fifo_departures(
     ends = end_bits[:count]
     block = np.minimum(np.searchsorted(cum, ends - BIT_TOL, side="left"), len(cum) - 1)
     departure = time_s[block]
-    lossy = removed_bits - delivered_bits
-    if not np.any(lossy > BIT_TOL):
+    lossy = None if delivered_bits is removed_bits else removed_bits - delivered_bits
+    if lossy is None or not np.any(lossy > BIT_TOL):
         lost = np.zeros(count, bool)
         if count:
             lost[0] = head_lost

@@ -264,11 +264,13 @@ def _run(
 
 
 def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
-    """Write rounds.parquet, lifetime.csv, summary.csv, alive.png and energy_by_state.png.
+    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, alive.png,
+    energy_by_state.png and (with delays tracked) delay.png.
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
     from wsnsim.plots import plot_alive, plot_energy_by_state  # matplotlib only when writing
+    from wsnsim.plots_delay import plot_delay
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -276,9 +278,16 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
         "rounds.parquet": lambda p: result.rounds.to_parquet(p, index=False),
         "lifetime.csv": lambda p: result.lifetime.to_csv(p, index=False),
         "summary.csv": lambda p: result.summary.to_csv(p, index=False),
+        "delay.csv": lambda p: result.delay.to_csv(p, index=False),
         "alive.png": lambda p: plot_alive(result.rounds, p),
         "energy_by_state.png": lambda p: plot_energy_by_state(result.rounds, p),
     }
+    if result.delay is None:
+        del writers["delay.csv"]
+    if result.delay_histograms and any(h is not None for h in result.delay_histograms.values()):
+        writers["delay.png"] = lambda p: plot_delay(
+            {s: h for s, h in result.delay_histograms.items() if h is not None}, p
+        )
     written = []
     for name, write in writers.items():
         tmp = out_dir / f".{name}.{os.getpid()}.tmp"

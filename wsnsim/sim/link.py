@@ -56,4 +56,4 @@ def block_flow(
     """
     carried = block_bits * success if arq else block_bits
     removed = np.diff(np.minimum(np.cumsum(carried), buffer_bits), prepend=0.0)
-    return removed, removed * success
+    return removed, removed if arq else removed * success  # with ARQ the same array

@@ -45,7 +45,7 @@ from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
 from wsnsim.sim.delay import BIT_TOL, LogHistogram, fifo_departures
-from wsnsim.sim.link import block_flow
+from wsnsim.sim.link import block_flow, deliver
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
 
@@ -65,6 +65,7 @@ TALLIES = (
     "blocks_sent",
     "blocks_outage",
 )
+REBASE_BITS = 1e9  # FIFO positions are rebased to the head past this many bits
 AOI_KEYS = ("aoi_s", "peak_aoi_s")  # per round: age after the collection, and just before it
 
 
@@ -98,6 +99,7 @@ class _BurstLoad:
     burst: Burst
     load: Load
     energy_j: np.ndarray  # (len(STATES),)
+    capacity_bits: float  # what all its blocks carry together
 
 
 class Node:
@@ -129,7 +131,7 @@ class Node:
             energy = np.bincount(
                 b.state, weights=load.power_w * b.duration_s, minlength=len(STATES)
             )
-            self.bursts.append(_BurstLoad(b, load, energy))
+            self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum())))
         self.blocks_per_mission = sum(b.blocks for b in bursts)
         self.asleep_power_w = radio.asleep_power_w
 
@@ -151,7 +153,8 @@ class Node:
         self._empty_s = math.inf  # when the battery empties, s after the wake-up
         self._stop_s: float | None = None  # backlog mode: the buffer is empty then, s after
         self._stop_blocks = 0  # blocks (the last maybe in part) sent by then
-        # FIFO of packets: end of each, bits from the head of the buffer; generation time, s
+        # FIFO of packets: end of each, bits from `_q_base`; generation time, s
+        self._q_base = 0.0  # bits taken from the buffer since the positions were last rebased
         self._q_end = np.zeros(0)
         self._q_gen = np.zeros(0)
         self._head_lost = False  # the head packet, partly sent, lost bits on the way
@@ -182,7 +185,8 @@ class Node:
         """New data in the buffer (and its packets: ends from the batch start, generation
         times) and this mission's fading draws."""
         if self.track_delay and packets is not None and len(packets[0]):
-            self._q_end = np.concatenate([self._q_end, self.buffer_bits + packets[0]])
+            tail = self._q_base + self.buffer_bits
+            self._q_end = np.concatenate([self._q_end, tail + packets[0]])
             self._q_gen = np.concatenate([self._q_gen, packets[1]])
         self.buffer_bits += admitted_bits
         self.tally["bits_generated"] += generated_bits
@@ -246,7 +250,7 @@ class Node:
         gains = self.gains[b.first_block : b.first_block + b.blocks]
         success = gains >= b.threshold
         stop_s, stop_blocks = None, b.blocks
-        if self.transmit == "backlog":
+        if self.transmit == "backlog" and self.buffer_bits < plan.capacity_bits + BIT_TOL:
             if self.buffer_bits <= BIT_TOL:
                 return None
             carried = b.block_bits * success if self.arq else b.block_bits
@@ -317,16 +321,19 @@ class Node:
             self.tally[key] += e
         if done:
             success = self._success[:done]
-            removed, delivered = block_flow(success, b.block_bits[:done], self._buffer0, self.arq)
-            taken = float(removed.sum())
+            if self.track_delay and len(self._q_end):
+                removed, delivered = block_flow(
+                    success, b.block_bits[:done], self._buffer0, self.arq
+                )
+                taken, got = float(removed.sum()), float(delivered.sum())
+                self._depart(removed, delivered, self._t_wake + b.block_end_s[:done], taken)
+            else:
+                got, taken = deliver(success, b.block_bits, self._buffer0, self.arq, done)
             self.buffer_bits -= taken
-            self.tally["bits_delivered"] += float(delivered.sum())
-            self.tally["bits_lost"] += taken - float(delivered.sum())
+            self.tally["bits_delivered"] += got
+            self.tally["bits_lost"] += taken - got
             self.tally["blocks_sent"] += done
             self.tally["blocks_outage"] += done - int(np.count_nonzero(success))
-            if self.track_delay and len(self._q_end):
-                times = self._t_wake + np.minimum(b.block_end_s[:done], elapsed)
-                self._depart(removed, delivered, times, taken)
         self.awake, self._current, self.t_last = False, None, now
 
     def _depart(
@@ -334,20 +341,22 @@ class Node:
     ) -> None:
         """Delays of the packets this burst completed, and the age of information."""
         count, departure, lost, self._head_lost = fifo_departures(
-            self._q_end, 0.0, removed, delivered, times, self._head_lost
+            self._q_end, self._q_base, removed, delivered, times, self._head_lost
         )
         if count:
-            ok = ~lost
-            gen = self._q_gen[:count][ok]
+            gen, dep = self._q_gen[:count], departure
+            if lost.any():
+                gen, dep = gen[~lost], dep[~lost]
             if len(gen):
-                dep = departure[ok]
                 self.delays.add(dep - gen)
                 if math.isnan(self.aoi["peak_aoi_s"]) and self._fresh_gen_s > -math.inf:
                     self.aoi["peak_aoi_s"] = float(dep[0]) - self._fresh_gen_s
                 self._fresh_gen_s = float(gen[-1])
                 self.aoi["aoi_s"] = float(dep[-1]) - self._fresh_gen_s
             self._q_end, self._q_gen = self._q_end[count:], self._q_gen[count:]
-        self._q_end = self._q_end - taken
+        self._q_base += taken
+        if self._q_base > REBASE_BITS:  # keep positions small enough for BIT_TOL
+            self._q_end, self._q_base = self._q_end - self._q_base, 0.0
 
     def die(self, t: float) -> None:
         """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""

@@ -1,0 +1,75 @@
+"""Data targets for the planner from the traffic model: what (P2) designs each node to send.
+
+Pure functions of the config (no SimPy, no cvxpy). `traffic.design` picks the
+per-period amount: sensors.data_bits as given, the mean generated per period, or
+a quantile of it; with ARQ, `traffic.arq_margin` adds room for outages so that
+the queue stays stable:
+
+- `mean`: S / (1 - eps). A block gets through with probability 1 - eps, so one
+  mission delivers S on average: zero drift, the queue is only null-recurrent
+  (its backlog wanders like a random walk, about sqrt(missions) blocks).
+- `quantile`: the least C with P(delivered >= S) >= q under the normal
+  approximation to the block outages. A mission of blocks carrying c_j bits
+  (sum c_j = C) delivers D = sum c_j 1[no outage], E D = (1 - eps) C and
+  Var D = eps (1 - eps) sum c_j^2 <= eps (1 - eps) C c_max, with c_max the most a
+  block can carry (from directly above, B delta_t / L R_k(d = H)). Then
+  (1 - eps) C - z sqrt(eps (1 - eps) C c_max) = S, a quadratic in sqrt(C).
+  The drift is negative and the backlog stays bounded.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.special import ndtri, pdtr
+
+from wsnsim.config import Config
+
+if TYPE_CHECKING:
+    from wsnsim.scenario import Scenario
+
+__all__ = ["design_bits", "per_period_bits", "poisson_quantile"]
+
+
+def poisson_quantile(q: float, mean: float) -> int:
+    """Least n with P(N <= n) >= q for N ~ Poisson(mean)."""
+    sd = math.sqrt(mean)
+    lo = max(0, int(mean - 10 * sd - 10))
+    n = np.arange(lo, int(mean + 10 * sd + 20))
+    return int(n[np.searchsorted(pdtr(n, mean), q)])
+
+
+def per_period_bits(config: Config) -> np.ndarray:
+    """The per-period amount `traffic.design` asks for, bits, (K,)."""
+    t = config.traffic
+    data = config.per_node("data_bits")
+    if t.design == "data_bits" or t.model == "fixed":
+        return data
+    mean = t.rate_hz * config.simulation.period_s
+    packets = mean if t.design == "mean" else poisson_quantile(t.design_quantile, mean)
+    return np.full(config.sensors.count, packets * t.packet_bits)
+
+
+def design_bits(config: Config, scenario: Scenario) -> np.ndarray:
+    """The S_k the planner designs for, bits, (K,): the per-period amount with the ARQ margin.
+
+    `scenario` gives the largest bits a block can carry per node (its overhead rate).
+    Without ARQ no margin applies: an outage loses its bits whatever is planned.
+    """
+    base = per_period_bits(config)
+    t, eps = config.traffic, config.link.outage_target
+    if not config.simulation.arq or t.arq_margin == "none":
+        return base
+    if t.arq_margin == "mean":
+        return base / (1.0 - eps)
+    block_max = (
+        scenario.bandwidth_hz
+        * scenario.slot_s
+        / scenario.blocks_per_slot
+        * scenario.overhead_rates()
+    )
+    a = float(ndtri(t.arq_quantile)) * np.sqrt(eps * (1.0 - eps) * block_max)
+    root = (a + np.sqrt(a * a + 4.0 * (1.0 - eps) * base)) / (2.0 * (1.0 - eps))
+    return root * root
