@@ -218,3 +218,11 @@ def test_design_targets():
     n = stats.poisson.ppf(0.9, lam * 3600)
     np.testing.assert_allclose(design_bits(quant, build(quant)), n * 8000)
     assert poisson_quantile(0.9, 900.0) == stats.poisson.ppf(0.9, 900.0)
+
+
+def test_lifetime_load_config_sweeps_a_tenth_half_and_full_load():
+    config = load_config("configs/lifetime_load.yaml")
+    full = 10.0e6 / (config.simulation.period_s * config.traffic.packet_bits)
+    rates = np.array(config.sweep.axes["traffic.rate_hz"])
+    np.testing.assert_allclose(rates / full, [0.1, 0.5, 1.0], rtol=1e-12)
+    assert config.simulation.transmit == "backlog" and config.traffic.model == "poisson"
