@@ -2,7 +2,9 @@
 
     python benchmarks/bench_sim.py [--missions 2000] [--lifetime-missions 10000]
 
-Prints markdown tables. Limits, measured in the same run:
+Prints markdown tables, one row per scheme and transmit mode (`schedule`: every planned
+block, the paper's path; `backlog`: only the bits held; each with and without the
+per-packet delay statistics). Limits, measured in the same run:
 - numpy: the same fading draws (per node and mission, same sizes) in a bare loop;
 - SimPy: a bare ``yield env.timeout(...)`` loop, events per second;
 - both: the mission rate if a mission cost only its draws at the numpy rate plus
@@ -91,32 +93,41 @@ def _missions(config: Config, n: int):
     return config.simulation.model_copy(update={"missions": n, "until": None, "duration_s": None})
 
 
-def throughput(missions: int) -> None:
-    config = load_config(PAPER)
-    sc = build(config)
+MODES = {  # label -> overrides
+    "schedule, no delay": ["simulation.transmit=schedule", "simulation.delay=false"],
+    "backlog, no delay": ["simulation.transmit=backlog", "simulation.delay=false"],
+    "backlog, delay": ["simulation.transmit=backlog", "simulation.delay=true"],
+}
+
+
+def throughput(missions: int, modes: list[str]) -> None:
+    base = load_config(PAPER)
+    sc = build(base)
     np_rate, simpy_rate = None, simpy_events_per_s()
     print(f"\nPaper scenario ({PAPER}: paper radio profile, linear battery, fixed traffic), ")
     print(f"{missions} missions per scheme; best of 3.\n")
     print(
-        "| scheme | blocks/mission | events/mission | missions/s | fading blocks/s "
+        "| scheme | mode | blocks/mission | events/mission | missions/s | fading blocks/s "
         "| numpy blocks/s | % of numpy | SimPy events/s | % of SimPy | % of both |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for scheme in config.planner.schemes:
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for scheme in base.planner.schemes:
         plan = plan_scheme(sc, scheme)
-        run_config = config.model_copy(update={"simulation": _missions(config, missions)})
-        t = _best(lambda run_config=run_config, plan=plan: simulate(run_config, [plan]))
-        blocks = int(plan.blocks.sum())
-        events = events_per_mission(config, plan)
-        np_rate = numpy_blocks_per_s(config, plan, missions)
-        mission_rate, block_rate = missions / t, missions * blocks / t
-        both = 1.0 / (blocks / np_rate + events / simpy_rate)
-        print(
-            f"| {scheme} | {blocks} | {events:.1f} | {mission_rate:,.0f} | {block_rate:,.3g} "
-            f"| {np_rate:,.3g} | {100 * block_rate / np_rate:.0f} % | {simpy_rate:,.3g} "
-            f"| {100 * mission_rate * events / simpy_rate:.0f} % "
-            f"| {100 * mission_rate / both:.0f} % |"
-        )
+        for mode in modes:
+            config = load_config(PAPER, MODES[mode])
+            run_config = config.model_copy(update={"simulation": _missions(config, missions)})
+            t = _best(lambda run_config=run_config, plan=plan: simulate(run_config, [plan]))
+            blocks = int(plan.blocks.sum())
+            events = events_per_mission(config, plan)
+            np_rate = numpy_blocks_per_s(config, plan, missions)
+            mission_rate, block_rate = missions / t, missions * blocks / t
+            both = 1.0 / (blocks / np_rate + events / simpy_rate)
+            print(
+                f"| {scheme} | {mode} | {blocks} | {events:.1f} | {mission_rate:,.0f} "
+                f"| {block_rate:,.3g} | {np_rate:,.3g} | {100 * block_rate / np_rate:.0f} % "
+                f"| {simpy_rate:,.3g} | {100 * mission_rate * events / simpy_rate:.0f} % "
+                f"| {100 * mission_rate / both:.0f} % |"
+            )
 
 
 def lifetime(missions: int) -> None:
@@ -154,8 +165,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--missions", type=int, default=2000)
     parser.add_argument("--lifetime-missions", type=int, default=10_000)
+    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES))
     args = parser.parse_args()
-    throughput(args.missions)
+    throughput(args.missions, args.modes)
     lifetime(args.lifetime_missions)
 
 
