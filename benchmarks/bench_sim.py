@@ -131,7 +131,7 @@ def throughput(missions: int, modes: list[str]) -> None:
 
 
 def lifetime(missions: int) -> None:
-    config = load_config(PAPER, ["radio.profile=realistic"])
+    config = load_config(PAPER, ["radio.profile=realistic", "simulation.delay=false"])
     config = config.model_copy(update={"simulation": _missions(config, missions)})
     sc = build(config)
     plans = [plan_scheme(sc, s) for s in config.planner.schemes]
@@ -143,7 +143,7 @@ def lifetime(missions: int) -> None:
     print(
         f"\nLifetime run: {missions:,} missions of each scheme, paper scenario with the realistic "
         f"radio profile and the default battery (linear, {config.battery.capacity_j:g} J), "
-        f"hourly missions.\n"
+        f"hourly missions, transmit: {config.simulation.transmit}, no delay statistics.\n"
     )
     print(
         f"Wall time {wall:.1f} s for {len(plans) * missions:,} missions "
