@@ -33,7 +33,9 @@ def plans():
 
 
 def test_paper_profile_tx_energy_is_the_plans(plans):
-    result = simulate(load_config(PAPER, ["simulation.missions=3"]), plans)
+    result = simulate(
+        load_config(PAPER, ["simulation.missions=3", "simulation.transmit=schedule"]), plans
+    )
     for plan in plans:
         rows = result.rounds[result.rounds["scheme"] == plan.scheme]
         tx = rows.pivot(index="round", columns="node", values="energy_tx_j").to_numpy()
@@ -129,8 +131,10 @@ def test_write_simulation(plans, tmp_path):
         "rounds.parquet",
         "lifetime.csv",
         "summary.csv",
+        "delay.csv",
         "alive.png",
         "energy_by_state.png",
+        "delay.png",
     }
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(names)  # no temporaries
     pd.testing.assert_frame_equal(
