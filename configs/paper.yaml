@@ -28,21 +28,22 @@ planner:
 # ---------------------------------------------------------------- simulation (not in the paper)
 # The paper stops at the design energy theta. `wsnsim run` also flies the three plans
 # mission after mission in the discrete-event simulator until every SN's battery is
-# empty, so the lifetime the design buys is visible. None of this changes the plans.
+# empty, so the lifetime each design buys is visible. None of this changes the plans.
 radio:
-  # The paper counts only the radiated P_k. A real SN radio draws more: the realistic
-  # profile's sourced numbers (PA efficiency 0.425 and 88 mW circuit power while
-  # transmitting, so 0.32 W for P_k = 0.1 W; LoRa standby, sleep and a wake-up receiver;
-  # sources in wsnsim.config.RADIO_PROFILES).
-  profile: realistic
+  # The paper's energy model: only the radiated P_k counts (no circuit, idle or sleep
+  # draw), so a mission draws exactly the plan's energy and the lifetime is the battery
+  # over theta. Drawn energies of real radios: the cc2420/nrf24l01p/esp8266 profiles
+  # (configs/lifetime*.yaml), which need links those radios can run.
+  profile: paper
 battery:
-  # A 100 mAh, 3.7 V lithium-polymer cell, the small end of what powers a LoRa-class SN:
-  # 0.1 A h x 3600 s/h x 3.7 V = 1332 J. Linear (an ideal tank) so the lifetime can be
-  # checked by hand: capacity / energy drawn per mission. Small on purpose: every node is
-  # dead within ~2,200 missions, simulated in a few seconds.
+  # A 100 F, 2.7 V supercapacitor, the store of an energy-harvesting SN, full at the
+  # start: C V^2 / 2 = 100 x 2.7^2 / 2 = 364.5 J, all usable, no harvesting and no
+  # self-discharge. Linear (an ideal tank), so the lifetime checks by hand:
+  # 364.5 J / 0.1785 J = 2042 missions for the optimised design. Small on purpose:
+  # every node of every scheme is dead within ~2,000 missions, simulated in seconds.
   kind: linear
-  capacity_j: 1332.0
+  capacity_j: 364.5
 simulation:
   period_s: 3600.0         # one data-collection mission an hour
   missions: null           # no mission limit:
-  until: all_dead          # run each scheme until its last SN is dead
+  until: all_dead          # each scheme runs until its last SN is dead
