@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
 
 __all__ = ["PLAN_SUMMARY_COLUMNS", "plan_summary", "schedule_table", "trajectory_table"]
@@ -25,6 +26,7 @@ PLAN_SUMMARY_COLUMNS = [
     "theta_block_j",
     "lower_bound_j",
     "gap_to_bound",
+    "uav_energy_j",  # propulsion energy of one mission (wsnsim.energy.uav_energy_j), J
     "outer_iterations",
     "converged",
     "solve_s",
@@ -43,6 +45,7 @@ def plan_summary(plans: Iterable[Plan]) -> pd.DataFrame:
             "theta_block_j": p.theta_block_j,
             "lower_bound_j": p.lower_bound_j,
             "gap_to_bound": p.theta_j / p.lower_bound_j - 1.0,
+            "uav_energy_j": uav_energy_j(p.config, p.trajectory_m) if p.feasible else np.nan,
             "outer_iterations": p.outer_iterations,
             "converged": p.converged,
             "solve_s": p.solve_s,
@@ -221,10 +224,15 @@ def rounds_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
+DEATH_TIME_TOL_S = 1e-9  # a death this close to a round's start belongs to the round before
+
+
 def _death_round(r: SimulationRecord, t: float) -> int | None:
+    """The round whose energy emptied the battery: a death at the very instant a round
+    starts is the previous round's (the node takes no part in the new one)."""
     if not np.isfinite(t):
         return None
-    return int(np.searchsorted(r.round_start_s, t, side="right"))
+    return max(1, int(np.searchsorted(r.round_start_s, t - DEATH_TIME_TOL_S, side="right")))
 
 
 def lifetime_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
