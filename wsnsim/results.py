@@ -402,6 +402,12 @@ TABLES: dict[str, Table] = {
                 ),
                 Column("gap_to_bound", "", "theta_j / lower_bound_j - 1"),
                 Column(
+                    "uav_energy_j",
+                    "J",
+                    "the UAV's rotary-wing propulsion energy for one mission along the "
+                    "trajectory (`uav.propulsion`; hovering for static); empty if infeasible",
+                ),
+                Column(
                     "outer_iterations",
                     "",
                     "outer iterations of Algorithm 2 (0 for the baselines)",
@@ -570,7 +576,7 @@ TABLES: dict[str, Table] = {
                 Column(
                     "uav_energy_j",
                     "J",
-                    "the UAV's rotary-wing propulsion energy per mission",
+                    "the UAV's rotary-wing propulsion energy per mission (as in plan_summary)",
                     SIMULATED,
                 ),
                 _REASON,
