@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
 
@@ -123,6 +124,10 @@ def plot_lifetime(
         _lines(ax, data, xs, column, joined=_numeric(data[x]))
         ax.set(ylabel=f"lifetime, first node dead ({unit})")
         ax.set_yscale("log")
+        # plain numbers at 1, 2, 5 x 10^n rather than 3 x 10^0 at every minor tick
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     if title:
