@@ -703,7 +703,7 @@ TABLES: dict[str, Table] = {
                 Column(
                     "uav_energy_j",
                     "J",
-                    "the UAV's rotary-wing propulsion energy per mission",
+                    "the UAV's rotary-wing propulsion energy per mission (as in plan_summary)",
                     SIMULATED,
                 ),
                 _REASON,
