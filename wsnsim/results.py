@@ -477,6 +477,12 @@ _PARAMETERS = (
     ),
     Column("traffic", "", "traffic model: `fixed` (S_k per mission) or `poisson`"),
     Column("period_s", "s", "time from one mission's start to the next's"),
+    Column(
+        "transmit",
+        "",
+        "`schedule`: every planned block is sent and paid for (the paper); `backlog`: a node "
+        "sends only the bits it holds and sleeps once its buffer is empty",
+    ),
 )
 _ENERGY_STATES = {
     "energy_tx_j": "drawn while transmitting: P_k / PA efficiency + TX circuit power",
@@ -612,6 +618,20 @@ TABLES: dict[str, Table] = {
                     "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
                 ),
                 Column("alive", "", "whether the node is alive at the round's end"),
+                Column(
+                    "aoi_s",
+                    "s",
+                    "age of information at the UAV right after the round's collection: its last "
+                    "delivery less the generation time of the newest bit delivered (NaN: none)",
+                    "`simulation.delay: true`",
+                ),
+                Column(
+                    "peak_aoi_s",
+                    "s",
+                    "peak age of information just before the collection: the round's first "
+                    "delivery less the newest generation delivered before it (NaN: none)",
+                    "`simulation.delay: true`",
+                ),
                 *_PARAMETERS,
             ),
             "Only feasible schemes have rows.",
@@ -706,9 +726,89 @@ TABLES: dict[str, Table] = {
                     "the UAV's rotary-wing propulsion energy per mission (as in plan_summary)",
                     SIMULATED,
                 ),
+                Column(
+                    "uav_depleted_missions",
+                    "",
+                    "missions in which `uav.battery_j` ran out before the mission's end "
+                    "(0 without a UAV battery)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_depleted_s",
+                    "s",
+                    "when the UAV battery first ran out, s after slot 0 of that mission "
+                    "(NaN: it lasted)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_warning",
+                    "",
+                    "what the plan breaks of the UAV's limits, e.g. `uav.max_accel_mps2` for a "
+                    "plan made without it (empty: none)",
+                    SIMULATED,
+                ),
+                Column(
+                    "backlog_growth_max_bits",
+                    "bit",
+                    "the fastest-growing node's mean backlog growth per mission (delay.csv has "
+                    "every node's, with its confidence interval)",
+                    SIMULATED,
+                ),
+                Column(
+                    "queues_stable",
+                    "",
+                    "no node's backlog grows significantly (each node's growth minus the "
+                    "half-width of its 95 % confidence interval <= 0)",
+                    SIMULATED,
+                ),
                 _REASON,
                 *(p for p in _PARAMETERS if p.name != "outage_target"),
             ),
+        ),
+        Table(
+            "delay",
+            "`delay.csv`",
+            "`wsnsim simulate`, `run`",
+            "per (feasible scheme, node)",
+            (
+                _SCHEME,
+                _NODE,
+                Column("packets_delivered", "", "packets received by the UAV over the run"),
+                Column(
+                    "delay_mean_s",
+                    "s",
+                    "generation-to-delivery delay of the delivered packets, FIFO, exact mean "
+                    "(dropped and lost packets have no delay and are not counted)",
+                ),
+                Column("delay_p50_s", "s", "its median (log histogram, within 0.23 %)"),
+                Column("delay_p95_s", "s", "its 95th percentile (within 0.23 %)"),
+                Column("delay_p99_s", "s", "its 99th percentile (within 0.23 %)"),
+                Column("delay_max_s", "s", "its largest value, exact"),
+                Column(
+                    "aoi_mean_s", "s", "age of information after a collection, mean over rounds"
+                ),
+                Column(
+                    "peak_aoi_mean_s", "s", "peak age of information (rounds' peak_aoi_s), mean"
+                ),
+                Column("peak_aoi_max_s", "s", "peak age of information, largest"),
+                Column(
+                    "backlog_growth_bits",
+                    "bit",
+                    "mean growth of the node's backlog per mission, over the whole rounds it lives",
+                ),
+                Column(
+                    "backlog_growth_ci_bits",
+                    "bit",
+                    "half-width of the 95 % confidence interval of that mean (batch means)",
+                ),
+                Column(
+                    "queue_stable",
+                    "",
+                    "backlog_growth_bits - backlog_growth_ci_bits <= 0: no significant growth",
+                ),
+                *_PARAMETERS,
+            ),
+            "Delay statistics need `simulation.delay: true` (else empty).",
         ),
         Table(
             "sweep",

@@ -55,10 +55,11 @@ def tables(tmp_path_factory) -> dict[str, pd.DataFrame]:
         "rounds": sim.rounds,
         "lifetime": sim.lifetime,
         "summary": sim.summary,
+        "delay": sim.delay,
     }
 
 
-@pytest.mark.parametrize("key", ["plan_summary", "trajectory", "schedule", "rounds", "lifetime", "summary"])  # fmt: skip
+@pytest.mark.parametrize("key", ["plan_summary", "trajectory", "schedule", "rounds", "lifetime", "summary", "delay"])  # fmt: skip
 def test_reference_covers_exactly_the_columns_of_each_table(tables, key) -> None:
     produced = list(tables[key].columns)
     documented = TABLES[key].names()
