@@ -909,7 +909,8 @@ def _models_in(annotation: Any) -> list[type[BaseModel]]:
 
 
 def _union_tag(members: list[type[BaseModel]]) -> tuple[str, tuple[str, ...]] | None:
-    """The tag key (a Literal field every member has) and all its values."""
+    """The tag key (a Literal field every member has, with values no two members share) and
+    all its values."""
     for name in members[0].model_fields:
         choices: list[str] = []
         for m in members:
@@ -918,7 +919,8 @@ def _union_tag(members: list[type[BaseModel]]) -> tuple[str, tuple[str, ...]] | 
                 break
             choices.extend(get_args(f.annotation))
         else:
-            return name, tuple(choices)
+            if len(set(choices)) == len(choices):  # a discriminator: one value per member
+                return name, tuple(choices)
     return None
 
 
