@@ -204,15 +204,22 @@ _scratch: set[Path] = (
 )  # this process's private cell folders being written (cleaned on SIGTERM)
 
 
-def compute_cell(cell: Cell, simulate: bool = False, figures: bool = False) -> CellOutput:
+def compute_cell(
+    cell: Cell, simulate: bool = False, figures: bool = False, scratch_in: Path | None = None
+) -> CellOutput:
     """Plan (and simulate) one cell in a private scratch folder; return its rows and files.
 
     Runs wherever the cell is computed (this process, a worker process, a Dask
     worker): it writes nothing but its own scratch folder, deleted before it
-    returns, so workers need no file system shared with the sweep folder.
+    returns, so workers need no file system shared with the sweep folder. The
+    scratch folder is made in `scratch_in` (default: the system's temporary
+    folder); the sweep's own process uses its `cells/` folder, where a run
+    killed mid-cell leaves a dot-folder that the next run removes.
     A cell that raises gives one row per scheme with the error as reason and no files.
     """
-    scratch = Path(tempfile.mkdtemp(prefix="wsnsim-cell-"))
+    scratch = Path(
+        tempfile.mkdtemp(prefix=".scratch-" if scratch_in else "wsnsim-cell-", dir=scratch_in)
+    )
     _scratch.add(scratch)
     try:
         plans = make_plans(cell.config)
@@ -283,10 +290,11 @@ def _die(signum: int = signal.SIGTERM, frame: object = None) -> None:
 
 
 def _watch_parent(pid: int, period_s: float) -> None:
-    while True:
+    while _parent_alive(pid):
         time.sleep(period_s)
-        if not _parent_alive(pid):
-            _die()
+    os.kill(os.getpid(), signal.SIGTERM)  # `_die` in the main thread, between two writes
+    time.sleep(5.0)  # still in a long solver call: exit from here
+    _die()
 
 
 def _init_worker(sweep_pid: int) -> None:
@@ -354,8 +362,8 @@ def _completed(
     if scheduler or dask:
         yield from _completed_dask(tasks, simulate, figures, workers, scheduler)
     elif workers == 1:
-        for cell, _ in tasks:
-            yield cell, compute_cell(cell, simulate, figures)
+        for cell, folder in tasks:
+            yield cell, compute_cell(cell, simulate, figures, folder.parent)
     else:
         yield from _completed_local(tasks, simulate, figures, workers)
 
@@ -372,6 +380,7 @@ def _completed_local(
     an exception) the workers are terminated, not waited for.
     """
     queue = deque(cell for cell, _ in tasks)
+    cells_dir = tasks[0][1].parent
     running: dict[Future, Cell] = {}
     helping = True
     with _worker_environment():
@@ -390,7 +399,7 @@ def _completed_local(
                     helping = False
                 if helping and queue:
                     cell = queue.pop()  # from the far end: the workers work from the front
-                    yield cell, compute_cell(cell, simulate, figures)
+                    yield cell, compute_cell(cell, simulate, figures, cells_dir)
                     continue
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in done:

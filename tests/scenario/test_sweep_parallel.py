@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
@@ -63,3 +65,29 @@ def test_running_dask_cluster(config, serial, cluster, tmp_path) -> None:
     table = run_sweep(config, tmp_path / "s", scheduler=cluster.scheduler_address)
     same(table, serial)
     assert len(list((tmp_path / "s" / "cells").iterdir())) == 4
+
+
+def test_dask_workers_elsewhere_write_nothing(
+    config, serial, cluster, tmp_path, monkeypatch
+) -> None:
+    """Workers in another working directory (no shared folder): the client writes the cells."""
+    import os
+
+    from dask.distributed import Client
+
+    client_dir, worker_dir = tmp_path / "client", tmp_path / "worker"
+    client_dir.mkdir()
+    worker_dir.mkdir()
+    with Client(cluster.scheduler_address) as client:
+        previous = client.run(os.getcwd)
+        client.run(os.chdir, str(worker_dir))
+        try:
+            monkeypatch.chdir(client_dir)
+            table = run_sweep(config, Path("s"), scheduler=cluster.scheduler_address)
+            assert set(client.run(os.getcwd).values()) == {str(worker_dir)}
+        finally:
+            for address, cwd in previous.items():
+                client.run(os.chdir, cwd, workers=[address])
+    same(table, serial)
+    assert len(list((client_dir / "s" / "cells").glob("[!.]*/cell.parquet"))) == 4
+    assert list(worker_dir.iterdir()) == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -299,3 +300,56 @@ def test_report_redraws_from_tables_only(tmp_path: Path, monkeypatch) -> None:
 def test_workers_must_be_positive(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="workers"):
         run_sweep(tiny(1), tmp_path / "s", workers=0)
+
+
+# --------------------------------------------------------------------------- limits
+@pytest.mark.parametrize(
+    ("overrides", "key"),
+    [
+        (["sweep.axes.sensors.data_bits=[1.0e6, 2.0e6]", "sweep.replicates=100000000"],
+         "sweep.replicates"),
+        (["sweep.axes.sensors.data_bits={start: 1.0e6, stop: 2.0e6, num: 200000}"],
+         "sweep.axes.sensors.data_bits.num"),
+        (["sweep.axes.sensors.data_bits={start: 1.0e6, stop: 2.0e6, num: 400}",
+          "sweep.axes.link.outage_target={start: 0.001, stop: 0.1, num: 300, log: true}"],
+         "sweep.axes.sensors.data_bits.num"),
+    ],
+)  # fmt: skip
+def test_sweep_size_is_limited_naming_the_key(tmp_path: Path, overrides, key: str) -> None:
+    config = sweep_config(*overrides)
+    with pytest.raises(ConfigError, match=rf"^{re.escape(key)}: the sweep would have .* cells"):
+        run_sweep(config, tmp_path / "s")
+    assert not (tmp_path / "s").exists()  # refused before anything was made
+
+
+def test_sweep_size_at_the_limit_is_counted_not_built() -> None:
+    sweep = sweep_config("sweep.axes.sensors.data_bits=[1.0e6, 2.0e6]", "sweep.replicates=5").sweep
+    assert sweep_mod.check_size(sweep) == 10
+    assert sweep_mod.check_size(sweep, limit=10) == 10
+    with pytest.raises(ConfigError, match=r"sweep\.replicates"):
+        sweep_mod.check_size(sweep, limit=9)
+
+
+# --------------------------------------------------------------------------- compute / store
+def test_computed_cell_carries_its_files_and_writes_nothing_else(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """compute_cell writes only its own scratch folder (gone afterwards); store_cell the folder."""
+    import tempfile
+
+    scratch_root = tmp_path / "scratch"
+    scratch_root.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch_root))
+    monkeypatch.chdir(tmp_path)
+    cell = expand(tiny(1))[0]
+    output = sweep_mod.compute_cell(cell)
+    assert list(scratch_root.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scratch"]
+    assert {"plan_summary.csv", "cell.parquet", "static/plan.npz"} <= set(output.files)
+    sweep_mod.store_cell(cell, tmp_path / "c", output)
+    for name, data in output.files.items():
+        assert (tmp_path / "c" / name).read_bytes() == data
+    assert json.loads((tmp_path / "c" / "manifest.json").read_text())["config"] == (
+        cell.config.model_dump(mode="json")
+    )
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "c" / "cell.parquet"), output.rows)
