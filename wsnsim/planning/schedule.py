@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+from scipy.optimize import Bounds, LinearConstraint, milp
 
-from wsnsim.planning.errors import InfeasibleError
-from wsnsim.planning.solve import LP_SOLVERS, solve
+from wsnsim.planning.errors import InfeasibleError, PlanningError
+from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
 __all__ = ["block_schedule", "solve_schedule", "solve_throughput"]
-
-
-def _order(preferred: str) -> list[str]:
-    return [LP_SOLVERS[preferred], *(s for n, s in LP_SOLVERS.items() if n != preferred)]
 
 
 def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
@@ -24,33 +20,42 @@ def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
 
 
 def solve_schedule(
-    scenario: Scenario, rates: np.ndarray, solver: str = "piqp"
+    scenario: Scenario,
+    rates: np.ndarray,
+    solver: str = "highs",
+    weights: np.ndarray | None = None,
+    candidates: np.ndarray | None = None,
 ) -> tuple[float, np.ndarray, float]:
     """(P2) for rates R_k[m] (K, M) bps/Hz: (theta J, x (K, M), seconds in the solver).
 
-    min theta s.t. E_k sum_m x_k[m] <= theta, sum_m x_k[m] R_k[m] >= r_k,
+    min theta s.t. w_k E_k sum_m x_k[m] <= theta, sum_m x_k[m] R_k[m] >= r_k,
     sum_k x_k[m] <= 1, x >= 0 (x <= 1 follows). Raises InfeasibleError or
-    SolverError.
+    SolverError. `weights` w_k (K,) default to 1 (the paper's min max_k E_k);
+    w_k = max_j B_j / B_k gives the lifetime objective min max_k E_k / B_k,
+    theta then in joules of the largest battery.
 
     Solved by column generation: an optimal x uses a few slots per node (71
     of 100,000 at K=50, M=2000), so the LP is solved over candidate (k, m)
     pairs, each node's best slots first, and pairs with a negative reduced
     cost (from the duals) are added until there are none: the same optimum
     as the full LP, certified by LP duality, at a fraction of its size.
-    The LP is built from constants at each call: with R as a K x M
+    `candidates` (K, M) bool: pairs to start from besides each node's best
+    slots (Algorithm 2 passes the support of the previous schedule, which
+    leaves few pairs to add). The LP is built from constants at each call: with R as a K x M
     Parameter, cvxpy's DPP compilation costs more than it saves (0.55 s
     against 0.01 s at K=10, M=800) and runs out of memory at K=50, M=2000.
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
-    unit_j = float(scenario.slot_energy_j.max())
-    energy = scenario.slot_energy_j / unit_j
+    weighted_j = scenario.slot_energy_j * (1.0 if weights is None else np.asarray(weights, float))
+    unit_j = float(weighted_j.max())
+    energy = weighted_j / unit_j
     order = np.argsort(-rho, axis=1, kind="stable")
     # per node, the fewest best slots that could carry twice its data
     need = 1 + np.argmax(np.cumsum(np.take_along_axis(rho, order, axis=1), axis=1) >= 2.0, axis=1)
     count = np.maximum(need, 1)
-    solvers, seconds = _order(solver), 0.0
-    cand = np.zeros_like(rho, dtype=bool)
+    solvers, seconds = lp_order(solver), 0.0
+    cand = np.zeros_like(rho, dtype=bool) if candidates is None else candidates & (rho > 0)
     while True:
         cand[np.arange(k_n)[:, None], order[:, : count.max()]] |= (
             np.arange(min(count.max(), m_n))[None, :] < count[:, None]
@@ -75,61 +80,198 @@ def _restricted_schedule(
     rho: np.ndarray, energy: np.ndarray, cand: np.ndarray, solvers: list[str]
 ) -> tuple[float, np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray], float]:
     """(P2) over the candidate pairs only: (theta / max E, x (K, M), duals (mu, lam, nu), s)."""
+    k_n, m_n = cand.shape
     k_idx, m_idx = np.nonzero(cand)
     n = len(k_idx)
     slots, slot_of = np.unique(m_idx, return_inverse=True)
     cols = np.arange(n)
-    by_node = sp.csr_array((np.ones(n), (k_idx, cols)), shape=(len(energy), n))
-    data = sp.csr_array((rho[k_idx, m_idx], (k_idx, cols)), shape=(len(energy), n))
-    by_slot = sp.csr_array((np.ones(n), (slot_of, cols)), shape=(len(slots), n))
-    x = cp.Variable(n, name="x", nonneg=True)
-    theta = cp.Variable(name="theta_over_E")
-    constraints = [
-        cp.multiply(energy, by_node @ x) <= theta,
-        data @ x >= 1.0,
-        by_slot @ x <= 1.0,
-    ]
-    seconds = solve(cp.Problem(cp.Minimize(theta), constraints), solvers)
+    # columns [x (n), theta]; rows: w E_k sum x - theta <= 0, -sum rho x <= -1, sum_k x <= 1
+    a_ub = sp.vstack(
+        [
+            sp.hstack([sp.csr_array((energy[k_idx], (k_idx, cols)), (k_n, n)), -np.ones((k_n, 1))]),
+            sp.hstack(
+                [
+                    sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)),
+                    sp.csr_array((k_n, 1)),
+                ]
+            ),
+            sp.hstack(
+                [
+                    sp.csr_array((np.ones(n), (slot_of, cols)), (len(slots), n)),
+                    sp.csr_array((len(slots), 1)),
+                ]
+            ),
+        ]
+    ).tocsc()
+    b_ub = np.r_[np.zeros(k_n), -np.ones(k_n), np.ones(len(slots))]
+    c = np.r_[np.zeros(n), 1.0]
+    lower = np.r_[np.zeros(n), -np.inf]
+    z, u, seconds = solve_lp(c, a_ub, b_ub, lower, solvers)
     full = np.zeros(cand.shape)
-    full[k_idx, m_idx] = np.clip(x.value, 0.0, 1.0)
-    nu = np.zeros(cand.shape[1])
-    nu[slots] = constraints[2].dual_value
-    duals = (constraints[0].dual_value, constraints[1].dual_value, nu)
-    return float(theta.value), full, duals, seconds
+    full[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+    nu = np.zeros(m_n)
+    nu[slots] = u[2 * k_n :]
+    return float(z[n]), full, (u[:k_n], u[k_n : 2 * k_n], nu), seconds
 
 
 def solve_throughput(
-    scenario: Scenario, rates: np.ndarray, solver: str = "piqp"
+    scenario: Scenario, rates: np.ndarray, solver: str = "highs", spread: bool = False
 ) -> tuple[float, np.ndarray, float]:
     """Max-min throughput LP: (eta, x (K, M), seconds in the solver).
 
     max eta s.t. sum_m x_k[m] R_k[m] / r_k >= eta, sum_k x_k[m] <= 1,
     0 <= x <= 1. eta >= 1 means the trajectory can meet every data target;
-    the feasibility phase before Algorithm 2 uses it.
+    the feasibility phase before Algorithm 2 uses it. `spread`: return
+    instead, among the schedules reaching eta, one maximising
+    sum_k min(ratio_k / eta, 2) (the nodes above the bottleneck get surplus
+    that the trajectory step can trade; see `spread_schedule`).
     """
-    x = cp.Variable(rates.shape, name="x", bounds=[0.0, 1.0])
-    eta = cp.Variable(name="eta")
-    problem = cp.Problem(
-        cp.Maximize(eta),
+    rho = _normalised(scenario, rates)
+    k_n, m_n = rho.shape
+    k_idx, m_idx = np.nonzero(rho > 0)
+    n = len(k_idx)
+    cols = np.arange(n)
+    a_ub = sp.vstack(
         [
-            cp.sum(cp.multiply(_normalised(scenario, rates), x), axis=1) >= eta,
-            cp.sum(x, axis=0) <= 1.0,
-        ],
+            sp.hstack(
+                [sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)), np.ones((k_n, 1))]
+            ),
+            sp.hstack(
+                [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, 1))]
+            ),
+        ]
+    ).tocsc()
+    z, _, seconds = solve_lp(
+        np.r_[np.zeros(n), -1.0],
+        a_ub,
+        np.r_[np.zeros(k_n), np.ones(m_n)],
+        np.r_[np.zeros(n), -np.inf],
+        lp_order(solver),
     )
-    seconds = solve(problem, _order(solver))
-    return float(eta.value), np.clip(x.value, 0.0, 1.0), seconds
+    eta = float(z[n])
+    if spread and eta > 0:
+        # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
+        a2 = sp.vstack(
+            [
+                sp.hstack(
+                    [
+                        sp.csr_array((-rho[k_idx, m_idx] / eta, (k_idx, cols)), (k_n, n)),
+                        sp.identity(k_n),
+                    ]
+                ),
+                sp.hstack(
+                    [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, k_n))]
+                ),
+                sp.hstack([sp.csr_array((k_n, n)), sp.identity(k_n)]),
+            ]
+        ).tocsc()
+        try:
+            z, _, t = solve_lp(
+                np.r_[np.zeros(n), -np.ones(k_n)],
+                a2,
+                np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
+                np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
+                lp_order(solver),
+            )
+            seconds += t
+        except PlanningError:
+            pass  # keep the max-min optimum itself
+    x = np.zeros(rho.shape)
+    x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+    return eta, x, seconds
 
 
 def block_schedule(
-    x: np.ndarray, rates: np.ndarray, required: np.ndarray, blocks: int
+    x: np.ndarray,
+    rates: np.ndarray,
+    required: np.ndarray,
+    blocks: int,
+    weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Whole fading blocks N_k[m] from a relaxed schedule, every data target still met.
 
-    N = round(L x); slots over L blocks lose their smallest rounding-ups; then
-    each node short of r_k takes free blocks in its best-rate slots, and each
-    node over it gives back blocks from its worst-rate slots while it still
-    meets it. `x`, `rates` (K, M); `required` r_k (K,); returns int (K, M).
-    Raises ValueError if a target cannot be met with the free blocks left.
+    First a greedy rounding (`_greedy_blocks`); when it cannot meet a target
+    (a relaxed schedule that fills every slot leaves no free block to repair
+    a rounding-down), the exact integer program
+
+        min max_k w_k sum_m N_k[m]  s.t.  sum_m N_k[m] R_k[m] >= r_k L,
+        sum_k N_k[m] <= L,  N integer >= 0
+
+    is solved with HiGHS (scipy.optimize.milp), first over the relaxed
+    schedule's support and its neighbouring slots, then over every pair
+    (k, m) with R_k[m] > 0. `x`, `rates` (K, M); `required` r_k (K,);
+    `weights` w_k (K,) of the objective (default 1: fewest blocks for the
+    busiest node); returns int (K, M). Raises InfeasibleError, naming the
+    reason, when no whole-block schedule meets every target.
+    """
+    x, rates = np.asarray(x, float), np.asarray(rates, float)
+    try:
+        return _greedy_blocks(x, rates, required, blocks)
+    except ValueError:
+        pass
+    w = np.ones(len(required)) if weights is None else np.asarray(weights, float)
+    support = x > 1e-9
+    near = (support | np.roll(support, 1, axis=1) | np.roll(support, -1, axis=1)) & (rates > 0)
+    for mask, limit_s in ((near, 10.0), (rates > 0, 20.0)):
+        n = _exact_blocks(mask, rates, required, blocks, w, limit_s)
+        if n is not None:
+            return n
+    full = int(np.sum(x.sum(axis=0) >= 1.0 - 1e-6))
+    raise InfeasibleError(
+        f"no whole-block schedule meets every data target on this trajectory: the relaxed "
+        f"schedule fills {full} of {x.shape[1]} slots, leaving no slack for {blocks} blocks "
+        "per slot"
+    )
+
+
+def _exact_blocks(
+    mask: np.ndarray,
+    rates: np.ndarray,
+    required: np.ndarray,
+    blocks: int,
+    weights: np.ndarray,
+    limit_s: float,
+) -> np.ndarray | None:
+    """The integer block program over the pairs in `mask`, or None (infeasible / no answer)."""
+    k_n, m_n = rates.shape
+    k_idx, m_idx = np.nonzero(mask)
+    n = len(k_idx)
+    cols = np.arange(n)
+    scale = weights / weights.max()
+    data = sp.csr_array((rates[k_idx, m_idx], (k_idx, cols)), shape=(k_n, n + 1))
+    slot = sp.csr_array((np.ones(n), (m_idx, cols)), shape=(m_n, n + 1))
+    energy = sp.hstack(
+        [sp.csr_array((scale[k_idx], (k_idx, cols)), shape=(k_n, n)), -np.ones((k_n, 1))]
+    )
+    with no_stdout():
+        res = milp(
+            np.r_[np.zeros(n), 1.0],
+            integrality=np.r_[np.ones(n), 0.0],
+            bounds=Bounds(0.0, np.r_[np.full(n, float(blocks)), np.inf]),
+            constraints=[
+                LinearConstraint(data, np.asarray(required, float) * blocks * (1 - 1e-9), np.inf),
+                LinearConstraint(slot, -np.inf, float(blocks)),
+                LinearConstraint(energy, -np.inf, 0.0),
+            ],
+            options={"time_limit": limit_s, "mip_rel_gap": 1e-3, "disp": False},
+        )
+    if res.x is None:
+        return None
+    out = np.zeros((k_n, m_n), np.int64)
+    out[k_idx, m_idx] = np.round(res.x[:n]).astype(np.int64)
+    # integrality is to HiGHS's tolerance: accept only what meets the targets exactly
+    ok = (out * rates).sum(axis=1) >= np.asarray(required) * blocks * (1 - 1e-9)
+    return out if ok.all() and out.sum(axis=0).max() <= blocks else None
+
+
+def _greedy_blocks(
+    x: np.ndarray, rates: np.ndarray, required: np.ndarray, blocks: int
+) -> np.ndarray:
+    """Greedy rounding: N = round(L x), then repairs; ValueError when free blocks run out.
+
+    Slots over L blocks lose their smallest rounding-ups; then each node short
+    of r_k takes free blocks in its best-rate slots, and each node over it
+    gives back blocks from its worst-rate slots while it still meets it.
     """
     L = blocks
     n = np.floor(L * np.asarray(x) + 0.5).astype(np.int64)
@@ -169,3 +311,69 @@ def _trim(n: np.ndarray, rate: np.ndarray, need: float) -> None:
     if j < len(order):
         left = surplus - (loss[j - 1] if j else 0.0)
         n[order[j]] -= min(int(left // rate[order[j]]), n[order[j]])
+
+
+def spread_schedule(
+    scenario: Scenario,
+    rates: np.ndarray,
+    theta_j: float,
+    solver: str = "highs",
+    weights: np.ndarray | None = None,
+    support: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """The schedule that gives every node the most data within energy theta: (x (K, M), s).
+
+    max sum_k min(sum_m x_k[m] R_k[m] / r_k, 2) s.t. w_k E_k sum_m x_k[m] <= theta,
+    sum_k x_k[m] <= 1, x >= 0: an optimum of (P2) at the same theta (each
+    node still meets its target) that spends the energy the nodes below theta
+    leave unused on surplus data. Algorithm 2 takes its trajectory step from
+    this x: the surplus is what the step can trade (moving towards one node
+    at the cost of another's spare throughput); from a vertex solution of
+    (P2), where every node has exactly its target, the step can barely move
+    and Algorithm 2 stops early (HiGHS after 2 to 4 outer iterations).
+    Only pairs in `support` (K, M) bool (the (P2) optimum's, which keeps it
+    feasible) and each node's best slots, as many as could carry four times
+    its data, enter: a pair elsewhere carries little at this theta.
+    """
+    rho = _normalised(scenario, rates)
+    k_n, m_n = rho.shape
+    weighted_j = scenario.slot_energy_j * (1.0 if weights is None else np.asarray(weights, float))
+    order = np.argsort(-rho, axis=1, kind="stable")
+    best = np.take_along_axis(rho, order, axis=1)
+    count = 1 + np.argmax(np.cumsum(best, axis=1) >= 4.0, axis=1)
+    count[np.cumsum(best, axis=1)[:, -1] < 4.0] = m_n
+    keep = np.zeros((k_n, m_n), bool)
+    keep[np.arange(k_n)[:, None], order] = np.arange(m_n)[None, :] < count[:, None]
+    keep &= rho > 0
+    if support is not None:
+        keep |= support
+    k_idx, m_idx = np.nonzero(keep)
+    n = len(k_idx)
+    cols = np.arange(n)
+    # columns [x (n), y (K)], y_k <= ratio_k, y_k <= 2; max sum y
+    a_ub = sp.vstack(
+        [
+            sp.hstack(
+                [
+                    sp.csr_array((weighted_j[k_idx] / theta_j, (k_idx, cols)), (k_n, n)),
+                    sp.csr_array((k_n, k_n)),
+                ]
+            ),
+            sp.hstack(
+                [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, k_n))]
+            ),
+            sp.hstack(
+                [sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)), sp.identity(k_n)]
+            ),
+        ]
+    ).tocsc()
+    b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n)]
+    lower = np.r_[np.zeros(n), np.ones(k_n)]
+    c = np.r_[np.zeros(n), -np.ones(k_n)]
+    # y <= 2 as rows (solve_lp takes lower bounds only)
+    a_ub = sp.vstack([a_ub, sp.hstack([sp.csr_array((k_n, n)), sp.identity(k_n)])]).tocsc()
+    b_ub = np.r_[b_ub, np.full(k_n, 2.0)]
+    z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(solver))
+    x = np.zeros((k_n, m_n))
+    x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+    return x, seconds
