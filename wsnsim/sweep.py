@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import multiprocessing
 import os
 import shutil
@@ -43,19 +42,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError, Range, Sweep, apply_overrides, validate
+from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, validate
 from wsnsim.pipeline import make_plans, manifest, staged_output, write_plans
 from wsnsim.plan import Plan
 from wsnsim.results import PLAN_SUMMARY_COLUMNS, plan_summary
 
 __all__ = [
     "CELL_COLUMNS",
-    "MAX_CELLS",
     "WALL_TIME_COLUMNS",
     "Cell",
     "CellOutput",
     "Progress",
-    "check_size",
     "compute_cell",
     "deterministic",
     "expand",
@@ -73,9 +70,6 @@ CELL_COLUMNS = ["cell", "cell_id", "replicate", "seed"]
 
 WALL_TIME_COLUMNS = ["solve_s", "solver_s"]
 """Columns that measure wall time: they vary from run to run, everything else must not."""
-
-MAX_CELLS = 100_000
-"""Most cells a sweep may have (axes x replicates): checked before any value is made."""
 
 CELL_TABLE = "cell.parquet"
 SMALL_TABLE_ROWS = 10_000  # sweep.csv is written up to this many rows
@@ -110,34 +104,13 @@ def _cell_id(config: Config) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def check_size(sweep: Sweep, limit: int = MAX_CELLS) -> int:
-    """The number of cells of `sweep`; ConfigError naming the largest factor if above `limit`."""
-    factors = {
-        f"sweep.axes.{k}" + (".num" if isinstance(v, Range) else ""): (
-            v.num if isinstance(v, Range) else len(v)
-        )
-        for k, v in sweep.axes.items()
-    }
-    factors["sweep.replicates"] = sweep.replicates
-    total = math.prod(factors.values())
-    if total > limit:
-        key = max(factors, key=factors.__getitem__)
-        shape = " x ".join(f"{n:g}" for n in factors.values())
-        raise ConfigError(
-            f"{key}: the sweep would have {total:.3g} cells ({shape}), more than the "
-            f"{limit:,} allowed; use fewer values or replicates, or several sweeps"
-        )
-    return total
-
-
 def expand(config: Config) -> list[Cell]:
     """Every cell of `config.sweep`, validated, in grid order.
 
-    Raises ConfigError naming the cell when one of its configs is invalid, or
-    naming the key when the grid has more than `MAX_CELLS` cells.
+    Raises ConfigError naming the cell when one of its configs is invalid (the
+    grid's size is bounded by the config: `wsnsim.config.MAX_SWEEP_CELLS`).
     """
     sweep = _sweep_of(config)
-    check_size(sweep)
     base = config.model_dump(mode="json", exclude={"sweep"})
     keys = list(sweep.axes)
     cells = []
@@ -268,6 +241,7 @@ def run_cell(
 
 # --------------------------------------------------------------------------- worker processes
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+START_METHOD: str | None = None  # None: chosen by `_context`; "fork", "forkserver", "spawn"
 
 
 def _parent_alive(pid: int) -> bool:
@@ -341,10 +315,24 @@ def _worker_environment() -> Iterator[None]:
                 os.environ[key] = value
 
 
-def _context() -> multiprocessing.context.BaseContext:
-    # forkserver: children forked from a clean server, never from a process with threads;
-    # it needs PYTHONSAFEPATH (3.11) to be independent of the current directory
-    if "forkserver" in multiprocessing.get_all_start_methods() and sys.version_info >= (3, 11):
+def _context(method: str | None = None) -> multiprocessing.context.BaseContext:
+    """How worker processes start (`method` forces one; for tests).
+
+    fork when this process runs no other Python thread (then no lock can be
+    held by one across the fork) and Python < 3.12 (which deprecates fork in a
+    process with native threads, as numpy's are): workers start at once with
+    everything imported. Importing wsnsim's stack costs about 40 % of the
+    serial time of configs/paper_fig2a.yaml, which a forkserver pays again
+    before the first cell. Otherwise forkserver (a clean server; it needs
+    PYTHONSAFEPATH, Python 3.11, to be independent of the current directory),
+    else spawn.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if method is None and "fork" in methods and sys.version_info < (3, 12):
+        method = "fork" if threading.active_count() == 1 else None
+    if method == "fork":
+        return multiprocessing.get_context("fork")
+    if method in (None, "forkserver") and "forkserver" in methods and sys.version_info >= (3, 11):
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["wsnsim.sweep", "pyarrow.parquet"])
         return context
@@ -386,7 +374,7 @@ def _completed_local(
     with _worker_environment():
         pool = ProcessPoolExecutor(
             max_workers=workers,
-            mp_context=_context(),
+            mp_context=_context(START_METHOD),
             initializer=_init_worker,
             initargs=(os.getpid(),),
         )

@@ -82,6 +82,31 @@ def test_workers_start_whatever_the_current_directory(workdir: Path) -> None:
     assert not alive(descendants(child.pid))
 
 
+FORKSERVER = """
+import sys
+import wsnsim.sweep as sweep
+from wsnsim.config import load_config
+sweep.START_METHOD = "forkserver"
+config = load_config(sys.argv[1], ["planner.schemes=[static]",
+                                   "sweep.axes.sensors.data_bits=[1.0e6, 2.0e6, 3.0e6, 4.0e6]"])
+sweep.run_sweep(config, "out", workers=2)
+"""
+
+
+@pytest.mark.skipif(sys.version_info < (3, 11), reason="the forkserver is used from 3.11 on")
+def test_forkserver_workers_start_whatever_the_current_directory(workdir: Path) -> None:
+    """The start method used when fork is unsafe (this process runs threads)."""
+    env = os.environ | {"TMPDIR": str(workdir / "scratch")}
+    env.pop("PYTHONPATH", None)
+    done = subprocess.run(
+        [sys.executable, "-P", "-c", FORKSERVER, str(PAPER)],
+        cwd=workdir, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert len(list((workdir / "out" / "cells").glob("*/cell.parquet"))) == 4
+    assert list((workdir / "scratch").glob("wsnsim-cell-*")) == []
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
 def test_killed_sweep_leaves_no_worker_and_no_writer(workdir: Path, sig: int) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -300,34 +299,6 @@ def test_report_redraws_from_tables_only(tmp_path: Path, monkeypatch) -> None:
 def test_workers_must_be_positive(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="workers"):
         run_sweep(tiny(1), tmp_path / "s", workers=0)
-
-
-# --------------------------------------------------------------------------- limits
-@pytest.mark.parametrize(
-    ("overrides", "key"),
-    [
-        (["sweep.axes.sensors.data_bits=[1.0e6, 2.0e6]", "sweep.replicates=100000000"],
-         "sweep.replicates"),
-        (["sweep.axes.sensors.data_bits={start: 1.0e6, stop: 2.0e6, num: 200000}"],
-         "sweep.axes.sensors.data_bits.num"),
-        (["sweep.axes.sensors.data_bits={start: 1.0e6, stop: 2.0e6, num: 400}",
-          "sweep.axes.link.outage_target={start: 0.001, stop: 0.1, num: 300, log: true}"],
-         "sweep.axes.sensors.data_bits.num"),
-    ],
-)  # fmt: skip
-def test_sweep_size_is_limited_naming_the_key(tmp_path: Path, overrides, key: str) -> None:
-    config = sweep_config(*overrides)
-    with pytest.raises(ConfigError, match=rf"^{re.escape(key)}: the sweep would have .* cells"):
-        run_sweep(config, tmp_path / "s")
-    assert not (tmp_path / "s").exists()  # refused before anything was made
-
-
-def test_sweep_size_at_the_limit_is_counted_not_built() -> None:
-    sweep = sweep_config("sweep.axes.sensors.data_bits=[1.0e6, 2.0e6]", "sweep.replicates=5").sweep
-    assert sweep_mod.check_size(sweep) == 10
-    assert sweep_mod.check_size(sweep, limit=10) == 10
-    with pytest.raises(ConfigError, match=r"sweep\.replicates"):
-        sweep_mod.check_size(sweep, limit=9)
 
 
 # --------------------------------------------------------------------------- compute / store
