@@ -8,12 +8,20 @@ speed-up and parallel efficiency (serial / (workers x parallel)), the best of
 R runs (the machine may be shared). "Dask, own cluster" includes starting a
 LocalCluster; "Dask, running cluster" does not. Every engine's table is
 checked equal to the serial one.
+
+Then where the parallel time goes: the serial run's compute time per cell
+(its imbalance bound on N workers taking cells in grid order), the figures
+drawn once at the end (serial in every engine), the pickled size of a cell's
+output, and the import a freshly started worker pays (forkserver, spawn, Dask;
+forked workers do not).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import pickle
+import subprocess
 import sys
 import tempfile
 import time
@@ -22,10 +30,28 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from wsnsim.config import load_config  # noqa: E402
-from wsnsim.sweep import deterministic, expand, run_sweep  # noqa: E402
+from wsnsim.sweep import compute_cell, deterministic, expand, run_sweep  # noqa: E402
+
+
+def _makespan(costs: list[float], workers: int) -> float:
+    """Greedy list scheduling in the given order: each cell to the first free worker."""
+    free = [0.0] * workers
+    for cost in costs:
+        free[free.index(min(free))] += cost
+    return max(free)
+
+
+def _import_s() -> float:
+    code = (
+        "import time; t = time.perf_counter(); import wsnsim.sweep, pyarrow.parquet; "
+        "print(time.perf_counter() - t)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    return float(out.stdout)
 
 
 def main() -> None:
@@ -52,6 +78,26 @@ def main() -> None:
             rows.append((name, workers, min(walls)))
             print(f"{name}: {', '.join(f'{w:.1f}' for w in walls)} s", file=sys.stderr)
 
+        stamps: list[float] = []
+        t0 = time.perf_counter()
+        run_sweep(
+            config,
+            Path(tmp) / "probe",
+            progress=lambda d, t, left: stamps.append(time.perf_counter()),
+        )
+        probe_wall = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        from wsnsim.report import report
+
+        report(Path(tmp) / "probe")
+        report_s = time.perf_counter() - t1
+        cell_s = list(np.diff(stamps))  # the first stamp: before the first cell
+        output = compute_cell(expand(config)[0], config.sweep.simulate, config.sweep.cell_figures)
+        pickled = len(pickle.dumps(output))
+        t2 = time.perf_counter()
+        pickle.loads(pickle.dumps(output))
+        pickle_s = time.perf_counter() - t2
+        import_s = _import_s()
         timed("serial", 1)
         timed("local processes", n)
         timed("Dask, own cluster", n, dask=True)
@@ -68,6 +114,16 @@ def main() -> None:
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     print(f"{Path(args.config).name} {' '.join(args.set)}: {cells} cells, {os.cpu_count()} CPUs "
           f"(load average {load} at the end); every engine's table equals the serial one\n")  # fmt: skip
+    total = sum(cell_s)
+    print(
+        f"Serial probe run: {probe_wall:.2f} s, of which cells {total:.2f} s "
+        f"({min(cell_s):.2f} to {max(cell_s):.2f} s each) and the final figures about "
+        f"{report_s:.2f} s (serial in every engine). On {n} workers in grid order the cells "
+        f"take at least {_makespan(cell_s, n):.2f} s against {total / n:.2f} s if perfectly "
+        f"balanced (imbalance {_makespan(cell_s, n) / (total / n) - 1:.0%}). A cell's output "
+        f"pickles to {pickled / 1e3:.0f} kB ({pickle_s * 1e3:.1f} ms there and back). A worker "
+        f"started fresh imports for {import_s:.2f} s before its first cell (forked ones: 0).\n"
+    )
     print("| engine | workers | wall s | s per cell | speed-up | parallel efficiency |")
     print("|---|---|---|---|---|---|")
     base = rows[0][2]

@@ -114,7 +114,7 @@ def test_killed_sweep_leaves_no_worker_and_no_writer(workdir: Path, sig: int) ->
     try:
         deadline = time.monotonic() + 240
         workers: set[int] = set()
-        while len(workers) < 3:  # the forkserver and its two workers
+        while len(workers) < 2:  # the two workers (and a forkserver, if one is used)
             assert child.poll() is None, child.communicate()[1]
             assert time.monotonic() < deadline, "the workers never started"
             workers = descendants(child.pid)
