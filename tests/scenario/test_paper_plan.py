@@ -70,3 +70,27 @@ def test_feasibility_phase_rescues_a_straight_infeasible_case() -> None:
     assert plans["optimized"].theta_j >= plans["optimized"].lower_bound_j
     for scheme in ("straight", "static"):
         assert not plans[scheme].feasible and "infeasible" in plans[scheme].reason
+
+
+@pytest.mark.parametrize(("duration", "before_j"), [(40.0, 0.43577), (50.0, 0.33523)])
+def test_tight_missions_converge_fast_with_every_lp_solver(
+    duration: float, before_j: float
+) -> None:
+    # issue 12: T = 40 and 50 s took 169 and 241 outer iterations to reach before_j; issue
+    # 11: with HiGHS Algorithm 2 stopped after 2-3 iterations (vertex schedules) far above
+    thetas = {}
+    for lp in ("highs", "piqp", "clarabel"):
+        plan = make_plans(
+            paper_config(
+                **{
+                    "mission.duration_s": duration,
+                    "planner.lp_solver": lp,
+                    "planner.schemes": ["optimized"],
+                }
+            )
+        )[0]
+        assert plan.feasible and plan.converged
+        assert plan.outer_iterations <= 20
+        thetas[lp] = plan.theta_j
+    assert max(thetas.values()) <= before_j
+    assert max(thetas.values()) <= min(thetas.values()) * (1 + 1e-3)
