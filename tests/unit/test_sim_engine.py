@@ -6,12 +6,24 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate, write_simulation
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
+# an affine radio with every state drawing power (the former `realistic` numbers, as custom)
+AFFINE_RADIO = [
+    "radio.profile=custom",
+    "radio.pa_efficiency=0.425",
+    "radio.tx_circuit_power_w=0.0884",
+    "radio.idle_power_w=0.00462",
+    "radio.sleep_power_w=5.7e-6",
+    "radio.wakeup_receiver_power_w=5.71e-6",
+    "radio.wakeup_s=0.000194",
+    "radio.wakeup_power_w=0.062",
+]
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +33,9 @@ def plans():
 
 
 def test_paper_profile_tx_energy_is_the_plans(plans):
-    result = simulate(load_config(PAPER, ["simulation.missions=3"]), plans)
+    result = simulate(
+        load_config(PAPER, ["simulation.missions=3", "simulation.transmit=schedule"]), plans
+    )
     for plan in plans:
         rows = result.rounds[result.rounds["scheme"] == plan.scheme]
         tx = rows.pivot(index="round", columns="node", values="energy_tx_j").to_numpy()
@@ -53,7 +67,7 @@ def test_linear_battery_under_constant_load_dies_at_e0_over_p(plans):
 
 
 def test_same_seed_same_tables_other_seed_other_draws(plans):
-    config = load_config(PAPER, ["simulation.missions=2", "radio.profile=realistic"])
+    config = load_config(PAPER, ["simulation.missions=2", *AFFINE_RADIO])
     a, b = simulate(config, plans[1:]), simulate(config, plans[1:])
     for name in ("rounds", "lifetime", "summary"):
         pd.testing.assert_frame_equal(getattr(a, name), getattr(b, name), check_exact=True)
@@ -117,8 +131,10 @@ def test_write_simulation(plans, tmp_path):
         "rounds.parquet",
         "lifetime.csv",
         "summary.csv",
+        "delay.csv",
         "alive.png",
         "energy_by_state.png",
+        "delay.png",
     }
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(names)  # no temporaries
     pd.testing.assert_frame_equal(

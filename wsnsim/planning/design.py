@@ -6,12 +6,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
 from wsnsim.planning import fast
 from wsnsim.planning.errors import InfeasibleError, PlanningError, SolverError
@@ -21,7 +23,7 @@ from wsnsim.planning.schedule import (
     solve_throughput,
     spread_schedule,
 )
-from wsnsim.planning.trajectory import sca_step
+from wsnsim.planning.trajectory import flight_infeasibility, flyable_start, sca_step
 from wsnsim.scenario import Scenario
 
 __all__ = [
@@ -289,7 +291,7 @@ def optimize(
             start_m = zigzag_trajectory(scenario)
         else:
             start_m = scenario.straight_trajectory() if tour is None else tour
-    q = np.asarray(start_m, float)
+    q = flyable_start(scenario, start_m, cfg.qcqp_solver)  # uav limits (issue 9)
     seconds = 0.0
     try:
         theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
@@ -352,12 +354,31 @@ def lifetime_weights(battery_j: np.ndarray) -> np.ndarray:
     return b.max() / b
 
 
+def _unbudgeted(scenario: Scenario) -> Scenario:
+    """The baselines are not designed for `planner.uav_energy_budget_j`."""
+    planner = scenario.config.planner.model_copy(update={"uav_energy_budget_j": None})
+    config = scenario.config.model_copy(update={"planner": planner})
+    return dataclasses.replace(scenario, config=config)
+
+
+def _check_battery(scenario: Scenario, trajectory_m: np.ndarray) -> None:
+    """InfeasibleError when a mission needs more propulsion energy than `uav.battery_j`."""
+    battery = scenario.config.uav.battery_j
+    need = uav_energy_j(scenario.config, trajectory_m)
+    if battery is not None and need > battery:
+        raise InfeasibleError(
+            f"the plan needs {need:.6g} J of propulsion per mission, more than "
+            f"uav.battery_j = {battery:.6g} J"
+        )
+
+
 def plan_scheme(
     scenario: Scenario,
     scheme: str,
     progress: Progress | None = None,
     battery_j: np.ndarray | None = None,
     objective: str | None = None,
+    start_m: np.ndarray | None = None,
 ) -> Plan:
     """Design one scheme and return its Plan (feasible or with the reason it is not).
 
@@ -367,6 +388,7 @@ def plan_scheme(
     configured `battery.capacity_j`). Scheme "adaptive" is the optimised design
     with the lifetime objective (the closed loop calls it with the state's B_k).
     Straight and static keep the paper's objective whatever is asked.
+    `start_m`: the optimised scheme's starting trajectory (default as `optimize`).
     """
     t0 = time.perf_counter()
     trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
@@ -384,16 +406,21 @@ def plan_scheme(
             raise ValueError(f"battery_j has {len(weights)} values for {scenario.n_nodes} nodes")
     base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     reason = scenario.infeasibility()
+    if not reason and scheme != "static":  # the UAV's limits and budget (issue 9)
+        optimised = scheme in ("optimized", "adaptive")
+        flight = scenario if optimised else _unbudgeted(scenario)
+        reason = flight_infeasibility(flight, scenario.config.planner.qcqp_solver)
     try:
         if reason:
             raise InfeasibleError(reason)
         if scheme in ("optimized", "adaptive"):
-            d = optimize(scenario, progress=progress, weights=weights)
+            d = optimize(scenario, start_m, progress=progress, weights=weights)
         else:
             try:
                 d = _lp_on(scenario, trajectories[scheme]())
             except InfeasibleError:
                 raise InfeasibleError(f"(P2) is infeasible on the {scheme} trajectory") from None
+        _check_battery(scenario, d.trajectory_m)
         rates = scenario.rates(d.trajectory_m)
         blocks = block_schedule(
             d.x,

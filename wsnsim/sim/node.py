@@ -6,6 +6,29 @@ that comes before its next beacon: SimPy cannot cancel a timeout, and stale
 ones would pile up over a long lifetime run. One event per state change: a
 burst is worked out in one go when the beacon arrives (vectorised over its
 blocks) and booked when the UAV says sleep, or cut short at the node's death.
+
+Simultaneous events. Only the node's own process changes its state; the UAV's
+commands are messages, delivered only to the one event the process is waiting
+for (`Node.command`) and ignored otherwise: a dead node, or a node that is
+already running out its burst on its own timer (it empties at the same instant
+as the sleep command), simply does not listen. Death is idempotent, and every
+resumption checks that the node still lives, so a death at the same instant as
+a beacon, a sleep command or a mission start gives the same tables whichever
+SimPy processes first. A battery left with less than `EMPTY_RTOL` of its
+capacity (rounding after a whole number of missions) counts as empty at the end
+of the burst that drained it; a death within `TIME_TOL_S` of a block's end
+completes that block.
+
+Transmit modes (`simulation.transmit`). `schedule` (the paper): every planned
+block is sent and paid for, empty or not. `backlog`: the node sends what its
+buffer holds when the burst begins, block by block in schedule order (with ARQ
+until every bit got through), and goes back to sleep as soon as the block that
+empties its buffer ends; a node with an empty buffer does not wake at all (its
+wake-up receiver hears the beacon, the node stays asleep). A block is a
+fixed-length frame: the last one is padded, not shortened (the node learns of an
+outage only after a block, so with ARQ it cannot size a retransmission either).
+The blocks it leaves stay unused: the UAV keeps to the plan, so no other node
+takes them, and the node draws sleep power through them.
 """
 
 from __future__ import annotations
@@ -21,11 +44,15 @@ import simpy
 from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
-from wsnsim.sim.link import deliver
+from wsnsim.sim.delay import BIT_TOL, LogHistogram, fifo_departures
+from wsnsim.sim.link import block_flow, deliver
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
 
-__all__ = ["TALLIES", "Clock", "Node", "node_process"]
+__all__ = ["EMPTY_RTOL", "TALLIES", "TIME_TOL_S", "Clock", "Node", "node_process"]
+
+EMPTY_RTOL = 1e-9  # a battery holding less than this fraction of its capacity is empty
+TIME_TOL_S = 1e-9  # events this close together are simultaneous, s
 
 _ENERGY_KEYS = tuple(f"energy_{s}_j" for s in STATES)
 TALLIES = (
@@ -38,6 +65,8 @@ TALLIES = (
     "blocks_sent",
     "blocks_outage",
 )
+REBASE_BITS = 1e9  # FIFO positions are rebased to the head past this many bits
+AOI_KEYS = ("aoi_s", "peak_aoi_s")  # per round: age after the collection, and just before it
 
 
 @dataclass(frozen=True)
@@ -70,6 +99,7 @@ class _BurstLoad:
     burst: Burst
     load: Load
     energy_j: np.ndarray  # (len(STATES),)
+    capacity_bits: float  # what all its blocks carry together
 
 
 class Node:
@@ -87,8 +117,11 @@ class Node:
         arq: bool,
         clock: Clock,
         on_death: Callable[[Node], None],
+        transmit: str = "schedule",
+        track_delay: bool = False,
     ) -> None:
         self.index = index
+        self.transmit, self.track_delay = transmit, track_delay
         self.battery, self.law, self.rng, self.arq, self.clock = battery, law, rng, arq, clock
         self.on_death = on_death
         powers = np.array([tx_power_w, radio.idle_power_w, radio.wakeup_power_w, 0.0])
@@ -98,7 +131,7 @@ class Node:
             energy = np.bincount(
                 b.state, weights=load.power_w * b.duration_s, minlength=len(STATES)
             )
-            self.bursts.append(_BurstLoad(b, load, energy))
+            self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum())))
         self.blocks_per_mission = sum(b.blocks for b in bursts)
         self.asleep_power_w = radio.asleep_power_w
 
@@ -109,8 +142,7 @@ class Node:
         self.buffer_bits = 0.0
         self.tally = dict.fromkeys(TALLIES, 0.0)
         self.gains = np.zeros(0)  # this mission's fading draws |rho|^2, one per block
-        self.beacon: simpy.Event | None = None
-        self.sleep_cmd: simpy.Event | None = None
+        self._waiting: tuple[str, simpy.Event] | None = None  # the command awaited, if any
         # the burst in progress
         self._current: _BurstLoad | None = None
         self._t_wake = 0.0
@@ -119,6 +151,16 @@ class Node:
         self._success = np.zeros(0, bool)
         self._buffer0 = 0.0
         self._empty_s = math.inf  # when the battery empties, s after the wake-up
+        self._stop_s: float | None = None  # backlog mode: the buffer is empty then, s after
+        self._stop_blocks = 0  # blocks (the last maybe in part) sent by then
+        # FIFO of packets: end of each, bits from `_q_base`; generation time, s
+        self._q_base = 0.0  # bits taken from the buffer since the positions were last rebased
+        self._q_end = np.zeros(0)
+        self._q_gen = np.zeros(0)
+        self._head_lost = False  # the head packet, partly sent, lost bits on the way
+        self._fresh_gen_s = -math.inf  # generation time of the newest packet delivered
+        self.delays = LogHistogram()  # delay of every delivered packet, s
+        self.aoi = dict.fromkeys(AOI_KEYS, math.nan)  # this round's
 
     # --------------------------------------------------------------- schedule
     def next_beacon_s(self, now: float) -> float:
@@ -133,8 +175,19 @@ class Node:
                     return t
         return math.inf
 
-    def start_round(self, admitted_bits: float, generated_bits: float, dropped_bits: float) -> None:
-        """New data in the buffer and this mission's fading draws."""
+    def start_round(
+        self,
+        admitted_bits: float,
+        generated_bits: float,
+        dropped_bits: float,
+        packets: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """New data in the buffer (and its packets: ends from the batch start, generation
+        times) and this mission's fading draws."""
+        if self.track_delay and packets is not None and len(packets[0]):
+            tail = self._q_base + self.buffer_bits
+            self._q_end = np.concatenate([self._q_end, tail + packets[0]])
+            self._q_gen = np.concatenate([self._q_gen, packets[1]])
         self.buffer_bits += admitted_bits
         self.tally["bits_generated"] += generated_bits
         self.tally["bits_dropped"] += dropped_bits
@@ -145,8 +198,8 @@ class Node:
     def settle(self, now: float) -> None:
         """Book the sleep since the last state change (the node is asleep)."""
         dt = now - self.t_last
-        t_empty = empties_within(self.battery, self.state, self.asleep_power_w, dt)
-        if t_empty < math.inf:  # only by rounding: the death timeout comes first
+        t_empty = empties_within(self.battery, self.state, self.asleep_power_w, dt + TIME_TOL_S)
+        if t_empty < math.inf:  # empty now (or within rounding of now): dead before what comes
             self.expire()
             return
         self.state = self.battery.drain(self.state, self.asleep_power_w, dt)
@@ -161,32 +214,73 @@ class Node:
         self.die(self.t_last + t_empty)
 
     # --------------------------------------------------------------- bursts
+    def await_command(self, env: simpy.Environment, kind: str) -> simpy.Event:
+        """The event the node's process waits on for the UAV's next `kind` command."""
+        event = env.event()
+        self._waiting = (kind, event)
+        return event
+
+    def command(self, kind: str, value: Any = None) -> None:
+        """A UAV command (`beacon` with a burst index, or `sleep`): it reaches the node
+        only if the node lives and its process awaits exactly that; otherwise it is ignored."""
+        if self.alive and self._waiting is not None and self._waiting[0] == kind:
+            event, self._waiting = self._waiting[1], None
+            event.succeed(value)
+
     def wake_up(self, burst_index: int) -> None:
-        """The UAV's beacon for burst `burst_index` (ignored unless the node awaits one)."""
-        if self.alive and self.beacon is not None and not self.beacon.triggered:
-            self.beacon.succeed(burst_index)
+        """The UAV's beacon for burst `burst_index`."""
+        self.command("beacon", burst_index)
 
     def go_to_sleep(self) -> None:
         """The UAV's sleep command at the end of a burst."""
-        if self.alive and self.awake:
-            self.sleep_cmd.succeed()
+        self.command("sleep")
 
-    def wake(self, now: float, burst_index: int) -> float:
+    def wake(self, now: float, burst_index: int) -> float | None:
         """Work out the whole burst (outages, deliveries, battery) at its beacon.
 
-        Returns when the battery empties during it, s from now (inf: it lasts).
+        Returns when the burst ends on its own, s from now: the battery empties, or
+        (backlog mode) the buffer does; None: at the UAV's sleep command. The node is
+        left asleep (returns None) if it is dead or, in backlog mode, has nothing to send.
         """
         self.settle(now)
         if not self.alive:
-            return math.inf
+            return None
         plan = self.bursts[burst_index]
         b = plan.burst
-        self.awake, self._current, self._t_wake, self._state0 = True, plan, now, self.state
         gains = self.gains[b.first_block : b.first_block + b.blocks]
-        self._success = gains >= b.threshold
-        self._buffer0 = self.buffer_bits
-        self._end_state, self._empty_s = drain(self.battery, self.state, plan.load)
-        return self._empty_s
+        success = gains >= b.threshold
+        stop_s, stop_blocks = None, b.blocks
+        if self.transmit == "backlog" and self.buffer_bits < plan.capacity_bits + BIT_TOL:
+            if self.buffer_bits <= BIT_TOL:
+                return None
+            carried = b.block_bits * success if self.arq else b.block_bits
+            cum = np.cumsum(carried)
+            n = int(np.searchsorted(cum, self.buffer_bits - BIT_TOL, side="left"))
+            if n < b.blocks - 1:
+                stop_s, stop_blocks = float(b.block_end_s[n]), n + 1
+        self.awake, self._current, self._t_wake, self._state0 = True, plan, now, self.state
+        self._success, self._buffer0 = success, self.buffer_bits
+        self._stop_s, self._stop_blocks = stop_s, stop_blocks
+        end_s = float(plan.load.end_s[-1]) if stop_s is None else stop_s
+        self._end_state, self._empty_s = drain(self.battery, self.state, plan.load, end_s)
+        if end_s - TIME_TOL_S <= self._empty_s < math.inf or (
+            self._empty_s == math.inf and self._holds_nothing(self._end_state)
+        ):
+            self._empty_s = end_s  # empty as the burst ends: the burst completes
+        if self._empty_s < math.inf:
+            return self._empty_s
+        return stop_s
+
+    def _holds_nothing(self, state: Any) -> bool:
+        """Less than `EMPTY_RTOL` of the capacity left: empty but for rounding."""
+        return self.battery.remaining_j(state) <= EMPTY_RTOL * self.battery.capacity_j
+
+    def end_burst(self, now: float) -> None:
+        """The burst ends on its own timer: the battery is empty, or the buffer is."""
+        if self._empty_s < math.inf:
+            self.die_in_burst()
+        else:
+            self.finish(now)
 
     def die_in_burst(self) -> None:
         """The battery empties mid-burst: the blocks done count, the rest is not sent."""
@@ -205,50 +299,94 @@ class Node:
         """Book the burst: all of it, or its first `elapsed_s` s (death, end of the run)."""
         plan = self._current
         b, load = plan.burst, plan.load
-        if elapsed_s is None:
+        stop = self._stop_s
+        if elapsed_s is None and stop is None:
             energy, done, self.state = plan.energy_j, b.blocks, self._end_state
+            elapsed = float(load.end_s[-1])
         else:
-            self.state, _ = drain(self.battery, self._state0, load, elapsed_s)
-            overlap = np.clip(elapsed_s - load.start_s, 0.0, load.duration_s)
+            elapsed = (
+                stop if elapsed_s is None else min(elapsed_s, math.inf if stop is None else stop)
+            )
+            if elapsed_s is None:
+                self.state = self._end_state
+            else:
+                self.state, _ = drain(self.battery, self._state0, load, elapsed)
+            overlap = np.clip(elapsed - load.start_s, 0.0, load.duration_s)
             energy = np.bincount(b.state, weights=load.power_w * overlap, minlength=len(STATES))
-            done = int(np.searchsorted(b.block_end_s, elapsed_s, side="right"))
+            if stop is not None and elapsed >= stop - TIME_TOL_S:
+                done = self._stop_blocks
+            else:
+                done = int(np.searchsorted(b.block_end_s, elapsed + TIME_TOL_S, side="right"))
         for key, e in zip(_ENERGY_KEYS, energy.tolist(), strict=True):
             self.tally[key] += e
         if done:
-            delivered, removed = deliver(self._success, b.block_bits, self._buffer0, self.arq, done)
-            self.buffer_bits -= removed
-            self.tally["bits_delivered"] += delivered
-            self.tally["bits_lost"] += removed - delivered
+            success = self._success[:done]
+            if self.track_delay and len(self._q_end):
+                removed, delivered = block_flow(
+                    success, b.block_bits[:done], self._buffer0, self.arq
+                )
+                taken, got = float(removed.sum()), float(delivered.sum())
+                self._depart(removed, delivered, self._t_wake + b.block_end_s[:done], taken)
+            else:
+                got, taken = deliver(success, b.block_bits, self._buffer0, self.arq, done)
+            self.buffer_bits -= taken
+            self.tally["bits_delivered"] += got
+            self.tally["bits_lost"] += taken - got
             self.tally["blocks_sent"] += done
-            self.tally["blocks_outage"] += done - int(np.count_nonzero(self._success[:done]))
+            self.tally["blocks_outage"] += done - int(np.count_nonzero(success))
         self.awake, self._current, self.t_last = False, None, now
 
+    def _depart(
+        self, removed: np.ndarray, delivered: np.ndarray, times: np.ndarray, taken: float
+    ) -> None:
+        """Delays of the packets this burst completed, and the age of information."""
+        count, departure, lost, self._head_lost = fifo_departures(
+            self._q_end, self._q_base, removed, delivered, times, self._head_lost
+        )
+        if count:
+            gen, dep = self._q_gen[:count], departure
+            if lost.any():
+                gen, dep = gen[~lost], dep[~lost]
+            if len(gen):
+                self.delays.add(dep - gen)
+                if math.isnan(self.aoi["peak_aoi_s"]) and self._fresh_gen_s > -math.inf:
+                    self.aoi["peak_aoi_s"] = float(dep[0]) - self._fresh_gen_s
+                self._fresh_gen_s = float(gen[-1])
+                self.aoi["aoi_s"] = float(dep[-1]) - self._fresh_gen_s
+            self._q_end, self._q_gen = self._q_end[count:], self._q_gen[count:]
+        self._q_base += taken
+        if self._q_base > REBASE_BITS:  # keep positions small enough for BIT_TOL
+            self._q_end, self._q_base = self._q_end - self._q_base, 0.0
+
     def die(self, t: float) -> None:
-        """The battery is empty at `t`: buffered data is lost, the node is gone."""
+        """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""
+        if not self.alive:
+            return
+        self._waiting = None
         self.tally["bits_lost"] += self.buffer_bits
         self.buffer_bits = 0.0
+        self._q_end, self._q_gen = np.zeros(0), np.zeros(0)
         self.alive, self.awake, self.death_s, self.t_last = False, False, t, t
         self.on_death(self)
 
 
 def node_process(env: simpy.Environment, node: Node) -> Generator[simpy.Event, Any, None]:
     """Sleep until the UAV's beacon, transmit the burst, sleep; die when the battery empties."""
-    while True:
+    while node.alive:
         horizon = node.next_beacon_s(env.now) - env.now
         t_empty = empties_within(node.battery, node.state, node.asleep_power_w, horizon)
         if t_empty < horizon:
             yield env.timeout(t_empty)
-            node.expire()
+            if node.alive:  # not already found dead by a settle at this instant
+                node.expire()
             return
-        node.beacon = env.event()
-        burst_index = yield node.beacon
-        t_empty = node.wake(env.now, burst_index)
-        if not node.alive:
-            return
-        if t_empty < math.inf:
-            yield env.timeout(t_empty)
-            node.die_in_burst()
-            return
-        node.sleep_cmd = env.event()
-        yield node.sleep_cmd
-        node.finish(env.now)
+        burst_index = yield node.await_command(env, "beacon")
+        ends_in = node.wake(env.now, burst_index)
+        if not node.awake:  # dead, or nothing to send
+            continue
+        if ends_in is None:
+            yield node.await_command(env, "sleep")
+            node.finish(env.now)
+        else:
+            yield env.timeout(ends_in)  # the sleep command, if it comes now, is not heard
+            node.end_burst(env.now)
