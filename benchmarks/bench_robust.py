@@ -145,7 +145,11 @@ def main() -> None:
     ap.add_argument("--compare-every", type=int, help="compare starts/solvers every N-th")
     ap.add_argument("--seed", type=int, default=7, help="seed of the scenario generator")
     ap.add_argument("--csv", type=Path, help="write one row per scenario here")
+    ap.add_argument("--report", type=Path, help="only print the report of a CSV written before")
     args = ap.parse_args()
+    if args.report:
+        report(read_csv(args.report))
+        return
     count = args.count or (20 if args.quick else 200)
     every = args.compare_every or (1 if args.quick else 4)
     rng = np.random.default_rng(args.seed)
@@ -153,6 +157,8 @@ def main() -> None:
     for i in range(count):
         overrides = draw(rng)
         rows.append(run_one(i, overrides, compare=i % every == 0))
+        if args.csv:  # after every scenario, so that an interrupted run keeps what it did
+            write_csv(rows, args.csv)
         r = rows[-1]
         print(
             f"[{i + 1}/{count}] K={r['K']} T={r['T_s']:g} wall {r['wall_s']:.1f} s "
@@ -161,13 +167,37 @@ def main() -> None:
             file=sys.stderr,
             flush=True,
         )
-    if args.csv:
-        keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in rows[0], k))
-        with args.csv.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=keys)
-            w.writeheader()
-            w.writerows(rows)
     report(rows)
+
+
+def write_csv(rows: list[dict[str, object]], path: Path) -> None:
+    keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in rows[0], k))
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def read_csv(path: Path) -> list[dict[str, object]]:
+    """Rows written by `write_csv`, numbers and booleans parsed back, blanks dropped."""
+
+    def parse(v: str) -> object:
+        if v in ("True", "False"):
+            return v == "True"
+        try:
+            return float(v)
+        except ValueError:
+            return v
+
+    with path.open() as f:
+        return [
+            {
+                k: (v if k in ("crash", "stdout") or k.endswith("reason") else parse(v))
+                for k, v in r.items()
+                if v != "" or k in ("crash", "stdout")
+            }
+            for r in csv.DictReader(f)
+        ]
 
 
 def report(rows: list[dict[str, object]]) -> None:
@@ -194,8 +224,8 @@ def report(rows: list[dict[str, object]]) -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for r in worst:
         print(
-            f"| {r['K']} | {r['side_m']} | {r['layout_seed']} | {r['T_s']:g} | "
-            f"{r['S_bits'] / 1e6:g} | {r['eps']:.3g} | {r['rician_k']:.3g} | {r['outer']} | "
+            f"| {int(r['K'])} | {r['side_m']} | {int(r['layout_seed'])} | {r['T_s']:g} | "
+            f"{r['S_bits'] / 1e6:g} | {r['eps']:.3g} | {r['rician_k']:.3g} | {int(r['outer'])} | "
             f"{float(r.get('optimized_s', np.nan)):.2f} |"
         )
     reasons: dict[str, int] = {}
