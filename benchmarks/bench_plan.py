@@ -133,6 +133,7 @@ def _big(k: int, m: int) -> dict:
             "sensors.data_bits": 40e6 / k,
             "planner.initial_trajectory": "best",  # the default (paper.yaml pins straight)
             "planner.schemes": ["optimized"],
+            "simulation.missions": 1,  # planning only: no lifetime run to bound
         }
     )
     t0 = time.perf_counter()
@@ -157,8 +158,10 @@ def big() -> None:
             [sys.executable, __file__, "_big", str(k), "4000"],
             capture_output=True,
             text=True,
-            check=True,
         )
+        if out.returncode:
+            print(f"| {k} | 4000 | failed: {out.stderr.strip().splitlines()[-1]} |")
+            continue
         r = json.loads(out.stdout.strip().splitlines()[-1])
         print(
             f"| {k} | 4000 | {r['tour_fits']} | {r['wall_s']:.1f} | {r['peak_mib']:.0f} | "

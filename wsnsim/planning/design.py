@@ -256,8 +256,13 @@ def optimize(
     start_m: np.ndarray | None = None,
     progress: Progress | None = None,
     weights: np.ndarray | None = None,
+    escape: bool = True,
 ) -> Design:
     """Algorithm 2 from `start_m` (default: `planner.initial_trajectory`), with a feasibility phase.
+
+    `escape=False`: where (P2) is infeasible on `start_m`, the feasibility
+    phase runs from `start_m` only (no other start, no homotopy); the "best"
+    start uses it for its further starts once the first one has been designed.
 
     Stopping rule: the paper's (fractional decrease of theta below kappa) *and*
     a stationarity check: the last trajectory step raised the throughput ratio
@@ -281,7 +286,7 @@ def optimize(
             designs = [optimize(scenario, starts[0], progress, weights)]
             for q0 in starts[1:]:
                 try:
-                    designs.append(optimize(scenario, q0, progress, weights))
+                    designs.append(optimize(scenario, q0, progress, weights, escape=False))
                 except InfeasibleError:
                     continue
             best = min(designs, key=lambda d: d.theta_j)
@@ -297,7 +302,14 @@ def optimize(
         theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t
     except InfeasibleError:
-        q, t = find_feasible_trajectory(scenario, q)
+        if escape:
+            q, t = find_feasible_trajectory(scenario, q)
+        else:
+            q, eta, t, ok = _feasible_from(scenario, q)
+            if not ok:
+                raise InfeasibleError(
+                    f"the max-min throughput design stalls at {eta:.4g}"
+                ) from None
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
