@@ -280,11 +280,16 @@ def optimize(
         start = cfg.initial_trajectory
         tour = scenario.tour_trajectory() if start in ("tour", "best") else None
         if start == "best":
-            starts = [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
-            starts += [] if tour is None else [tour]
+            # the tour first: where it fits it often ends on the lower bound, and then no
+            # other start can do better (with the paper's objective)
+            starts = [] if tour is None else [tour]
+            starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+            bound = scenario.lower_bound_j() * (1 + 1e-9) if weights is None else -np.inf
             # the first start's feasibility phase already tries the others: its verdict stands
             designs = [optimize(scenario, starts[0], progress, weights)]
             for q0 in starts[1:]:
+                if min(d.theta_j for d in designs) <= bound:
+                    break
                 try:
                     designs.append(optimize(scenario, q0, progress, weights, escape=False))
                 except InfeasibleError:
