@@ -284,7 +284,7 @@ def optimize(
             # other start can do better (with the paper's objective)
             starts = [] if tour is None else [tour]
             starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
-            bound = scenario.lower_bound_j() * (1 + 1e-9) if weights is None else -np.inf
+            bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
             # the first start's feasibility phase already tries the others: its verdict stands
             designs = [optimize(scenario, starts[0], progress, weights)]
             for q0 in starts[1:]:
