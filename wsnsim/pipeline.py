@@ -44,6 +44,7 @@ __all__ = [
     "output_lock",
     "owned_files",
     "read_manifest",
+    "refuse_foreign",
     "remove_stale_staging",
     "staged_output",
     "staging_folder",
@@ -374,6 +375,27 @@ def check_out(out: Path, inputs: Sequence[Path] = ()) -> Path:
     if not os.access(out.parent, os.W_OK | os.X_OK):
         raise ConfigError(f"--out {out}: its parent folder {out.parent} is not writable")
     return out
+
+
+def refuse_foreign(out: Path, command: str) -> None:
+    """ConfigError unless `out` is missing, empty, or holds the results of `command` (by its
+    manifest), whatever `--force` says: for writers that delete with `--force` (sweep.py's
+    folder claim), so they never delete a folder wsnsim did not write or another command's."""
+    out = Path(out)
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    record = read_manifest(out)
+    kind = record.get("command") if record else None
+    if kind is None:
+        raise ConfigError(
+            f"--out {out}: folder exists and was not written by wsnsim (no readable "
+            "manifest.json); choose another --out"
+        )
+    if kind != command:
+        raise ConfigError(
+            f"--out {out}: holds the results of `wsnsim {kind}`; `wsnsim {command}` never "
+            "replaces them (even with --force): choose another --out"
+        )
 
 
 def _replaceable(out: Path, config: Config, command: str, force: bool) -> list[str]:

@@ -166,3 +166,17 @@ def test_read_only_parent_is_one_line(tmp_path, capsys) -> None:
         assert "not writable" in capsys.readouterr().err
     finally:
         ro.chmod(0o755)
+
+
+def test_refuse_foreign_for_writers_that_delete(tmp_path) -> None:
+    from wsnsim.pipeline import refuse_foreign
+
+    refuse_foreign(tmp_path / "missing", "sweep")
+    (tmp_path / "thesis").mkdir()
+    (tmp_path / "thesis" / "a.tex").write_text("x")
+    with pytest.raises(ConfigError, match="not written by wsnsim"):
+        refuse_foreign(tmp_path / "thesis", "sweep")
+    assert _plan(tmp_path / "p") == 0
+    with pytest.raises(ConfigError, match="holds the results of `wsnsim plan`"):
+        refuse_foreign(tmp_path / "p", "sweep")
+    refuse_foreign(tmp_path / "p", "plan")
