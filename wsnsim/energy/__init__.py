@@ -2,12 +2,15 @@
 
 from wsnsim.energy.battery import (
     DEFAULT_CAPACITY_J,
+    MONTH_S,
+    SELF_DISCHARGE_PER_MONTH,
     BatteryModel,
     KiBaM,
     KiBaMState,
     LinearBattery,
     PeukertBattery,
     make_battery,
+    reported_energy_j,
 )
 from wsnsim.energy.propulsion import (
     FixedWing,
@@ -21,6 +24,8 @@ from wsnsim.energy.propulsion import (
 
 __all__ = [
     "DEFAULT_CAPACITY_J",
+    "MONTH_S",
+    "SELF_DISCHARGE_PER_MONTH",
     "BatteryModel",
     "FixedWing",
     "KiBaM",
@@ -31,6 +36,7 @@ __all__ = [
     "RotaryWing",
     "make_battery",
     "mission_energy_j",
+    "reported_energy_j",
     "slot_energy_j",
     "slot_speeds_mps",
     "uav_energy_j",
