@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
 
@@ -124,14 +125,15 @@ def plot_lifetime(
         _lines(ax, data, xs, column, joined=_numeric(data[x]))
         ax.set(ylabel=f"lifetime, first node dead ({unit})")
         ax.set_yscale("log")
+        # plain numbers at 1, 2, 5 x 10^n rather than 3 x 10^0 at every minor tick
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)
-
-
-_SERIES_COLORS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown")
 
 
 def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path:
@@ -145,9 +147,10 @@ def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path
     data = data[data["feasible"].astype(bool)].astype({"theta_j": float, "uav_energy_j": float})
     fig = new_figure((6.4, 4.6))
     ax = fig.add_subplot()
+    colors = [f"C{i}" for i in range(10)]
     for i, (series, g) in enumerate(data.groupby("_series", sort=False)):
         suffix = f", {series}" if series else ""
-        color = _SERIES_COLORS[i % len(_SERIES_COLORS)]
+        color = colors[i % len(colors)] if series else "tab:red"
         opt = g[g["scheme"] == "optimized"].sort_values("uav_energy_j")
         ax.plot(opt["uav_energy_j"] * 1e-3, opt["theta_j"], "-x", color=color, lw=1.3,
                 label=f"optimized (budgeted){suffix}")  # fmt: skip

@@ -9,20 +9,41 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
-from wsnsim.planning.errors import InfeasibleError, PlanningError
-from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
-from wsnsim.planning.trajectory import flight_infeasibility, flyable_start, run_sca
+from wsnsim.planning import fast
+from wsnsim.planning.errors import InfeasibleError, PlanningError, SolverError
+from wsnsim.planning.schedule import (
+    block_schedule,
+    solve_schedule,
+    solve_throughput,
+    spread_schedule,
+)
+from wsnsim.planning.trajectory import (
+    flight_infeasibility,
+    flyable_start,
+    limited,
+    sca_step,
+    within_limits,
+)
 from wsnsim.scenario import Scenario
 
-__all__ = ["Design", "Progress", "lifetime_weights", "optimize", "plan_scheme"]
+__all__ = [
+    "Design",
+    "Progress",
+    "find_feasible_trajectory",
+    "lifetime_weights",
+    "optimize",
+    "plan_scheme",
+    "zigzag_trajectory",
+]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
+_STALL = 1e-3  # the feasibility phase's relative progress per iteration below which it stalls
 
 
 @dataclass
@@ -39,28 +60,208 @@ class Design:
     solver_s: float = 0.0
 
 
-def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
-    """Feasibility phase: alternate the max-min throughput LP and Algorithm 1 until eta >= 1.
+def _ratios(scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray) -> np.ndarray:
+    """sum_m x_k[m] R_k[m] / r_k along a trajectory, (K,)."""
+    return np.sum(x * scenario.rates(trajectory_m), axis=1) / scenario.required_bps_hz
 
-    Returns (a trajectory on which (P2) is feasible, seconds in solvers); raises
-    InfeasibleError if the max-min throughput design stalls below 1.
+
+def _eta(ratios: np.ndarray, binding: np.ndarray | None) -> float:
+    """The (P3) objective: min ratio over the binding nodes, -inf if another drops below 1."""
+    if binding is None:
+        return float(ratios.min())
+    if np.any(ratios[~binding] < 1.0 - 1e-9):
+        return -np.inf
+    return float(ratios[binding].min())
+
+
+def run_sca(
+    scenario: Scenario,
+    x: np.ndarray,
+    trajectory_m: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    binding: np.ndarray | None = None,
+) -> tuple[np.ndarray, list[float], float]:
+    """Algorithm 1 from Q^0 = trajectory_m for fixed x: (Q, true eta per accepted step, s).
+
+    Stops when the fractional increase of the true (P3) objective is below
+    `tolerance`; a step is accepted only if it does not lower that objective
+    (the SCA guarantee, kept against solver inaccuracy). Each step is (P4)
+    through Clarabel's own interface where (P4) has only the paper's
+    constraints (`fast.applies`), through `trajectory.sca_step` otherwise.
+    `binding` (K,) bool: the nodes whose ratio is maximised, the others kept
+    >= 1 (see `fast.sca_step`; the cvxpy path maximises every node's).
     """
     cfg = scenario.config.planner
-    q, seconds, eta_prev = start_m, 0.0, 0.0
+    native = fast.applies(scenario)
+    if not native:
+        binding = None
+    q = trajectory_m
+    eta = _eta(_ratios(scenario, x, q), binding)
+    history, seconds = [], 0.0
+    for _ in range(max_iterations):
+        q_new = None
+        if native:
+            try:
+                _, q_new, t = fast.sca_step(scenario, x, q, binding=binding)
+            except SolverError:
+                native, binding = False, None
+                eta = _eta(_ratios(scenario, x, q), None)
+        if q_new is None:
+            try:
+                _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
+            except PlanningError:
+                if not limited(scenario):
+                    raise
+                break  # (P4) with the UAV's limits unsolved: keep the last accepted point
+        seconds += t
+        eta_new = _eta(_ratios(scenario, x, q_new), binding)
+        if eta_new < eta:
+            break
+        if limited(scenario) and not within_limits(scenario, q_new):  # issue 9
+            break
+        gain = (eta_new - eta) / abs(eta) if eta else np.inf
+        q, eta = q_new, eta_new
+        history.append(eta)
+        if gain < tolerance:
+            break
+    return q, history, seconds
+
+
+def zigzag_trajectory(scenario: Scenario) -> np.ndarray:
+    """The widest zigzag through the SNs that fits in T, (M, 2), m.
+
+    Each SN w_k is moved towards its projection p_k on the segment q_0 -> q_F,
+    to p_k + a (w_k - p_k), and the UAV flies q_0 -> those points (in their
+    order along the segment) -> q_F at constant speed; `a` in [0, 1] is the
+    largest (bisection) whose path fits in (M - 1) slots at V_max. a = 0 is
+    straight flight, a = 1 a tour through every SN without hovering: a start
+    for Algorithm 2 and its feasibility phase when the tour does not fit.
+    """
+    s = scenario
+    start, end = s.start_m, s.end_m
+    axis = end - start
+    length2 = float(axis @ axis)
+    t = (
+        np.clip((s.nodes_m - start) @ axis / length2, 0.0, 1.0)
+        if length2 > 0
+        else np.zeros(s.n_nodes)
+    )
+    order = np.argsort(t, kind="stable")
+    proj = start + t[order, None] * axis
+    w = s.nodes_m[order]
+    budget = s.max_step_m * (s.slots - 1) * (1 - 1e-9)
+
+    def path(a: float) -> np.ndarray:
+        return np.vstack([start, proj + a * (w - proj), end])
+
+    def length(points: np.ndarray) -> float:
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+    lo, hi = 0.0, 1.0
+    if length(path(hi)) > budget:
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if length(path(mid)) <= budget else (lo, mid)
+    else:
+        lo = 1.0
+    points = path(lo)
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    where = np.linspace(0.0, arc[-1], s.slots)
+    q = np.column_stack([np.interp(where, arc, points[:, 0]), np.interp(where, arc, points[:, 1])])
+    q[0], q[-1] = start, end
+    return q
+
+
+def _feasible_from(
+    scenario: Scenario, start_m: np.ndarray
+) -> tuple[np.ndarray | None, float, float]:
+    """Max-min throughput alternation from one start: (trajectory or None, best eta, s)."""
+    cfg = scenario.config.planner
+    # a start whose eta grows by less than 0.1 % an iteration has stalled: a crawl at that
+    # pace rarely reaches 1, and the next start or the homotopy is a better use of time
+    tol = max(cfg.tolerance, _STALL)
+    q, seconds, eta_prev, eta = start_m, 0.0, 0.0, 0.0
     for _ in range(cfg.max_outer_iterations):
-        eta, x, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver)
+        eta, x, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver, spread=True)
         seconds += t
         # a margin so that (P2) is comfortably feasible on the returned trajectory
         if eta >= 1.0 + 1e-6:
-            return q, seconds
-        if eta_prev and (eta - eta_prev) / eta_prev < cfg.tolerance:
+            return q, eta, seconds, True
+        if eta_prev and (eta - eta_prev) / eta_prev < tol:
             break
         eta_prev = eta
-        q, _, t = run_sca(scenario, x, q, cfg.tolerance, cfg.max_inner_iterations, cfg.qcqp_solver)
+        q, _, t = run_sca(scenario, x, q, tol, cfg.max_inner_iterations)
         seconds += t
+    return q, eta, seconds, False
+
+
+def _feasible_by_relaxed_targets(
+    scenario: Scenario, start_m: np.ndarray, rounds: int = 12
+) -> tuple[np.ndarray | None, float, float]:
+    """Homotopy on the data targets: (trajectory or None, best eta, s).
+
+    Where the max-min throughput alternation stalls at eta < 1, the targets
+    scaled by eta are feasible: Algorithm 2 on them minimises the energy,
+    which pulls the UAV towards every SN at once (not only the bottleneck),
+    and the max-min throughput of the full targets on its trajectory is
+    measured again; repeated while eta grows.
+    """
+    cfg = scenario.config.planner
+    # each round's design needs no tight convergence: only its trajectory is kept
+    planner = cfg.model_copy(update={"tolerance": max(cfg.tolerance, _STALL)})
+    loose = scenario.config.model_copy(update={"planner": planner})
+    q, seconds = start_m, 0.0
+    eta, _, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver)
+    seconds += t
+    for _ in range(rounds):
+        if eta >= 1.0 + 1e-6:
+            return q, eta, seconds
+        relaxed = replace(scenario, config=loose, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
+        d = optimize(relaxed, start_m=q)
+        seconds += d.solver_s
+        eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), cfg.lp_solver)
+        seconds += t
+        if eta_new <= eta * (1 + _STALL):
+            break
+        q, eta = d.trajectory_m, eta_new
+    return (q if eta >= 1.0 + 1e-6 else None), eta, seconds
+
+
+def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
+    """Feasibility phase: a trajectory on which (P2) is feasible, and seconds in solvers.
+
+    From each start in turn (`start_m`, the tour over every SN when it fits,
+    the widest zigzag that fits), alternate the max-min throughput LP and
+    Algorithm 1 until eta >= 1. Such an alternation can stall at a local
+    optimum below 1 from one start and reach 1 from another: only when every
+    start stalls is the scenario reported infeasible (InfeasibleError), with
+    the best eta reached.
+    """
+    starts = [("the given start", start_m)]
+    tour = scenario.tour_trajectory()
+    if tour is not None:
+        starts.append(("the tour", tour))
+    starts.append(("the widest zigzag", zigzag_trajectory(scenario)))
+    seconds, reached, best = 0.0, [], (-np.inf, start_m)
+    for name, q0 in starts:
+        q0 = flyable_start(scenario, q0, scenario.config.planner.qcqp_solver)  # issue 9
+        q, eta, t, ok = _feasible_from(scenario, q0)
+        seconds += t
+        if ok:
+            return q, seconds
+        reached.append(f"{eta:.4g} from {name}")
+        best = max(best, (eta, q), key=lambda b: b[0])
+    q, eta, t = _feasible_by_relaxed_targets(scenario, best[1])
+    seconds += t
+    if q is not None:
+        return q, seconds
+    reached.append(f"{eta:.4g} with relaxed targets")
     raise InfeasibleError(
-        f"the max-min throughput design reaches only {eta:.4g} of the data targets "
-        "(a local optimum): no feasible trajectory found"
+        "the max-min throughput design stalls below the data targets from every start ("
+        + ", ".join(reached)
+        + "): no feasible trajectory found (the up-front bounds do not rule one out)"
     )
 
 
@@ -85,14 +286,25 @@ def optimize(
     cfg = scenario.config.planner
     tol = cfg.tolerance
     if start_m is None:
-        tour = scenario.tour_trajectory() if cfg.initial_trajectory != "straight" else None
-        straight = scenario.straight_trajectory()
-        if cfg.initial_trajectory == "best" and tour is not None:
-            designs = [optimize(scenario, q0, progress, weights) for q0 in (straight, tour)]
+        start = cfg.initial_trajectory
+        tour = scenario.tour_trajectory() if start in ("tour", "best") else None
+        if start == "best":
+            starts = [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+            starts += [] if tour is None else [tour]
+            # the first start's feasibility phase already tries the others: its verdict stands
+            designs = [optimize(scenario, starts[0], progress, weights)]
+            for q0 in starts[1:]:
+                try:
+                    designs.append(optimize(scenario, q0, progress, weights))
+                except InfeasibleError:
+                    continue
             best = min(designs, key=lambda d: d.theta_j)
             best.solver_s = sum(d.solver_s for d in designs)
             return best
-        start_m = straight if tour is None else tour
+        if start == "zigzag":
+            start_m = zigzag_trajectory(scenario)
+        else:
+            start_m = scenario.straight_trajectory() if tour is None else tour
     q = flyable_start(scenario, start_m, cfg.qcqp_solver)  # uav limits (issue 9)
     seconds = 0.0
     try:
@@ -106,12 +318,24 @@ def optimize(
     if progress:
         progress(0, theta)
     for r in range(1, cfg.max_outer_iterations + 1):
-        q_new, etas, t = run_sca(
-            scenario, d.x, d.trajectory_m, tol, cfg.max_inner_iterations, cfg.qcqp_solver
-        )
+        try:
+            x_step, t0 = spread_schedule(
+                scenario,
+                scenario.rates(d.trajectory_m),
+                d.theta_j,
+                cfg.lp_solver,
+                weights,
+                support=d.x > 0,
+            )
+        except PlanningError:
+            x_step, t0 = d.x, 0.0
+        q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, tol, cfg.trajectory_steps)
+        t += t0
         d.eta_history += etas
         d.eta_outer += [r] * len(etas)
-        theta, x, t2 = solve_schedule(scenario, scenario.rates(q_new), cfg.lp_solver, weights)
+        theta, x, t2 = solve_schedule(
+            scenario, scenario.rates(q_new), cfg.lp_solver, weights, candidates=d.x > 0
+        )
         d.solver_s += t + t2
         step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j
@@ -197,13 +421,14 @@ def plan_scheme(
     base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
     reason = scenario.infeasibility()
     if not reason and scheme != "static":  # the UAV's limits and budget (issue 9)
-        flight = scenario if scheme in ("optimized", "adaptive") else _unbudgeted(scenario)
+        optimised = scheme in ("optimized", "adaptive")
+        flight = scenario if optimised else _unbudgeted(scenario)
         reason = flight_infeasibility(flight, scenario.config.planner.qcqp_solver)
     try:
         if reason:
             raise InfeasibleError(reason)
         if scheme in ("optimized", "adaptive"):
-            d = optimize(scenario, start_m, progress, weights)
+            d = optimize(scenario, start_m, progress=progress, weights=weights)
         else:
             try:
                 d = _lp_on(scenario, trajectories[scheme]())
