@@ -8,12 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 LONG = ["battery.capacity_j=1e9", "simulation.delay=false"]
 
 

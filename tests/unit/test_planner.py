@@ -8,6 +8,7 @@ import pytest
 from tests.conftest import paper_config
 from wsnsim.plan import load_plan, save_plan
 from wsnsim.planning import plan_scheme
+from wsnsim.planning.design import lifetime_weights
 from wsnsim.planning.errors import InfeasibleError
 from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
 from wsnsim.planning.trajectory import sca_step, taylor_terms
@@ -174,3 +175,109 @@ def test_best_start_keeps_the_lower_theta() -> None:
     }
     assert thetas["best"] == min(thetas["straight"], thetas["tour"])
     assert thetas["tour"] != thetas["straight"]
+
+
+def test_block_schedule_when_the_relaxed_schedule_fills_every_slot() -> None:
+    # issue 7: x fills both slots, so greedy rounding has no free block to repair with;
+    # N = [[1, 2], [2, 1]] meets both targets exactly (A: 3 blocks at 1, B: 3 blocks at 4)
+    x = np.full((2, 2), 0.5)
+    rates = np.array([[1.0, 1.0], [4.0, 4.0]])
+    n = block_schedule(x, rates, required=np.array([1.0, 4.0]), blocks=3)
+    assert n.sum(axis=0).tolist() == [3, 3]
+    assert (n * rates).sum(axis=1).tolist() == [3.0, 12.0]
+    # A needs 5.5 -> 6 blocks, B 14.5 -> 15, 21 > 20: no whole-block schedule exists
+    x = np.array([[0.55, 0.0], [0.45, 1.0]])
+    with pytest.raises(InfeasibleError, match="fills 2 of 2 slots"):
+        block_schedule(x, np.ones((2, 2)), required=np.array([0.55, 1.45]), blocks=10)
+
+
+def test_full_slots_scenario_gives_every_scheme_a_row() -> None:
+    # issue 7's example: (P2) succeeds with sum_k x_k[m] = 1 in every slot
+    from wsnsim.pipeline import make_plans
+
+    cfg = paper_config(
+        **{
+            "sensors.random": {"count": 12, "side_m": 1886.0, "seed": 559972},
+            "sensors.data_bits": 9.0e6,
+            "mission.duration_s": 64.0,
+            "link.outage_target": 0.1,
+            "link.fading.k_factor": 1.0,
+        }
+    )
+    plans = {p.scheme: p for p in make_plans(cfg)}
+    assert set(plans) == {"optimized", "straight", "static"}
+    opt = plans["optimized"]
+    assert opt.feasible and np.all(opt.blocks.sum(axis=0) <= 100)
+    assert np.all(opt.node_bits() >= opt.config.per_node("data_bits") * (1 - 1e-9))
+    assert opt.theta_block_j <= opt.theta_j * 1.01
+    assert not plans["straight"].feasible and "straight" in plans["straight"].reason
+
+
+def test_one_scheme_failing_leaves_the_others(monkeypatch) -> None:
+    import wsnsim.planning.design as design
+    from wsnsim.pipeline import make_plans
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("injected")
+
+    monkeypatch.setattr(design, "optimize", broken)
+    plans = {p.scheme: p for p in make_plans(paper_config())}
+    assert not plans["optimized"].feasible
+    assert "ZeroDivisionError: injected" in plans["optimized"].reason
+    assert plans["straight"].feasible and plans["static"].feasible
+
+
+def _full_weighted_lp(s, rates: np.ndarray, battery_j: np.ndarray) -> float:
+    """min max_k E_k sum_m x_k[m] / B_k over the full (K, M) LP, written directly (J per J)."""
+    import cvxpy as cp
+
+    x = cp.Variable(rates.shape, nonneg=True)
+    phi = cp.Variable()
+    cons = [
+        cp.multiply(s.slot_energy_j / battery_j, cp.sum(x, axis=1)) <= phi,
+        cp.sum(cp.multiply(rates / s.required_bps_hz[:, None], x), axis=1) >= 1,
+        cp.sum(x, axis=0) <= 1,
+    ]
+    cp.Problem(cp.Minimize(phi), cons).solve(solver=cp.HIGHS)
+    return float(phi.value)
+
+
+def test_weighted_lp_on_equal_batteries_is_the_papers_lp(paper_scenario) -> None:
+    s = paper_scenario
+    rates = s.rates(s.straight_trajectory())
+    theta, x, _ = solve_schedule(s, rates)
+    w = lifetime_weights(np.full(s.n_nodes, 7.5))
+    assert w.tolist() == [1.0] * s.n_nodes
+    theta_w, x_w, _ = solve_schedule(s, rates, weights=w)
+    assert theta_w == pytest.approx(theta, rel=1e-9)
+    assert np.allclose(x_w, x, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_weighted_lp_is_min_max_energy_over_battery(paper_scenario, seed: int) -> None:
+    s = paper_scenario
+    rng = np.random.default_rng(seed)
+    rates = rng.uniform(0.2, 3.0, (s.n_nodes, s.slots))
+    battery = rng.uniform(0.3, 1.0, s.n_nodes) * 20.0
+    theta, x, _ = solve_schedule(s, rates, weights=lifetime_weights(battery))
+    # theta is in joules of the largest battery: phi = theta / max B
+    assert theta / battery.max() == pytest.approx(_full_weighted_lp(s, rates, battery), rel=1e-6)
+    assert np.max(s.slot_energy_j * x.sum(axis=1) / battery) <= theta / battery.max() * (1 + 1e-6)
+
+
+def test_lifetime_objective_gives_a_weak_battery_less_energy() -> None:
+    s = build(paper_config(**{"mission.duration_s": 50.0, "planner.tolerance": 1e-3}))
+    battery = np.array([0.5, 1.0, 1.0, 1.0]) * 100.0
+    paper = plan_scheme(s, "optimized", battery_j=battery, objective="energy")
+    life = plan_scheme(s, "optimized", battery_j=battery, objective="lifetime")
+    straight = plan_scheme(s, "straight", battery_j=battery, objective="lifetime")
+    assert straight.theta_j == pytest.approx(plan_scheme(s, "straight").theta_j, rel=1e-9)
+    first_dead = [np.min(battery / p.node_energy_j()) for p in (paper, life)]
+    # the paper's design spends alike on every node: the half battery dies first
+    assert np.ptp(paper.node_energy_j()) <= 0.01 * paper.theta_j
+    # the weighted one spends half as much on it (all run out together) and lives longer
+    e = life.node_energy_j()
+    assert e[0] == pytest.approx(0.5 * e[1:].max(), rel=0.02)
+    assert first_dead[1] > 1.3 * first_dead[0]
+    with pytest.raises(ValueError, match="battery_j"):
+        plan_scheme(s, "optimized", battery_j=np.array([1.0, 0.0, 1.0, 1.0]), objective="lifetime")
