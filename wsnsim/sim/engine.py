@@ -22,6 +22,7 @@ import simpy
 
 from wsnsim.channel import fading_law
 from wsnsim.config import Config, ConfigError
+from wsnsim.energy import reported_energy_j
 from wsnsim.plan import Plan
 from wsnsim.results import (
     ROUND_AOI,
@@ -41,7 +42,14 @@ from wsnsim.sim.schedule import bursts
 from wsnsim.sim.traffic import traffic_source
 from wsnsim.sim.uav import Uav, propulsion_energy_j, uav_process
 
-__all__ = ["SimulationResult", "fading_label", "simulate", "write_simulation"]
+__all__ = [
+    "Controller",
+    "NetworkReport",
+    "SimulationResult",
+    "fading_label",
+    "simulate",
+    "write_simulation",
+]
 
 SIM_SPAWN_KEY = (1,)
 
@@ -57,16 +65,41 @@ class SimulationResult:
     delay_histograms: dict[str, list[Any]] | None = None  # per scheme, per node (LogHistogram)
 
 
+@dataclass(frozen=True, eq=False)
+class NetworkReport:
+    """What the nodes report as mission `mission` (from 0) starts, its data handed over:
+    each node's usable energy from its own fuel gauge (not the hidden battery state;
+    `wsnsim.energy.reported_energy_j`), J, its buffered bits, and whether it answers."""
+
+    mission: int
+    energy_j: np.ndarray  # (K,), 0 for a dead node
+    backlog_bits: np.ndarray  # (K,)
+    alive: np.ndarray  # (K,) bool
+
+
+# A closed loop above the simulator: given the report, a new Plan to fly from this mission
+# on, or None to keep the current one. The simulator never plans (no cvxpy here).
+Controller = Callable[[NetworkReport], "Plan | None"]
+
+
 def simulate(
-    config: Config, plans: Sequence[Plan], progress: Callable[[int], None] | None = None
+    config: Config,
+    plans: Sequence[Plan],
+    progress: Callable[[int], None] | None = None,
+    controllers: dict[str, Controller] | None = None,
 ) -> SimulationResult:
     """Execute each feasible plan under `config` (infeasible ones get a summary row only).
 
     `progress(1)` is called after every simulated mission (as `tqdm.update`).
+    `controllers[scheme]`, if given, is asked at every mission start (`NetworkReport`)
+    and may hand in a new plan for that scheme (same nodes and slots).
     """
     scenario = build(config)
+    controllers = controllers or {}
     records = [
-        _run(config, scenario, plan, progress) if plan.feasible else _skipped(config, plan)
+        _run(config, scenario, plan, progress, controllers.get(plan.scheme))
+        if plan.feasible
+        else _skipped(config, plan)
         for plan in plans
     ]
     return SimulationResult(
@@ -173,8 +206,19 @@ def _alarm(env: simpy.Environment, at_s: float, stop: simpy.Event) -> Generator:
         stop.succeed()
 
 
+class _Commands:
+    """The UAV's commands of the plan in force (read by `uav_process` at each mission)."""
+
+    def __init__(self, uav: Uav) -> None:
+        self.commands = uav.commands
+
+
 def _run(
-    config: Config, scenario: Scenario, plan: Plan, progress: Callable[[int], None] | None
+    config: Config,
+    scenario: Scenario,
+    plan: Plan,
+    progress: Callable[[int], None] | None,
+    controller: Controller | None = None,
 ) -> SimulationRecord:
     _check(config, scenario, plan)
     sim = config.simulation
@@ -231,6 +275,23 @@ def _run(
         new = traffic.arrive(
             traffic_rng, np.array([node.buffer_bits for node in nodes]), env.now, times_rng
         )
+        if controller is not None:
+            alive = np.array([node.alive for node in nodes])
+            report = NetworkReport(
+                mission=n,
+                energy_j=np.array(
+                    [reported_energy_j(nd.battery, nd.state) if nd.alive else 0.0 for nd in nodes]
+                ),
+                backlog_bits=np.array([nd.buffer_bits for nd in nodes]) + new.admitted * alive,
+                alive=alive,
+            )
+            fresh = controller(report)
+            if fresh is not None:
+                _check(config, scenario, fresh)
+                mission = bursts(fresh, scenario, radio)
+                for node in nodes:
+                    node.set_bursts([b for b in mission if b.node == node.index])
+                flown.commands = Uav.for_bursts(mission).commands
         for node in nodes:
             if node.alive:
                 i = node.index
@@ -241,9 +302,8 @@ def _run(
         if progress is not None:
             progress(1)
 
-    env.process(
-        uav_process(env, Uav.for_bursts(mission), nodes, clock, start_round, end_mission, stop)
-    )
+    flown = _Commands(Uav.for_bursts(mission))
+    env.process(uav_process(env, flown, nodes, clock, start_round, end_mission, stop))
     for node in nodes:
         env.process(node_process(env, node))
     if sim.duration_s is not None:

@@ -124,15 +124,8 @@ class Node:
         self.transmit, self.track_delay = transmit, track_delay
         self.battery, self.law, self.rng, self.arq, self.clock = battery, law, rng, arq, clock
         self.on_death = on_death
-        powers = np.array([tx_power_w, radio.idle_power_w, radio.wakeup_power_w, 0.0])
-        self.bursts: list[_BurstLoad] = []
-        for b in bursts:
-            load = make_load(battery, powers[b.state], b.duration_s)
-            energy = np.bincount(
-                b.state, weights=load.power_w * b.duration_s, minlength=len(STATES)
-            )
-            self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum())))
-        self.blocks_per_mission = sum(b.blocks for b in bursts)
+        self._powers = np.array([tx_power_w, radio.idle_power_w, radio.wakeup_power_w, 0.0])
+        self.set_bursts(bursts)
         self.asleep_power_w = radio.asleep_power_w
 
         self.state = battery.initial()
@@ -163,6 +156,17 @@ class Node:
         self.aoi = dict.fromkeys(AOI_KEYS, math.nan)  # this round's
 
     # --------------------------------------------------------------- schedule
+    def set_bursts(self, bursts: list[Burst]) -> None:
+        """The node's bursts of each mission (a new plan's: only between missions)."""
+        self.bursts: list[_BurstLoad] = []
+        for b in bursts:
+            load = make_load(self.battery, self._powers[b.state], b.duration_s)
+            energy = np.bincount(
+                b.state, weights=load.power_w * b.duration_s, minlength=len(STATES)
+            )
+            self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum())))
+        self.blocks_per_mission = sum(b.blocks for b in bursts)
+
     def next_beacon_s(self, now: float) -> float:
         """Time of the next beacon after `now`, s (inf: none comes)."""
         n = int(now // self.clock.period_s)
@@ -376,11 +380,16 @@ def node_process(env: simpy.Environment, node: Node) -> Generator[simpy.Event, A
         horizon = node.next_beacon_s(env.now) - env.now
         t_empty = empties_within(node.battery, node.state, node.asleep_power_w, horizon)
         if t_empty < horizon:
-            yield env.timeout(t_empty)
-            if node.alive:  # not already found dead by a settle at this instant
-                node.expire()
-            return
-        burst_index = yield node.await_command(env, "beacon")
+            # a new plan may bring a beacon before then: listen for it too
+            timer, beacon = env.timeout(t_empty), node.await_command(env, "beacon")
+            yield timer | beacon
+            if timer.processed or not beacon.triggered:
+                if node.alive:  # not already found dead by a settle at this instant
+                    node.expire()
+                return
+            burst_index = beacon.value
+        else:
+            burst_index = yield node.await_command(env, "beacon")
         ends_in = node.wake(env.now, burst_index)
         if not node.awake:  # dead, or nothing to send
             continue
