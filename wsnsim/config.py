@@ -251,7 +251,7 @@ class Link(_Frozen):
 
 
 # --------------------------------------------------------------------------- planner
-Scheme = Literal["optimized", "straight", "static"]
+Scheme = Literal["optimized", "straight", "static", "adaptive"]  # adaptive: wsnsim.adaptive
 
 
 class Planner(_Frozen):
@@ -576,6 +576,17 @@ Traffic = Annotated[
 ]
 
 
+class Replan(_Frozen):
+    """When the `adaptive` scheme replans (wsnsim.adaptive), checked at every mission start:
+    every `every_missions` missions since the last plan, when a node has died
+    (`on_death`), or when the reported energies drift from what the plan assumed by more
+    than `on_drift` (a fraction: max_k |B_k / B_k,plan - median_j B_j / B_j,plan|)."""
+
+    every_missions: PositiveInt | None = 500
+    on_death: bool = True
+    on_drift: Annotated[float, Field(gt=0, lt=1)] | None = 0.1
+
+
 class Simulation(_Frozen):
     """How missions are executed and when the run stops (whichever limit comes first)."""
 
@@ -589,6 +600,7 @@ class Simulation(_Frozen):
     # buffer holds, then back to sleep (see wsnsim.sim.node)
     transmit: Literal["schedule", "backlog"] = "backlog"
     delay: bool = True  # track each packet's delay and the age of information (delay.csv)
+    replan: Replan = Replan()  # the adaptive scheme's rule (other schemes never replan)
 
     @model_validator(mode="after")
     def _stops(self) -> Simulation:

@@ -94,6 +94,7 @@ __all__ += [
     "DELAY_COLUMNS",
     "ENERGY_STATE_COLUMNS",
     "LIFETIME_COLUMNS",
+    "REPLANS_COLUMNS",
     "ROUNDS_COLUMNS",
     "ROUND_AOI",
     "SIMULATION_PARAMETERS",
@@ -191,6 +192,18 @@ SIMULATION_SUMMARY_COLUMNS = [
     "queues_stable",  # no node's backlog grows significantly (delay.csv: per node)
     "reason",
     *[p for p in SIMULATION_PARAMETERS if p != "outage_target"],
+]
+
+REPLANS_COLUMNS = [  # wsnsim.adaptive: one row per replan of the closed loop
+    "scheme",
+    "round",
+    "trigger",
+    "feasible",
+    "nodes_alive",
+    "theta_j",
+    "theta_block_j",
+    "solve_s",
+    "reason",
 ]
 
 STABILITY_CONFIDENCE = 0.95  # of the interval on the mean backlog growth per mission
@@ -767,6 +780,29 @@ TABLES: dict[str, Table] = {
             ),
             "Delay columns are empty with `simulation.delay: false`. Packets still buffered "
             "when the run stops are not counted.",
+        ),
+        Table(
+            "replans",
+            "`replans.csv`",
+            "`wsnsim simulate`, `run` with the `adaptive` scheme",
+            "per replan of the closed loop (wsnsim.adaptive)",
+            (
+                _SCHEME,
+                Column("round", "", "the first round (mission, from 1) the new plan flies"),
+                Column(
+                    "trigger",
+                    "",
+                    "why it replanned (`simulation.replan`): `every_missions`, `death` or `drift`",
+                ),
+                _FEASIBLE,
+                Column("nodes_alive", "", "nodes alive, and designed for, at the replan"),
+                Column("theta_j", "J", "the new design's relaxed max_k E_k"),
+                Column("theta_block_j", "J", "the new block schedule's max_k E_k"),
+                Column("solve_s", "s", "wall time of the replan"),
+                _REASON,
+            ),
+            "An infeasible replan keeps the plan in force. Each plan flown is saved as "
+            "`adaptive_plans/round_<r>/plan.npz`.",
         ),
         Table(
             "sweep",

@@ -63,6 +63,7 @@ class SimulationResult:
     summary: pd.DataFrame
     delay: pd.DataFrame | None = None  # per (scheme, node): delay, age of information, queue
     delay_histograms: dict[str, list[Any]] | None = None  # per scheme, per node (LogHistogram)
+    replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
 
 
 @dataclass(frozen=True, eq=False)
@@ -349,6 +350,8 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
     }
     if result.delay is None:
         del writers["delay.csv"]
+    if result.replans is not None:
+        writers["replans.csv"] = lambda p: result.replans.to_csv(p, index=False)
     if result.delay_histograms and any(h is not None for h in result.delay_histograms.values()):
         writers["delay.png"] = lambda p: plot_delay(
             {s: h for s, h in result.delay_histograms.items() if h is not None}, p

@@ -1,0 +1,138 @@
+"""The closed loop (issue 10): the simulator reports the state and takes a new plan in;
+the adaptive controller replans by its rule, takes dead nodes out, is deterministic."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tests.conftest import PAPER_DEFAULTS
+from wsnsim.adaptive import AdaptiveLoop, replan, simulate_closed_loop
+from wsnsim.config import load_config
+from wsnsim.planning import plan_scheme
+from wsnsim.scenario import build
+from wsnsim.sim import simulate
+from wsnsim.sim.engine import NetworkReport
+
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
+FAST = partial(replan, scheme="static")  # the loop's machinery with a quick LP design
+
+
+def _report(config, mission=1, alive=(True, True, True, True), energy=None, backlog=None):
+    k = config.sensors.count
+    cap = config.battery.per_node("capacity_j", k)
+    return NetworkReport(
+        mission=mission,
+        energy_j=cap.copy() if energy is None else np.asarray(energy, float),
+        backlog_bits=np.full(k, 1.0e7) if backlog is None else np.asarray(backlog, float),
+        alive=np.asarray(alive),
+    )
+
+
+def test_controller_plan_is_flown_from_its_mission():
+    config = load_config(PAPER, ["simulation.missions=4", "simulation.transmit=schedule"])
+    sc = build(config)
+    static, straight = plan_scheme(sc, "static"), plan_scheme(sc, "straight")
+    seen = []
+
+    def swap(report):
+        seen.append(report)
+        return straight if report.mission == 2 else None
+
+    rounds = simulate(config, [static], controllers={"static": swap}).rounds
+    per = rounds.pivot(index="round", columns="node", values="blocks_scheduled").to_numpy()
+    np.testing.assert_array_equal(per[:2], np.tile(static.blocks.sum(axis=1), (2, 1)))
+    np.testing.assert_array_equal(per[2:], np.tile(straight.blocks.sum(axis=1), (2, 1)))
+    tx = rounds.pivot(index="round", columns="node", values="energy_tx_j").to_numpy()
+    np.testing.assert_allclose(tx[2:], np.tile(straight.node_energy_j(), (2, 1)), rtol=1e-12)
+    assert [r.mission for r in seen] == [0, 1, 2, 3]
+    np.testing.assert_array_equal(seen[0].backlog_bits, 1.0e7)  # the data handed over
+    np.testing.assert_allclose(seen[0].energy_j, config.battery.capacity_j)
+    assert seen[1].energy_j[0] < seen[0].energy_j[0]  # the fuel gauge follows the drain
+
+
+def test_a_dead_node_gets_no_blocks_and_the_targets_are_the_backlogs():
+    config = load_config(PAPER)
+    backlog = [2.0e7, 1.0e6, 5.0e6, 1.2e7]
+    plan = FAST(config, _report(config, alive=(True, False, True, True), backlog=backlog))
+    assert plan.feasible and plan.scheme == "adaptive"
+    assert plan.blocks.shape == (4, build(config).slots)
+    assert plan.blocks[1].sum() == 0 and (plan.blocks[[0, 2, 3]].sum(axis=1) > 0).all()
+    bits = plan.node_bits()
+    assert bits[0] >= 2.0e7 and bits[2] >= 1.0e7 and bits[3] >= 1.2e7  # >= one period's S_k
+    assert bits[0] < 2.1e7
+
+
+@pytest.mark.slow
+def test_replanning_an_unchanged_state_returns_the_same_plan():
+    config = load_config(PAPER, ["battery.capacity_j=[10.0, 20.0, 20.0, 20.0]"])
+    first = plan_scheme(build(config), "adaptive")
+    again = replan(config, _report(config))  # full batteries, one period's data, all alive
+    np.testing.assert_array_equal(again.blocks, first.blocks)
+    np.testing.assert_allclose(again.trajectory_m, first.trajectory_m)
+    assert again.theta_block_j == first.theta_block_j
+
+
+def test_rule_triggers():
+    config = load_config(
+        PAPER, ["simulation.replan={every_missions: 3, on_death: true, on_drift: 0.2}"]
+    )
+    loop = AdaptiveLoop(config, plan_scheme(build(config), "static"), planner=FAST)
+    cap = config.battery.capacity_j
+    assert loop(_report(config, 0)) is None  # the first mission flies the initial design
+    assert loop(_report(config, 1, energy=[cap * 0.9] * 4)) is None
+    assert loop(_report(config, 2, energy=[cap * 0.5, cap * 0.9, cap * 0.9, cap * 0.9])) is not None
+    assert loop.rows[-1]["trigger"] == "drift" and loop.rows[-1]["round"] == 3
+    assert loop(_report(config, 3, alive=(True, False, True, True))) is not None
+    assert loop.rows[-1]["trigger"] == "death"
+    assert loop(_report(config, 4, alive=(True, False, True, True))) is None
+    assert loop(_report(config, 6, alive=(True, False, True, True))) is not None
+    assert loop.rows[-1]["trigger"] == "every_missions"
+    assert [first for first, _ in loop.flown] == [1, 3, 4, 7]
+    assert loop.flown[2][1].blocks[1].sum() == 0
+
+
+def _closed_loop(config):
+    sc = build(config)
+    plans = [plan_scheme(sc, "static"), plan_scheme(sc, "straight")]
+    plans[0] = plans[0].__class__(**{**plans[0].__dict__, "scheme": "adaptive"})
+    loops = {"adaptive": AdaptiveLoop(config, plans[0], planner=FAST)}
+    result = simulate(config, plans, controllers=dict(loops))
+    return result, loops
+
+
+def test_closed_loop_is_deterministic_and_drops_the_dead():
+    config = load_config(
+        PAPER,
+        [
+            "battery.capacity_j=[1.0, 3.0, 3.0, 3.0]",
+            "simulation.missions=null",
+            "simulation.until=all_dead",
+            "simulation.replan={every_missions: 2, on_death: true, on_drift: null}",
+        ],
+    )
+    (a, la), (b, lb) = _closed_loop(config), _closed_loop(config)
+    for name in ("rounds", "lifetime", "summary", "delay"):
+        pd.testing.assert_frame_equal(getattr(a, name), getattr(b, name), check_exact=True)
+    drop = ["solve_s"]
+    ra = pd.DataFrame(la["adaptive"].rows).drop(columns=drop)
+    pd.testing.assert_frame_equal(ra, pd.DataFrame(lb["adaptive"].rows).drop(columns=drop))
+    assert (ra["trigger"] == "death").any() and (ra["trigger"] == "every_missions").any()
+    # after the replan that follows a death, the dead node is scheduled nothing
+    r = a.rounds[a.rounds["scheme"] == "adaptive"]
+    death = ra[ra["trigger"] == "death"].iloc[0]
+    dead = r[(r["round"] == death["round"] - 1) & ~r["alive"]]["node"]
+    later = r[(r["round"] >= death["round"]) & r["node"].isin(dead)]
+    assert len(dead) and (later["blocks_scheduled"] == 0).all()
+
+
+def test_simulate_closed_loop_without_adaptive_is_open_loop():
+    config = load_config(PAPER, ["simulation.missions=2"])
+    plans = [plan_scheme(build(config), "static")]
+    closed, loops = simulate_closed_loop(config, plans)
+    open_ = simulate(config, plans)
+    assert loops == {} and closed.replans.empty
+    pd.testing.assert_frame_equal(closed.rounds, open_.rounds)

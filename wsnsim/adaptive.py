@@ -1,0 +1,180 @@
+"""Closed loop: the `adaptive` scheme replans between missions from what the nodes report.
+
+This module sits above both halves: the simulator (`wsnsim.sim`, no cvxpy) asks a
+controller at every mission start, passing out a `NetworkReport` (each node's usable
+energy from its own fuel gauge, its backlog, whether it answers), and takes a new Plan
+in; the controller here calls the planner. The `adaptive` plan made before the first
+mission is the optimised design with the lifetime objective min max_k E_k / B_k for
+the initial batteries (`wsnsim.planning.plan_scheme`). A replan uses
+
+- B_k: the reported energies (a dead node is taken out of the design: it gets no
+  blocks, and the others share the mission);
+- data targets: each node's reported backlog, at least one period's data
+  (`wsnsim.traffic.per_period_bits`), with the configured ARQ margin
+  (`traffic.arq_margin`), so a plan carries what is waiting;
+- when: `simulation.replan` (every N missions, at a death, on drift of the reported
+  energies from those the plan assumed).
+
+Each replan is a row of `replans` (`wsnsim.results.REPLANS_COLUMNS`); the plans flown
+are kept with the mission they start at. There is no warm start: a replan is a fresh
+design (about the cost of the first one).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from wsnsim.config import Config
+from wsnsim.plan import Plan, save_plan
+from wsnsim.planning import plan_scheme
+from wsnsim.results import REPLANS_COLUMNS
+from wsnsim.scenario import build
+from wsnsim.sim.engine import NetworkReport, SimulationResult, simulate
+from wsnsim.traffic import per_period_bits
+
+__all__ = ["AdaptiveLoop", "replan", "save_flown_plans", "simulate_closed_loop"]
+
+MIN_ENERGY_J = 1e-6  # a live node reporting an empty gauge still counts as this much
+
+
+def _subset(value: object, idx: np.ndarray) -> object:
+    """A per-node config value (scalar or one per node) for the nodes `idx`."""
+    if isinstance(value, list | tuple):
+        return [value[i] for i in idx]
+    return value
+
+
+def replan(config: Config, report: NetworkReport, scheme: str = "adaptive") -> Plan:
+    """The adaptive design for the reported state: live nodes only, lifetime objective
+    with B_k the reported energies, targets the backlogs (at least a period's data).
+
+    `scheme` another planner scheme on the same targets (the baselines ignore B_k)."""
+    k = config.sensors.count
+    idx = np.flatnonzero(report.alive)
+    data = config.model_dump()
+    target = np.maximum(report.backlog_bits, per_period_bits(config))[idx]
+    data["sensors"] = {
+        "positions_m": [tuple(p) for p in config.sensor_positions_m()[idx]],
+        "random": None,
+        "data_bits": [float(x) for x in target],
+        "tx_power_w": _subset(data["sensors"]["tx_power_w"], idx),
+    }
+    data["traffic"]["design"] = "data_bits"  # the targets above; the ARQ margin stays
+    for key in ("capacity_j", "initial_soc"):
+        if key in data["battery"]:
+            data["battery"][key] = _subset(data["battery"][key], idx)
+    sub = Config.model_validate(data)
+    energy = np.maximum(report.energy_j[idx], MIN_ENERGY_J)
+    plan = plan_scheme(build(sub), scheme, battery_j=energy if scheme == "adaptive" else None)
+    plan = replace(plan, scheme="adaptive")
+
+    def grow(a: np.ndarray) -> np.ndarray:
+        out = np.zeros((k, *a.shape[1:]), a.dtype)
+        out[idx] = a
+        return out
+
+    if not plan.feasible:
+        return replace(plan, config=config)
+    return replace(
+        plan,
+        config=config,
+        x=grow(plan.x),
+        blocks=grow(plan.blocks),
+        rate_bps_hz=grow(plan.rate_bps_hz),
+    )
+
+
+@dataclass
+class AdaptiveLoop:
+    """The controller of one adaptive run (`wsnsim.sim.Controller`)."""
+
+    config: Config
+    plan: Plan
+    planner: Callable[[Config, NetworkReport], Plan] = replan
+    rows: list[dict[str, object]] = field(default_factory=list)
+    flown: list[tuple[int, Plan]] = field(default_factory=list)  # (first round, plan)
+    _assumed: np.ndarray | None = None  # the energies the plan in force was made for, J
+    _alive: np.ndarray | None = None
+    _since: int = 0
+
+    def __post_init__(self) -> None:
+        self.flown.append((1, self.plan))
+
+    def trigger(self, report: NetworkReport) -> str | None:
+        """Why to replan at this report, or None."""
+        rule = self.config.simulation.replan
+        alive = report.alive
+        if rule.on_death and (self._alive & ~alive).any():
+            return "death"
+        if rule.every_missions is not None and report.mission - self._since >= rule.every_missions:
+            return "every_missions"
+        if rule.on_drift is not None and alive.any():
+            ratio = report.energy_j[alive] / self._assumed[alive]
+            if np.max(np.abs(ratio - np.median(ratio))) > rule.on_drift:
+                return "drift"
+        return None
+
+    def __call__(self, report: NetworkReport) -> Plan | None:
+        if self._assumed is None:  # the first mission flies the initial design
+            self._assumed, self._alive = report.energy_j.copy(), report.alive.copy()
+            return None
+        why = self.trigger(report)
+        self._alive = report.alive.copy()
+        if why is None or not report.alive.any():
+            return None
+        t0 = time.perf_counter()
+        plan = self.planner(self.config, report)
+        self._since = report.mission
+        self.rows.append(
+            {
+                "scheme": self.plan.scheme,
+                "round": report.mission + 1,
+                "trigger": why,
+                "feasible": plan.feasible,
+                "nodes_alive": int(report.alive.sum()),
+                "theta_j": plan.theta_j,
+                "theta_block_j": plan.theta_block_j,
+                "solve_s": time.perf_counter() - t0,
+                "reason": plan.reason,
+            }
+        )
+        if not plan.feasible:  # keep flying the plan in force
+            return None
+        self._assumed = report.energy_j.copy()
+        self.flown.append((report.mission + 1, plan))
+        return plan
+
+
+def simulate_closed_loop(
+    config: Config, plans: Sequence[Plan], progress: Callable[[int], None] | None = None
+) -> tuple[SimulationResult, dict[str, AdaptiveLoop]]:
+    """`wsnsim.sim.simulate` with every feasible `adaptive` plan under its closed loop.
+
+    Returns the result (its `replans` table filled) and the loops (their plans flown).
+    """
+    loops = {
+        p.scheme: AdaptiveLoop(config, p) for p in plans if p.scheme == "adaptive" and p.feasible
+    }
+    result = simulate(config, plans, progress, controllers=dict(loops))
+    rows = [row for loop in loops.values() for row in loop.rows]
+    table = pd.DataFrame(rows, columns=REPLANS_COLUMNS)
+    table["round"] = table["round"].astype("Int64")
+    table["nodes_alive"] = table["nodes_alive"].astype("Int64")
+    return replace(result, replans=table), loops
+
+
+def save_flown_plans(loops: dict[str, AdaptiveLoop], out_dir: Path) -> list[Path]:
+    """Each flown plan as `<scheme>_plans/round_<r>/plan.npz` (r: the first round it flew)."""
+    written = []
+    for scheme, loop in loops.items():
+        for first, plan in loop.flown:
+            d = Path(out_dir) / f"{scheme}_plans" / f"round_{first:06d}"
+            d.mkdir(parents=True, exist_ok=True)
+            written.append(save_plan(plan, d / "plan.npz"))
+    return written
