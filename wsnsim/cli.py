@@ -87,7 +87,13 @@ def _simulate(config: Config, plans, out: Path) -> None:
     from wsnsim.sim import simulate, write_simulation
 
     with _mission_bar(config, sum(p.feasible for p in plans)) as bar:
-        result = simulate(config, plans, progress=bar.update)
+        if any(p.scheme == "adaptive" for p in plans):  # the closed loop (traffic helper)
+            from wsnsim.adaptive import save_flown_plans, simulate_closed_loop
+
+            result, loops = simulate_closed_loop(config, plans, progress=bar.update)
+            save_flown_plans(loops, out)
+        else:
+            result = simulate(config, plans, progress=bar.update)
     write_simulation(result, out)
     cols = ["scheme", "theta_design_j", "energy_mean_j", "delivery_ratio", "outage_rate"]
     summary = result.summary
