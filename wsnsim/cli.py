@@ -74,7 +74,13 @@ def _simulate(config: Config, plans, out: Path) -> None:
     feasible = sum(p.feasible for p in plans)
     total = missions * feasible if missions and not config.simulation.until else None
     with mission_progress(total) as bar:
-        result = simulate(config, plans, progress=bar.update)
+        if any(p.scheme == "adaptive" for p in plans):  # the closed loop (issue 10)
+            from wsnsim.adaptive import save_flown_plans, simulate_closed_loop
+
+            result, loops = simulate_closed_loop(config, plans, progress=bar.update)
+            save_flown_plans(loops, out)
+        else:
+            result = simulate(config, plans, progress=bar.update)
     write_simulation(result, out)
     # like with like: the design theta is a max over nodes of the radiated (TX) energy
     cols = [

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
@@ -16,7 +17,7 @@ from wsnsim.sim import simulate
 from wsnsim.sim.delay import LogHistogram, fifo_departures
 from wsnsim.traffic import design_bits, poisson_quantile
 
-PAPER = "configs/paper.yaml"
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 PERIOD_S = 3600.0
 ONE_NODE = [  # one SN under a hovering UAV, no fading in the real channel: no outage
     "sensors.positions_m=[[0.0, 0.0]]",

@@ -42,7 +42,14 @@ from wsnsim.sim.schedule import bursts
 from wsnsim.sim.traffic import traffic_source
 from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, propulsion_energy_j, uav_process
 
-__all__ = ["SimulationResult", "fading_label", "simulate", "write_simulation"]
+__all__ = [
+    "Controller",
+    "NetworkReport",
+    "SimulationResult",
+    "fading_label",
+    "simulate",
+    "write_simulation",
+]
 
 SIM_SPAWN_KEY = (1,)
 
@@ -56,18 +63,44 @@ class SimulationResult:
     summary: pd.DataFrame
     delay: pd.DataFrame | None = None  # per (scheme, node): delay, age of information, queue
     delay_histograms: dict[str, list[Any]] | None = None  # per scheme, per node (LogHistogram)
+    replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
+
+
+@dataclass(frozen=True, eq=False)
+class NetworkReport:
+    """What the nodes report as mission `mission` (from 0) starts, its data handed over:
+    each node's usable energy from its own fuel gauge (not the hidden battery state;
+    `wsnsim.energy.reported_energy_j`), J, its buffered bits, and whether it answers."""
+
+    mission: int
+    energy_j: np.ndarray  # (K,), 0 for a dead node
+    backlog_bits: np.ndarray  # (K,)
+    alive: np.ndarray  # (K,) bool
+
+
+# A closed loop above the simulator: given the report, a new Plan to fly from this mission
+# on, or None to keep the current one. The simulator never plans (no cvxpy here).
+Controller = Callable[[NetworkReport], "Plan | None"]
 
 
 def simulate(
-    config: Config, plans: Sequence[Plan], progress: Callable[[int], None] | None = None
+    config: Config,
+    plans: Sequence[Plan],
+    progress: Callable[[int], None] | None = None,
+    controllers: dict[str, Controller] | None = None,
 ) -> SimulationResult:
     """Execute each feasible plan under `config` (infeasible ones get a summary row only).
 
     `progress(1)` is called after every simulated mission (as `tqdm.update`).
+    `controllers[scheme]`, if given, is asked at every mission start (`NetworkReport`)
+    and may hand in a new plan for that scheme (same nodes and slots).
     """
     scenario = build(config)
+    controllers = controllers or {}
     records = [
-        _run(config, scenario, plan, progress) if plan.feasible else _skipped(config, plan)
+        _run(config, scenario, plan, progress, controllers.get(plan.scheme))
+        if plan.feasible
+        else _skipped(config, plan)
         for plan in plans
     ]
     return SimulationResult(
@@ -177,8 +210,20 @@ def _alarm(env: simpy.Environment, at_s: float, stop: simpy.Event) -> Generator:
         stop.succeed()
 
 
+class _Commands:
+    """The UAV's commands of the plan in force (read by `uav_process` at each mission)."""
+
+    def __init__(self, uav: Uav) -> None:
+        self.commands = uav.commands
+        self.depleted_s = uav.depleted_s  # when the UAV's energy runs out in a mission, s
+
+
 def _run(
-    config: Config, scenario: Scenario, plan: Plan, progress: Callable[[int], None] | None
+    config: Config,
+    scenario: Scenario,
+    plan: Plan,
+    progress: Callable[[int], None] | None,
+    controller: Controller | None = None,
 ) -> SimulationRecord:
     _check(config, scenario, plan)
     sim = config.simulation
@@ -235,6 +280,24 @@ def _run(
         new = traffic.arrive(
             traffic_rng, np.array([node.buffer_bits for node in nodes]), env.now, times_rng
         )
+        if controller is not None:
+            alive = np.array([node.alive for node in nodes])
+            report = NetworkReport(
+                mission=n,
+                energy_j=np.array(
+                    [reported_energy_j(nd.battery, nd.state) if nd.alive else 0.0 for nd in nodes]
+                ),
+                backlog_bits=np.array([nd.buffer_bits for nd in nodes]) + new.admitted * alive,
+                alive=alive,
+            )
+            fresh = controller(report)
+            if fresh is not None:
+                _check(config, scenario, fresh)
+                mission = bursts(fresh, scenario, radio)
+                for node in nodes:
+                    node.set_bursts([b for b in mission if b.node == node.index])
+                fresh_uav = Uav.for_bursts(mission, depletion_s(config, fresh.trajectory_m))
+                flown.commands, flown.depleted_s = fresh_uav.commands, fresh_uav.depleted_s
         for node in nodes:
             if node.alive:
                 i = node.index
@@ -250,8 +313,8 @@ def _run(
     def on_depleted(n: int, t: float) -> None:
         depleted.append(t)
 
-    uav = Uav.for_bursts(mission, depletion_s(config, plan.trajectory_m))
-    env.process(uav_process(env, uav, nodes, clock, start_round, end_mission, stop, on_depleted))
+    flown = _Commands(Uav.for_bursts(mission, depletion_s(config, plan.trajectory_m)))
+    env.process(uav_process(env, flown, nodes, clock, start_round, end_mission, stop, on_depleted))
     for node in nodes:
         env.process(node_process(env, node))
     if sim.duration_s is not None:
@@ -300,6 +363,8 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
     }
     if result.delay is None:
         del writers["delay.csv"]
+    if result.replans is not None:
+        writers["replans.csv"] = lambda p: result.replans.to_csv(p, index=False)
     if result.delay_histograms and any(h is not None for h in result.delay_histograms.values()):
         writers["delay.png"] = lambda p: plot_delay(
             {s: h for s, h in result.delay_histograms.items() if h is not None}, p
