@@ -36,13 +36,13 @@ radio:
   # (configs/lifetime*.yaml), which need links those radios can run.
   profile: paper
 battery:
-  # A 100 F, 2.7 V supercapacitor, the store of an energy-harvesting SN, full at the
-  # start: C V^2 / 2 = 100 x 2.7^2 / 2 = 364.5 J, all usable, no harvesting and no
+  # A 10 F, 2.7 V supercapacitor, the store of an energy-harvesting SN, full at the
+  # start: C V^2 / 2 = 10 x 2.7^2 / 2 = 36.45 J, all usable, no harvesting and no
   # self-discharge. Linear (an ideal tank), so the lifetime checks by hand:
-  # 364.5 J / 0.1785 J = 2042 missions for the optimised design. Small on purpose:
-  # every node of every scheme is dead within ~2,000 missions, simulated in seconds.
+  # 36.45 J / 0.1785 J = 204.2 missions for the optimised design. Small on purpose:
+  # every node of every scheme is dead within ~200 missions, simulated in a second.
   kind: linear
-  capacity_j: 364.5
+  capacity_j: 36.45
 simulation:
   period_s: 3600.0         # one data-collection mission an hour
   missions: null           # no mission limit:
