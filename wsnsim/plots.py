@@ -22,6 +22,8 @@ from wsnsim.results import ENERGY_STATE_COLUMNS
 
 __all__ = [
     "SCHEME_STYLE",
+    "alive_figure",
+    "energy_by_state_figure",
     "new_figure",
     "node_label",
     "plot_alive",
@@ -30,6 +32,7 @@ __all__ = [
     "plot_trajectories",
     "plot_trajectory_overlay",
     "save_figure",
+    "schedule_figure",
 ]
 
 SCHEME_STYLE: dict[str, dict[str, object]] = {  # as in the public reproduction of the paper
@@ -48,8 +51,7 @@ def new_figure(figsize: tuple[float, float]) -> Figure:
 
 
 def save_figure(fig: Figure, path: str | Path) -> Path:
-    """Lay out and write `fig` as PNG to `path` (any suffix: callers write temporary names)."""
-    fig.tight_layout()
+    """Write `fig` (laid out) as PNG to `path` (any suffix: callers write temporary names)."""
     fig.savefig(path, dpi=DPI, format="png")
     return Path(path)
 
@@ -112,10 +114,16 @@ def plot_trajectory_overlay(
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
     return save_figure(fig, path)
 
 
 def plot_schedule(plan: Plan, path: Path) -> Path:
+    """Wake-up schedule of each SN against time (the paper's Fig. 1(b)), to `path`."""
+    return save_figure(schedule_figure(plan), path)
+
+
+def schedule_figure(plan: Plan) -> Figure:
     """Wake-up schedule of each SN against time (the paper's Fig. 1(b)): the share of each
     slot it is awake and transmitting, N_k[m] / L of the block schedule."""
     k = plan.n_nodes
@@ -133,7 +141,8 @@ def plot_schedule(plan: Plan, path: Path) -> Path:
     axes[0].set_title(f"Wake-up schedule ({plan.scheme}, T = {plan.config.mission.duration_s:g} s)")
     axes[-1].set_xlabel("time (s)")
     fig.supylabel("awake share of each slot, $N_k[m] / L$", fontsize=10)
-    return save_figure(fig, path)
+    fig.tight_layout()
+    return fig
 
 
 # --------------------------------------------------------------------------- simulation
@@ -148,6 +157,11 @@ def _battery_text(rounds: pd.DataFrame) -> str:
 
 
 def plot_alive(rounds: pd.DataFrame, path: Path) -> Path:
+    """`alive_figure(rounds)` to `path`."""
+    return save_figure(alive_figure(rounds), path)
+
+
+def alive_figure(rounds: pd.DataFrame) -> Figure:
     """Alive nodes against missions flown, one step line per scheme; a marker where nodes die.
 
     Starts at mission 0 with every node alive; each later point is a round's end.
@@ -175,7 +189,8 @@ def plot_alive(rounds: pd.DataFrame, path: Path) -> Path:
     ax.set(xlabel="missions flown", ylabel="alive nodes", title=title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left")
-    return save_figure(fig, path)
+    fig.tight_layout()
+    return fig
 
 
 def _state_label(column: str) -> str:
@@ -183,6 +198,11 @@ def _state_label(column: str) -> str:
 
 
 def plot_energy_by_state(rounds: pd.DataFrame, path: Path) -> Path:
+    """`energy_by_state_figure(rounds)` to `path`."""
+    return save_figure(energy_by_state_figure(rounds), path)
+
+
+def energy_by_state_figure(rounds: pd.DataFrame) -> Figure:
     """Mean energy per node and whole round, stacked by radio state, one panel per scheme.
 
     States that draw nothing in any scheme (all but TX with the paper radio) are left out.
@@ -208,5 +228,4 @@ def plot_energy_by_state(rounds: pd.DataFrame, path: Path) -> Path:
     handles, labels = axes[0].get_legend_handles_labels()
     fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))
     fig.legend(handles[::-1], labels[::-1], title="radio state", loc="center right")
-    fig.savefig(path, dpi=DPI, format="png")
-    return Path(path)
+    return fig

@@ -104,6 +104,7 @@ def plot_theta(
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
     return save_figure(fig, path)
 
 
@@ -132,4 +133,5 @@ def plot_lifetime(
         ax.legend(fontsize=8)
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
     return save_figure(fig, path)

@@ -1,0 +1,86 @@
+"""Figures say what they show: labels, legends without zero states, integer node counts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from tests.conftest import PAPER_DEFAULTS
+from wsnsim.config import load_config
+from wsnsim.planning import plan_scheme
+from wsnsim.plots import (
+    alive_figure,
+    energy_by_state_figure,
+    plot_alive,
+    plot_energy_by_state,
+    schedule_figure,
+)
+from wsnsim.scenario import build
+from wsnsim.sim import simulate
+
+PAPER = str(PAPER_DEFAULTS)
+
+
+@pytest.fixture(scope="module")
+def straight():
+    return plan_scheme(build(load_config(PAPER, ["mission.duration_s=40"])), "straight")
+
+
+def _rounds(plan, *overrides: str) -> pd.DataFrame:
+    config = load_config(PAPER, ["mission.duration_s=40", *overrides])
+    return simulate(config, [plan]).rounds
+
+
+def test_schedule_panels_name_the_node_and_the_awake_share(straight) -> None:
+    fig = schedule_figure(straight)
+    axes = fig.get_axes()
+    assert [ax.get_ylabel() for ax in axes] == [f"node {k}" for k in range(straight.n_nodes)]
+    assert "awake share of each slot" in fig._supylabel.get_text()
+
+
+def test_energy_legend_lists_only_states_that_draw_energy(straight) -> None:
+    paper = energy_by_state_figure(_rounds(straight, "simulation.missions=2"))
+    assert [t.get_text() for t in paper.legends[0].get_texts()] == ["tx"]  # paper radio
+    radio = {  # a custom radio drawing TX and sleep power only
+        "profile": "custom",
+        "pa_efficiency": 1.0,
+        "tx_circuit_power_w": 0.0,
+        "idle_power_w": 0.0,
+        "sleep_power_w": 1e-3,
+        "wakeup_receiver_power_w": 0.0,
+        "wakeup_s": 0.0,
+        "wakeup_power_w": 0.0,
+    }
+    custom = _rounds(straight, "simulation.missions=2", f"radio={radio}")
+    labels = [t.get_text() for t in energy_by_state_figure(custom).legends[0].get_texts()]
+    assert sorted(labels) == ["sleep", "tx"]
+    # the legend is a figure legend, beside the panels, not over a bar
+    assert not any(ax.get_legend() for ax in energy_by_state_figure(custom).get_axes())
+
+
+def test_alive_counts_whole_nodes_from_mission_zero(straight) -> None:
+    rounds = _rounds(
+        straight, "battery.capacity_j=3", "simulation.missions=null", "simulation.until=all_dead"
+    )
+    fig = alive_figure(rounds)
+    ax = fig.get_axes()[0]
+    fig.canvas.draw()
+    ticks = [t for t in ax.get_yticks() if -0.2 <= t <= straight.n_nodes + 0.2]
+    assert ticks and all(float(t).is_integer() for t in ticks)
+    step = ax.get_lines()[0]
+    assert step.get_xdata()[0] == 0 and step.get_ydata()[0] == straight.n_nodes
+    markers = ax.get_lines()[1]
+    assert markers.get_ydata()[-1] == 0  # everyone dead, marked
+    assert np.all(np.diff(markers.get_ydata()) < 0)
+
+
+def test_plots_write_png(straight, tmp_path: Path) -> None:
+    rounds = _rounds(straight, "simulation.missions=1")
+    for path in (
+        plot_alive(rounds, tmp_path / "a.png"),
+        plot_energy_by_state(rounds, tmp_path / "e.png"),
+    ):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
