@@ -17,6 +17,7 @@ from wsnsim.energy.propulsion import (
     PropulsionModel,
     RotaryWing,
     mission_energy_j,
+    slot_energy_j,
     slot_speeds_mps,
     uav_energy_j,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "make_battery",
     "mission_energy_j",
     "reported_energy_j",
+    "slot_energy_j",
     "slot_speeds_mps",
     "uav_energy_j",
 ]
