@@ -97,10 +97,17 @@ def test_stops_at_deaths(plans, until, dead):
 
 
 def test_stops_at_a_time_mid_mission(plans):
-    config = load_config(PAPER, ["simulation.missions=null", "simulation.duration_s=3650"])
+    # cut the second mission in the middle of the plan's transmissions (wherever the
+    # schedule puts them): slot `mid` is the one by which half of the blocks are sent
+    per_slot = plans[2].blocks.sum(axis=0)
+    mid = int(np.searchsorted(np.cumsum(per_slot), per_slot.sum() / 2))
+    cut_s = float(plans[2].time_s[mid]) + 0.25
+    config = load_config(
+        PAPER, ["simulation.missions=null", f"simulation.duration_s={3600 + cut_s}"]
+    )
     rounds = simulate(config, [plans[2]]).rounds
     assert rounds["round"].max() == 2
-    assert rounds["round_s"].iloc[-1] == pytest.approx(50.0)
+    assert rounds["round_s"].iloc[-1] == pytest.approx(cut_s)
     assert 0 < rounds[rounds["round"] == 2]["energy_tx_j"].sum() < plans[2].node_energy_j().sum()
 
 
