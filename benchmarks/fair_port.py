@@ -33,7 +33,11 @@ Both return (theta J, outer iterations, wall s, solver s).
 
 from __future__ import annotations
 
+import os
+import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import cvxpy as cp
 import numpy as np
@@ -48,6 +52,21 @@ KM = 1000.0
 LP_SOLVER = cp.HIGHS
 LP_OPTIONS: dict = {"highs_options": {"output_flag": False}}
 ACCEPT_RTOL = 1e-9  # an SCA step is kept unless it lowers eta by more than round-off
+
+
+@contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """File descriptor 1 to /dev/null: HiGHS prints its banner there whatever the options."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
 
 
 def _solver_s(problem: cp.Problem) -> float:
@@ -68,7 +87,8 @@ def fair_p2(s: Scenario, rates: np.ndarray) -> tuple[float, np.ndarray, float]:
             cp.sum(x, axis=0) <= 1.0,
         ],
     )
-    problem.solve(solver=LP_SOLVER, **LP_OPTIONS)
+    with _quiet_stdout():
+        problem.solve(solver=LP_SOLVER, **LP_OPTIONS)
     if problem.status != cp.OPTIMAL:
         raise RuntimeError(f"(P2): {problem.status}")
     return float(theta.value), np.clip(x.value, 0.0, 1.0), _solver_s(problem)
