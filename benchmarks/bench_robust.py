@@ -5,7 +5,8 @@
 Draws `--count` scenarios (default 200; `--quick` 20) from one seeded
 generator: K 2-12 SNs uniform in a square of side 800-2000 m (layout seed
 drawn too), T 30-200 s, S 1-40 Mbit per SN, outage target 1e-1 to 1e-3
-(log-uniform), Rician K-factor 1-30 (log-uniform); every other value from
+(log-uniform), Rician K-factor 1-30 (log-uniform); q_0 and q_F as the
+paper's (1600 m apart) unless T is too short to fly that; every other value from
 configs/paper.yaml, with the planner's defaults (the paper config's explicit
 straight start removed). For each it plans the three schemes in-process and
 records: exceptions (a crash is any exception out of `make_plans`),
@@ -47,13 +48,18 @@ DEFAULT_START = Planner.model_fields["initial_trajectory"].default
 
 def draw(rng: np.random.Generator) -> dict[str, object]:
     """One random scenario as config overrides."""
+    duration = round(float(rng.uniform(30.0, 200.0)) * 2) / 2  # whole slots
+    # the paper's q_0, q_F 1600 m apart, moved closer where T is too short to fly it
+    half = min(800.0, 0.49 * 50.0 * (duration - 0.5))
     return {
+        "uav.start_m": [-half, 0.0],
+        "uav.end_m": [half, 0.0],
         "sensors.random": {
             "count": int(rng.integers(2, 13)),
             "side_m": round(float(rng.uniform(800.0, 2000.0)), 1),
             "seed": int(rng.integers(0, 1_000_000)),
         },
-        "mission.duration_s": round(float(rng.uniform(30.0, 200.0)) * 2) / 2,  # whole slots
+        "mission.duration_s": duration,
         "sensors.data_bits": round(float(rng.uniform(1.0, 40.0)), 2) * 1e6,
         "link.outage_target": float(f"{10 ** rng.uniform(-3.0, -1.0):.3g}"),
         "link.fading.k_factor": float(f"{10 ** rng.uniform(0.0, np.log10(30.0)):.3g}"),
