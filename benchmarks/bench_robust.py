@@ -237,7 +237,7 @@ def report(rows: list[dict[str, object]]) -> None:
     reasons: dict[str, int] = {}
     for r in rows:
         if r.get("optimized_feasible") is False:
-            key = str(r["optimized_reason"]).split(":")[0][:90]
+            key = " ".join(str(r["optimized_reason"]).split()[:7])
             reasons[key] = reasons.get(key, 0) + 1
     if reasons:
         print("\nWhy the optimised design is infeasible (first words of the reason):\n")
