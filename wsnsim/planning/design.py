@@ -260,9 +260,10 @@ def optimize(
 ) -> Design:
     """Algorithm 2 from `start_m` (default: `planner.initial_trajectory`), with a feasibility phase.
 
-    `escape=False`: where (P2) is infeasible on `start_m`, the feasibility
-    phase runs from `start_m` only (no other start, no homotopy); the "best"
-    start uses it for its further starts once the first one has been designed.
+    `escape=False`: where (P2) is infeasible on `start_m`, raise
+    InfeasibleError instead of running the feasibility phase; the "best"
+    start uses it for its further starts once the first one has been designed
+    (a second feasibility phase would mostly repeat the first's work).
 
     Stopping rule: the paper's (fractional decrease of theta below kappa) *and*
     a stationarity check: the last trajectory step raised the throughput ratio
@@ -307,14 +308,9 @@ def optimize(
         theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t
     except InfeasibleError:
-        if escape:
-            q, t = find_feasible_trajectory(scenario, q)
-        else:
-            q, eta, t, ok = _feasible_from(scenario, q)
-            if not ok:
-                raise InfeasibleError(
-                    f"the max-min throughput design stalls at {eta:.4g}"
-                ) from None
+        if not escape:
+            raise
+        q, t = find_feasible_trajectory(scenario, q)
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
