@@ -94,6 +94,7 @@ __all__ += [
     "DELAY_COLUMNS",
     "ENERGY_STATE_COLUMNS",
     "LIFETIME_COLUMNS",
+    "REPLANS_COLUMNS",
     "ROUNDS_COLUMNS",
     "ROUND_AOI",
     "SIMULATION_PARAMETERS",
@@ -194,6 +195,18 @@ SIMULATION_SUMMARY_COLUMNS = [
     "queues_stable",  # no node's backlog grows significantly (delay.csv: per node)
     "reason",
     *[p for p in SIMULATION_PARAMETERS if p != "outage_target"],
+]
+
+REPLANS_COLUMNS = [  # wsnsim.adaptive: one row per replan of the closed loop
+    "scheme",
+    "round",
+    "trigger",
+    "feasible",
+    "nodes_alive",
+    "theta_j",
+    "theta_block_j",
+    "solve_s",
+    "reason",
 ]
 
 STABILITY_CONFIDENCE = 0.95  # of the interval on the mean backlog growth per mission
@@ -477,6 +490,12 @@ _PARAMETERS = (
     ),
     Column("traffic", "", "traffic model: `fixed` (S_k per mission) or `poisson`"),
     Column("period_s", "s", "time from one mission's start to the next's"),
+    Column(
+        "transmit",
+        "",
+        "`backlog`: a node sends only the bits it holds and sleeps once its buffer is empty; "
+        "`schedule`: every planned block is sent and paid for (the paper)",
+    ),
 )
 _ENERGY_STATES = {
     "energy_tx_j": "drawn while transmitting: P_k / PA efficiency + TX circuit power",
@@ -612,6 +631,20 @@ TABLES: dict[str, Table] = {
                     "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
                 ),
                 Column("alive", "", "whether the node is alive at the round's end"),
+                Column(
+                    "aoi_s",
+                    "s",
+                    "age of information right after the round's collection: its last delivery "
+                    "less the generation time of the newest packet delivered; empty when the "
+                    "round delivered nothing or delays are off (`simulation.delay`)",
+                ),
+                Column(
+                    "peak_aoi_s",
+                    "s",
+                    "age just before the collection: its first delivery less the generation "
+                    "time of the newest packet delivered before; empty likewise, and in the "
+                    "first round with a delivery",
+                ),
                 *_PARAMETERS,
             ),
             "Only feasible schemes have rows.",
@@ -706,9 +739,120 @@ TABLES: dict[str, Table] = {
                     "the UAV's rotary-wing propulsion energy per mission (as in plan_summary)",
                     SIMULATED,
                 ),
+                Column(
+                    "uav_depleted_missions",
+                    "",
+                    "missions in which `uav.battery_j` ran out before the mission's end "
+                    "(0 without a UAV battery)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_depleted_s",
+                    "s",
+                    "when the UAV battery first ran out, s after slot 0 of that mission "
+                    "(NaN: it lasted)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_warning",
+                    "",
+                    "what the plan breaks of the UAV's limits, e.g. `uav.max_accel_mps2` for a "
+                    "plan made without it (empty: none)",
+                    SIMULATED,
+                ),
+                Column(
+                    "backlog_growth_max_bits",
+                    "bit",
+                    "the fastest-growing node's mean backlog growth per mission "
+                    "(`delay.csv` has every node's, with its confidence interval)",
+                    SIMULATED,
+                ),
+                Column(
+                    "queues_stable",
+                    "",
+                    "no node's backlog grows significantly (every node's queue_stable)",
+                    SIMULATED,
+                ),
                 _REASON,
                 *(p for p in _PARAMETERS if p.name != "outage_target"),
             ),
+        ),
+        Table(
+            "delay",
+            "`delay.csv`",
+            "`wsnsim simulate`, `run`",
+            "per (feasible scheme, node)",
+            (
+                _SCHEME,
+                _NODE,
+                Column(
+                    "packets_delivered",
+                    "",
+                    "packets whose every bit reached the UAV (FIFO; a packet with a bit lost "
+                    "in outage without ARQ, dropped by a full buffer or lost at death has no "
+                    "delay)",
+                ),
+                Column(
+                    "delay_mean_s",
+                    "s",
+                    "mean delay from a packet's generation to the delivery of its last bit, "
+                    "from the arrival and departure curves (exact)",
+                ),
+                *(
+                    Column(
+                        f"delay_p{q}_s",
+                        "s",
+                        f"{q}th percentile of the delay, to within 0.23 % (log histogram)",
+                    )
+                    for q in (50, 95, 99)
+                ),
+                Column("delay_max_s", "s", "largest delay (exact)"),
+                Column("aoi_mean_s", "s", "mean over rounds of `rounds.aoi_s`"),
+                Column("peak_aoi_mean_s", "s", "mean over rounds of `rounds.peak_aoi_s`"),
+                Column("peak_aoi_max_s", "s", "largest `rounds.peak_aoi_s`"),
+                Column(
+                    "backlog_growth_bits",
+                    "bit",
+                    "mean backlog growth per mission over the whole rounds the node survives",
+                ),
+                Column(
+                    "backlog_growth_ci_bits",
+                    "bit",
+                    "half-width of its 95 % confidence interval (t interval on 20 batch means; "
+                    "on the increments themselves with fewer than 40 rounds)",
+                ),
+                Column(
+                    "queue_stable",
+                    "",
+                    "growth - half-width <= 0: no significant growth of the backlog",
+                ),
+                *_PARAMETERS,
+            ),
+            "Delay columns are empty with `simulation.delay: false`. Packets still buffered "
+            "when the run stops are not counted.",
+        ),
+        Table(
+            "replans",
+            "`replans.csv`",
+            "`wsnsim simulate`, `run` with the `adaptive` scheme",
+            "per replan of the closed loop (wsnsim.adaptive)",
+            (
+                _SCHEME,
+                Column("round", "", "the first round (mission, from 1) the new plan flies"),
+                Column(
+                    "trigger",
+                    "",
+                    "why it replanned (`simulation.replan`): `every_missions`, `death` or `drift`",
+                ),
+                _FEASIBLE,
+                Column("nodes_alive", "", "nodes alive, and designed for, at the replan"),
+                Column("theta_j", "J", "the new design's relaxed max_k E_k"),
+                Column("theta_block_j", "J", "the new block schedule's max_k E_k"),
+                Column("solve_s", "s", "wall time of the replan"),
+                _REASON,
+            ),
+            "An infeasible replan keeps the plan in force. Each plan flown is saved as "
+            "`adaptive_plans/round_<r>/plan.npz`.",
         ),
         Table(
             "sweep",

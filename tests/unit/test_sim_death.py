@@ -15,7 +15,7 @@ from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate
 
-PAPER = PAPER_DEFAULTS  # the paper scenario with the simulator's defaults (paper radio)
+PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 PERIOD_S = 3600.0
 
 

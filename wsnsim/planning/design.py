@@ -23,7 +23,13 @@ from wsnsim.planning.schedule import (
     solve_throughput,
     spread_schedule,
 )
-from wsnsim.planning.trajectory import flight_infeasibility, flyable_start, sca_step
+from wsnsim.planning.trajectory import (
+    flight_infeasibility,
+    flyable_start,
+    limited,
+    sca_step,
+    within_limits,
+)
 from wsnsim.scenario import Scenario
 
 __all__ = [
@@ -102,10 +108,17 @@ def run_sca(
                 native, binding = False, None
                 eta = _eta(_ratios(scenario, x, q), None)
         if q_new is None:
-            _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
+            try:
+                _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
+            except PlanningError:
+                if not limited(scenario):
+                    raise
+                break  # (P4) with the UAV's limits unsolved: keep the last accepted point
         seconds += t
         eta_new = _eta(_ratios(scenario, x, q_new), binding)
         if eta_new < eta:
+            break
+        if limited(scenario) and not within_limits(scenario, q_new):  # issue 9
             break
         gain = (eta_new - eta) / abs(eta) if eta else np.inf
         q, eta = q_new, eta_new
@@ -233,6 +246,7 @@ def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[n
     starts.append(("the widest zigzag", zigzag_trajectory(scenario)))
     seconds, reached, best = 0.0, [], (-np.inf, start_m)
     for name, q0 in starts:
+        q0 = flyable_start(scenario, q0, scenario.config.planner.qcqp_solver)  # issue 9
         q, eta, t, ok = _feasible_from(scenario, q0)
         seconds += t
         if ok:

@@ -36,10 +36,11 @@ __all__ = [
     "flyable_projection",
     "flyable_start",
     "least_energy_trajectory",
-    "run_sca",
+    "limited",
     "sca_step",
     "taylor_terms",
     "throughput_ratio",
+    "within_limits",
 ]
 
 _KM = 1000.0
@@ -289,46 +290,18 @@ def sca_step(
     return float(eta.value), q_new, seconds
 
 
-def run_sca(
-    scenario: Scenario,
-    x: np.ndarray,
-    trajectory_m: np.ndarray,
-    tolerance: float,
-    max_iterations: int,
-    solver: str = "clarabel",
-) -> tuple[np.ndarray, list[float], float]:
-    """Algorithm 1 from Q^0 = trajectory_m for fixed x.
+def limited(scenario: Scenario) -> bool:
+    """True when (P4) carries UAV limits: `uav.max_accel_mps2` or `planner.uav_energy_budget_j`."""
+    return (
+        scenario.max_accel_step_m is not None
+        or scenario.config.planner.uav_energy_budget_j is not None
+    )
 
-    Stops when the fractional increase of the true (P3) objective is below
-    `tolerance`. A step is accepted only if it does not lower that objective
-    (the SCA guarantee, kept against solver inaccuracy) and, with UAV limits set,
-    only if it is flyable and within `planner.uav_energy_budget_j` (true energy);
-    with a budget, a (P4) the solver cannot solve ends the iterations at the last
-    accepted point.
-    Returns (Q, true eta after each accepted step, seconds in the solver).
-    """
+
+def within_limits(scenario: Scenario, trajectory_m: np.ndarray) -> bool:
+    """An Algorithm 1 step may be accepted: flyable (`flyable`) and, with a budget, its true
+    propulsion energy (`uav_energy_j`) within `planner.uav_energy_budget_j`."""
     budget = scenario.config.planner.uav_energy_budget_j
-    q = trajectory_m
-    eta = throughput_ratio(scenario, x, q)
-    history, seconds = [], 0.0
-    for _ in range(max_iterations):
-        try:
-            _, q_new, t = sca_step(scenario, x, q, solver)
-        except PlanningError:
-            if budget is None:
-                raise
-            break
-        seconds += t
-        eta_new = throughput_ratio(scenario, x, q_new)
-        if eta_new < eta:
-            break
-        if scenario.max_accel_step_m is not None and not flyable(scenario, q_new):
-            break
-        if budget is not None and uav_energy_j(scenario.config, q_new) > budget:
-            break
-        gain = (eta_new - eta) / abs(eta) if eta else np.inf
-        q, eta = q_new, eta_new
-        history.append(eta)
-        if gain < tolerance:
-            break
-    return q, history, seconds
+    if scenario.max_accel_step_m is not None and not flyable(scenario, trajectory_m):
+        return False
+    return budget is None or uav_energy_j(scenario.config, trajectory_m) <= budget
