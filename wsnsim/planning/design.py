@@ -74,6 +74,15 @@ def _eta(ratios: np.ndarray, binding: np.ndarray | None) -> float:
     return float(ratios[binding].min())
 
 
+def _unbound(scenario: Scenario, q_l: np.ndarray, q_new: np.ndarray) -> bool:
+    """The energy budget does not bind this step: Q^l is not within 0.1 % of it and the
+    unbudgeted step stays inside it (the rule of `trajectory.sca_step`)."""
+    budget = scenario.config.planner.uav_energy_budget_j
+    return uav_energy_j(scenario.config, q_l) <= budget * (1 - 1e-3) and uav_energy_j(
+        scenario.config, q_new
+    ) <= budget * (1 - 1e-6)
+
+
 def run_sca(
     scenario: Scenario,
     x: np.ndarray,
@@ -93,6 +102,7 @@ def run_sca(
     >= 1 (see `fast.sca_step`; the cvxpy path maximises every node's).
     """
     cfg = scenario.config.planner
+    budget = cfg.uav_energy_budget_j
     native = fast.applies(scenario)
     if not native:
         binding = None
@@ -106,6 +116,9 @@ def run_sca(
                 _, q_new, t = fast.sca_step(scenario, x, q, binding=binding)
             except SolverError:
                 native, binding = False, None
+                eta = _eta(_ratios(scenario, x, q), None)
+            if q_new is not None and budget is not None and not _unbound(scenario, q, q_new):
+                q_new, binding = None, None  # the budget binds: (P4) with it, through cvxpy
                 eta = _eta(_ratios(scenario, x, q), None)
         if q_new is None:
             try:

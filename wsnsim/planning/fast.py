@@ -33,13 +33,11 @@ _KM = 1000.0
 
 
 def applies(scenario: Scenario) -> bool:
-    """True when (P4) has only the paper's constraints (no acceleration or UAV-energy limit)."""
+    """True when (P4) without a UAV-energy budget has only the paper's constraints (no
+    acceleration limit) and Clarabel is the (P4) solver. With a budget, the caller keeps
+    this step only when it is within the budget (as `trajectory.sca_step` does first)."""
     uav, planner = scenario.config.uav, scenario.config.planner
-    return (
-        getattr(uav, "max_accel_mps2", None) is None
-        and getattr(planner, "uav_energy_budget_j", None) is None
-        and planner.qcqp_solver == "clarabel"
-    )
+    return getattr(uav, "max_accel_mps2", None) is None and planner.qcqp_solver == "clarabel"
 
 
 def sca_step(
