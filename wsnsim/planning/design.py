@@ -74,6 +74,15 @@ def _eta(ratios: np.ndarray, binding: np.ndarray | None) -> float:
     return float(ratios[binding].min())
 
 
+def _unbound(scenario: Scenario, q_l: np.ndarray, q_new: np.ndarray) -> bool:
+    """The energy budget does not bind this step: Q^l is not within 0.1 % of it and the
+    unbudgeted step stays inside it (the rule of `trajectory.sca_step`)."""
+    budget = scenario.config.planner.uav_energy_budget_j
+    return uav_energy_j(scenario.config, q_l) <= budget * (1 - 1e-3) and uav_energy_j(
+        scenario.config, q_new
+    ) <= budget * (1 - 1e-6)
+
+
 def run_sca(
     scenario: Scenario,
     x: np.ndarray,
@@ -93,6 +102,7 @@ def run_sca(
     >= 1 (see `fast.sca_step`; the cvxpy path maximises every node's).
     """
     cfg = scenario.config.planner
+    budget = cfg.uav_energy_budget_j
     native = fast.applies(scenario)
     if not native:
         binding = None
@@ -106,6 +116,9 @@ def run_sca(
                 _, q_new, t = fast.sca_step(scenario, x, q, binding=binding)
             except SolverError:
                 native, binding = False, None
+                eta = _eta(_ratios(scenario, x, q), None)
+            if q_new is not None and budget is not None and not _unbound(scenario, q, q_new):
+                q_new, binding = None, None  # the budget binds: (P4) with it, through cvxpy
                 eta = _eta(_ratios(scenario, x, q), None)
         if q_new is None:
             try:
@@ -274,9 +287,10 @@ def optimize(
 ) -> Design:
     """Algorithm 2 from `start_m` (default: `planner.initial_trajectory`), with a feasibility phase.
 
-    `escape=False`: where (P2) is infeasible on `start_m`, the feasibility
-    phase runs from `start_m` only (no other start, no homotopy); the "best"
-    start uses it for its further starts once the first one has been designed.
+    `escape=False`: where (P2) is infeasible on `start_m`, raise
+    InfeasibleError instead of running the feasibility phase; the "best"
+    start uses it for its further starts once the first one has been designed
+    (a second feasibility phase would mostly repeat the first's work).
 
     Stopping rule: the paper's (fractional decrease of theta below kappa) *and*
     a stationarity check: the last trajectory step raised the throughput ratio
@@ -321,14 +335,9 @@ def optimize(
         theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t
     except InfeasibleError:
-        if escape:
-            q, t = find_feasible_trajectory(scenario, q)
-        else:
-            q, eta, t, ok = _feasible_from(scenario, q)
-            if not ok:
-                raise InfeasibleError(
-                    f"the max-min throughput design stalls at {eta:.4g}"
-                ) from None
+        if not escape:
+            raise
+        q, t = find_feasible_trajectory(scenario, q)
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
