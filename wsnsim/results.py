@@ -94,6 +94,7 @@ __all__ += [
     "DELAY_COLUMNS",
     "ENERGY_STATE_COLUMNS",
     "LIFETIME_COLUMNS",
+    "REPLANS_COLUMNS",
     "ROUNDS_COLUMNS",
     "ROUND_AOI",
     "SIMULATION_PARAMETERS",
@@ -194,6 +195,18 @@ SIMULATION_SUMMARY_COLUMNS = [
     "queues_stable",  # no node's backlog grows significantly (delay.csv: per node)
     "reason",
     *[p for p in SIMULATION_PARAMETERS if p != "outage_target"],
+]
+
+REPLANS_COLUMNS = [  # wsnsim.adaptive: one row per replan of the closed loop
+    "scheme",
+    "round",
+    "trigger",
+    "feasible",
+    "nodes_alive",
+    "theta_j",
+    "theta_block_j",
+    "solve_s",
+    "reason",
 ]
 
 STABILITY_CONFIDENCE = 0.95  # of the interval on the mean backlog growth per mission
@@ -480,8 +493,8 @@ _PARAMETERS = (
     Column(
         "transmit",
         "",
-        "`schedule`: every planned block is sent and paid for (the paper); `backlog`: a node "
-        "sends only the bits it holds and sleeps once its buffer is empty",
+        "`backlog`: a node sends only the bits it holds and sleeps once its buffer is empty; "
+        "`schedule`: every planned block is sent and paid for (the paper)",
     ),
 )
 _ENERGY_STATES = {
@@ -621,16 +634,16 @@ TABLES: dict[str, Table] = {
                 Column(
                     "aoi_s",
                     "s",
-                    "age of information at the UAV right after the round's collection: its last "
-                    "delivery less the generation time of the newest bit delivered (NaN: none)",
-                    "`simulation.delay: true`",
+                    "age of information right after the round's collection: its last delivery "
+                    "less the generation time of the newest packet delivered; empty when the "
+                    "round delivered nothing or delays are off (`simulation.delay`)",
                 ),
                 Column(
                     "peak_aoi_s",
                     "s",
-                    "peak age of information just before the collection: the round's first "
-                    "delivery less the newest generation delivered before it (NaN: none)",
-                    "`simulation.delay: true`",
+                    "age just before the collection: its first delivery less the generation "
+                    "time of the newest packet delivered before; empty likewise, and in the "
+                    "first round with a delivery",
                 ),
                 *_PARAMETERS,
             ),
@@ -750,15 +763,14 @@ TABLES: dict[str, Table] = {
                 Column(
                     "backlog_growth_max_bits",
                     "bit",
-                    "the fastest-growing node's mean backlog growth per mission (delay.csv has "
-                    "every node's, with its confidence interval)",
+                    "the fastest-growing node's mean backlog growth per mission "
+                    "(`delay.csv` has every node's, with its confidence interval)",
                     SIMULATED,
                 ),
                 Column(
                     "queues_stable",
                     "",
-                    "no node's backlog grows significantly (each node's growth minus the "
-                    "half-width of its 95 % confidence interval <= 0)",
+                    "no node's backlog grows significantly (every node's queue_stable)",
                     SIMULATED,
                 ),
                 _REASON,
@@ -773,42 +785,74 @@ TABLES: dict[str, Table] = {
             (
                 _SCHEME,
                 _NODE,
-                Column("packets_delivered", "", "packets received by the UAV over the run"),
+                Column(
+                    "packets_delivered",
+                    "",
+                    "packets whose every bit reached the UAV (FIFO; a packet with a bit lost "
+                    "in outage without ARQ, dropped by a full buffer or lost at death has no "
+                    "delay)",
+                ),
                 Column(
                     "delay_mean_s",
                     "s",
-                    "generation-to-delivery delay of the delivered packets, FIFO, exact mean "
-                    "(dropped and lost packets have no delay and are not counted)",
+                    "mean delay from a packet's generation to the delivery of its last bit, "
+                    "from the arrival and departure curves (exact)",
                 ),
-                Column("delay_p50_s", "s", "its median (log histogram, within 0.23 %)"),
-                Column("delay_p95_s", "s", "its 95th percentile (within 0.23 %)"),
-                Column("delay_p99_s", "s", "its 99th percentile (within 0.23 %)"),
-                Column("delay_max_s", "s", "its largest value, exact"),
-                Column(
-                    "aoi_mean_s", "s", "age of information after a collection, mean over rounds"
+                *(
+                    Column(
+                        f"delay_p{q}_s",
+                        "s",
+                        f"{q}th percentile of the delay, to within 0.23 % (log histogram)",
+                    )
+                    for q in (50, 95, 99)
                 ),
-                Column(
-                    "peak_aoi_mean_s", "s", "peak age of information (rounds' peak_aoi_s), mean"
-                ),
-                Column("peak_aoi_max_s", "s", "peak age of information, largest"),
+                Column("delay_max_s", "s", "largest delay (exact)"),
+                Column("aoi_mean_s", "s", "mean over rounds of `rounds.aoi_s`"),
+                Column("peak_aoi_mean_s", "s", "mean over rounds of `rounds.peak_aoi_s`"),
+                Column("peak_aoi_max_s", "s", "largest `rounds.peak_aoi_s`"),
                 Column(
                     "backlog_growth_bits",
                     "bit",
-                    "mean growth of the node's backlog per mission, over the whole rounds it lives",
+                    "mean backlog growth per mission over the whole rounds the node survives",
                 ),
                 Column(
                     "backlog_growth_ci_bits",
                     "bit",
-                    "half-width of the 95 % confidence interval of that mean (batch means)",
+                    "half-width of its 95 % confidence interval (t interval on 20 batch means; "
+                    "on the increments themselves with fewer than 40 rounds)",
                 ),
                 Column(
                     "queue_stable",
                     "",
-                    "backlog_growth_bits - backlog_growth_ci_bits <= 0: no significant growth",
+                    "growth - half-width <= 0: no significant growth of the backlog",
                 ),
                 *_PARAMETERS,
             ),
-            "Delay statistics need `simulation.delay: true` (else empty).",
+            "Delay columns are empty with `simulation.delay: false`. Packets still buffered "
+            "when the run stops are not counted.",
+        ),
+        Table(
+            "replans",
+            "`replans.csv`",
+            "`wsnsim simulate`, `run` with the `adaptive` scheme",
+            "per replan of the closed loop (wsnsim.adaptive)",
+            (
+                _SCHEME,
+                Column("round", "", "the first round (mission, from 1) the new plan flies"),
+                Column(
+                    "trigger",
+                    "",
+                    "why it replanned (`simulation.replan`): `every_missions`, `death` or `drift`",
+                ),
+                _FEASIBLE,
+                Column("nodes_alive", "", "nodes alive, and designed for, at the replan"),
+                Column("theta_j", "J", "the new design's relaxed max_k E_k"),
+                Column("theta_block_j", "J", "the new block schedule's max_k E_k"),
+                Column("solve_s", "s", "wall time of the replan"),
+                _REASON,
+            ),
+            "An infeasible replan keeps the plan in force. Each plan flown is saved as "
+            "`adaptive_plans/round_<r>/plan.npz`.",
         ),
         Table(
             "sweep",

@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import multiprocessing
 import os
 import shutil
@@ -43,19 +42,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError, Range, Sweep, apply_overrides, validate
+from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, validate
 from wsnsim.pipeline import make_plans, manifest, staged_output, write_plans
 from wsnsim.plan import Plan
 from wsnsim.results import PLAN_SUMMARY_COLUMNS, plan_summary
 
 __all__ = [
     "CELL_COLUMNS",
-    "MAX_CELLS",
     "WALL_TIME_COLUMNS",
     "Cell",
     "CellOutput",
     "Progress",
-    "check_size",
     "compute_cell",
     "deterministic",
     "expand",
@@ -73,9 +70,6 @@ CELL_COLUMNS = ["cell", "cell_id", "replicate", "seed"]
 
 WALL_TIME_COLUMNS = ["solve_s", "solver_s"]
 """Columns that measure wall time: they vary from run to run, everything else must not."""
-
-MAX_CELLS = 100_000
-"""Most cells a sweep may have (axes x replicates): checked before any value is made."""
 
 CELL_TABLE = "cell.parquet"
 SMALL_TABLE_ROWS = 10_000  # sweep.csv is written up to this many rows
@@ -110,34 +104,13 @@ def _cell_id(config: Config) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def check_size(sweep: Sweep, limit: int = MAX_CELLS) -> int:
-    """The number of cells of `sweep`; ConfigError naming the largest factor if above `limit`."""
-    factors = {
-        f"sweep.axes.{k}" + (".num" if isinstance(v, Range) else ""): (
-            v.num if isinstance(v, Range) else len(v)
-        )
-        for k, v in sweep.axes.items()
-    }
-    factors["sweep.replicates"] = sweep.replicates
-    total = math.prod(factors.values())
-    if total > limit:
-        key = max(factors, key=factors.__getitem__)
-        shape = " x ".join(f"{n:g}" for n in factors.values())
-        raise ConfigError(
-            f"{key}: the sweep would have {total:.3g} cells ({shape}), more than the "
-            f"{limit:,} allowed; use fewer values or replicates, or several sweeps"
-        )
-    return total
-
-
 def expand(config: Config) -> list[Cell]:
     """Every cell of `config.sweep`, validated, in grid order.
 
-    Raises ConfigError naming the cell when one of its configs is invalid, or
-    naming the key when the grid has more than `MAX_CELLS` cells.
+    Raises ConfigError naming the cell when one of its configs is invalid (the
+    grid's size is bounded by the config: `wsnsim.config.MAX_SWEEP_CELLS`).
     """
     sweep = _sweep_of(config)
-    check_size(sweep)
     base = config.model_dump(mode="json", exclude={"sweep"})
     keys = list(sweep.axes)
     cells = []
@@ -204,15 +177,22 @@ _scratch: set[Path] = (
 )  # this process's private cell folders being written (cleaned on SIGTERM)
 
 
-def compute_cell(cell: Cell, simulate: bool = False, figures: bool = False) -> CellOutput:
+def compute_cell(
+    cell: Cell, simulate: bool = False, figures: bool = False, scratch_in: Path | None = None
+) -> CellOutput:
     """Plan (and simulate) one cell in a private scratch folder; return its rows and files.
 
     Runs wherever the cell is computed (this process, a worker process, a Dask
     worker): it writes nothing but its own scratch folder, deleted before it
-    returns, so workers need no file system shared with the sweep folder.
+    returns, so workers need no file system shared with the sweep folder. The
+    scratch folder is made in `scratch_in` (default: the system's temporary
+    folder); the sweep's own process uses its `cells/` folder, where a run
+    killed mid-cell leaves a dot-folder that the next run removes.
     A cell that raises gives one row per scheme with the error as reason and no files.
     """
-    scratch = Path(tempfile.mkdtemp(prefix="wsnsim-cell-"))
+    scratch = Path(
+        tempfile.mkdtemp(prefix=".scratch-" if scratch_in else "wsnsim-cell-", dir=scratch_in)
+    )
     _scratch.add(scratch)
     try:
         plans = make_plans(cell.config)
@@ -261,6 +241,7 @@ def run_cell(
 
 # --------------------------------------------------------------------------- worker processes
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+START_METHOD: str | None = None  # None: chosen by `_context`; "fork", "forkserver", "spawn"
 
 
 def _parent_alive(pid: int) -> bool:
@@ -283,10 +264,11 @@ def _die(signum: int = signal.SIGTERM, frame: object = None) -> None:
 
 
 def _watch_parent(pid: int, period_s: float) -> None:
-    while True:
+    while _parent_alive(pid):
         time.sleep(period_s)
-        if not _parent_alive(pid):
-            _die()
+    os.kill(os.getpid(), signal.SIGTERM)  # `_die` in the main thread, between two writes
+    time.sleep(5.0)  # still in a long solver call: exit from here
+    _die()
 
 
 def _init_worker(sweep_pid: int) -> None:
@@ -333,10 +315,24 @@ def _worker_environment() -> Iterator[None]:
                 os.environ[key] = value
 
 
-def _context() -> multiprocessing.context.BaseContext:
-    # forkserver: children forked from a clean server, never from a process with threads;
-    # it needs PYTHONSAFEPATH (3.11) to be independent of the current directory
-    if "forkserver" in multiprocessing.get_all_start_methods() and sys.version_info >= (3, 11):
+def _context(method: str | None = None) -> multiprocessing.context.BaseContext:
+    """How worker processes start (`method` forces one; for tests).
+
+    fork when this process runs no other Python thread (then no lock can be
+    held by one across the fork) and Python < 3.12 (which deprecates fork in a
+    process with native threads, as numpy's are): workers start at once with
+    everything imported. Importing wsnsim's stack costs about 40 % of the
+    serial time of configs/paper_fig2a.yaml, which a forkserver pays again
+    before the first cell. Otherwise forkserver (a clean server; it needs
+    PYTHONSAFEPATH, Python 3.11, to be independent of the current directory),
+    else spawn.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if method is None and "fork" in methods and sys.version_info < (3, 12):
+        method = "fork" if threading.active_count() == 1 else None
+    if method == "fork":
+        return multiprocessing.get_context("fork")
+    if method in (None, "forkserver") and "forkserver" in methods and sys.version_info >= (3, 11):
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["wsnsim.sweep", "pyarrow.parquet"])
         return context
@@ -354,8 +350,8 @@ def _completed(
     if scheduler or dask:
         yield from _completed_dask(tasks, simulate, figures, workers, scheduler)
     elif workers == 1:
-        for cell, _ in tasks:
-            yield cell, compute_cell(cell, simulate, figures)
+        for cell, folder in tasks:
+            yield cell, compute_cell(cell, simulate, figures, folder.parent)
     else:
         yield from _completed_local(tasks, simulate, figures, workers)
 
@@ -372,12 +368,13 @@ def _completed_local(
     an exception) the workers are terminated, not waited for.
     """
     queue = deque(cell for cell, _ in tasks)
+    cells_dir = tasks[0][1].parent
     running: dict[Future, Cell] = {}
     helping = True
     with _worker_environment():
         pool = ProcessPoolExecutor(
             max_workers=workers,
-            mp_context=_context(),
+            mp_context=_context(START_METHOD),
             initializer=_init_worker,
             initargs=(os.getpid(),),
         )
@@ -390,7 +387,7 @@ def _completed_local(
                     helping = False
                 if helping and queue:
                     cell = queue.pop()  # from the far end: the workers work from the front
-                    yield cell, compute_cell(cell, simulate, figures)
+                    yield cell, compute_cell(cell, simulate, figures, cells_dir)
                     continue
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in done:

@@ -299,3 +299,28 @@ def test_report_redraws_from_tables_only(tmp_path: Path, monkeypatch) -> None:
 def test_workers_must_be_positive(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="workers"):
         run_sweep(tiny(1), tmp_path / "s", workers=0)
+
+
+# --------------------------------------------------------------------------- compute / store
+def test_computed_cell_carries_its_files_and_writes_nothing_else(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """compute_cell writes only its own scratch folder (gone afterwards); store_cell the folder."""
+    import tempfile
+
+    scratch_root = tmp_path / "scratch"
+    scratch_root.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch_root))
+    monkeypatch.chdir(tmp_path)
+    cell = expand(tiny(1))[0]
+    output = sweep_mod.compute_cell(cell)
+    assert list(scratch_root.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scratch"]
+    assert {"plan_summary.csv", "cell.parquet", "static/plan.npz"} <= set(output.files)
+    sweep_mod.store_cell(cell, tmp_path / "c", output)
+    for name, data in output.files.items():
+        assert (tmp_path / "c" / name).read_bytes() == data
+    assert json.loads((tmp_path / "c" / "manifest.json").read_text())["config"] == (
+        cell.config.model_dump(mode="json")
+    )
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "c" / "cell.parquet"), output.rows)
