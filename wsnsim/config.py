@@ -256,16 +256,23 @@ Scheme = Literal["optimized", "straight", "static", "adaptive"]  # adaptive: wsn
 
 class Planner(_Frozen):
     schemes: tuple[Scheme, ...] = ("optimized", "straight", "static")
-    lp_solver: Literal["piqp", "highs", "clarabel"] = "piqp"
+    # (P2) and the feasibility LPs; the others are the fallbacks, in the order highs, piqp,
+    # clarabel (HiGHS's dual simplex is the fastest and never stalls on them; PIQP hits its
+    # iteration limit on the max-min throughput LPs of tight random scenarios)
+    lp_solver: Literal["piqp", "highs", "clarabel"] = "highs"
     qcqp_solver: Literal["clarabel", "scs"] = "clarabel"
     tolerance: float = Field(1.0e-5, gt=0, lt=1)  # kappa, outer and inner (see design.optimize)
     max_outer_iterations: PositiveInt = Field(2000, le=MAX_ITERATIONS)
     max_inner_iterations: PositiveInt = Field(50, le=MAX_ITERATIONS)
+    # (P4) steps per (P2) in Algorithm 2: one step, then a fresh schedule, needs fewer
+    # (P4) solves than running Algorithm 1 to convergence on a schedule about to change
+    trajectory_steps: PositiveInt = 1
     # Algorithm 2's starting trajectory: the paper's straight flight; a tour over every SN
     # at V_max hovering above each (straight when the tour does not fit in T), which
     # escapes the poor local optima straight flight leads to with many SNs but is not
-    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); or the best of both
-    initial_trajectory: Literal["straight", "tour", "best"] = "straight"
+    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J); the widest zigzag
+    # through the SNs that fits in T; or (the default) the best design from all of them
+    initial_trajectory: Literal["straight", "tour", "zigzag", "best"] = "best"
     # the optimised design's objective: the paper's min max_k E_k ("energy"), or
     # min max_k E_k / B_k with B_k each node's usable battery energy ("lifetime": all
     # nodes run out together); straight and static always keep the paper's
@@ -305,8 +312,9 @@ class Range(_Frozen):
 class SweepFigure(_Frozen):
     """A figure that `wsnsim.report` draws from a sweep's tables."""
 
-    kind: Literal["theta", "lifetime", "trajectories", "schedule"]
-    x: str | None = None  # theta, lifetime: the swept key on the x axis (default: the only axis)
+    # front: theta against uav_energy_j, one line per value of the other axes (issue 9)
+    kind: Literal["theta", "lifetime", "trajectories", "schedule", "front"]
+    x: str | None = None  # theta, lifetime, front: the swept key (default: the only axis)
     scheme: Scheme = "optimized"  # trajectories, schedule: whose plans are drawn
     where: dict[str, Any] = {}  # swept key -> value: the cells drawn (schedule: exactly one)
     name: str | None = None  # file stem in the sweep folder (default `<kind>_<x>`)
@@ -402,32 +410,26 @@ RADIO_KEYS = (
 RADIO_PROFILES: dict[str, dict[str, float]] = {
     # Only the radiated P_k counts, so simulated energy equals the plan's.
     "paper": dict.fromkeys(RADIO_KEYS, 0.0) | {"pa_efficiency": 1.0},
-    # A composite of published numbers; the voltage is taken as 3.3 V where a source gives currents.
-    "realistic": {
-        # TX draw = P_k / eta + P_c, a least-squares line through LoRaEnergySim's measured SX1276
-        # draw {2: 91.8, 5: 95.9, 8: 101.6, 11: 120.8, 14: 146.5} mW per dBm radiated
-        # (github GillesC/LoRaEnergySim, tx_power_mW): eta = 0.425, P_c = 88.4 mW
-        # (324 mW at the paper's 20 dBm).
-        "pa_efficiency": 0.425,
-        "tx_circuit_power_w": 0.0884,
-        # awake between own blocks: LoRa standby 1.4 mA (ns-3 lorawan, lora-radio-energy-model.cc)
-        "idle_power_w": 0.0014 * 3.3,
-        # LoRaEnergySim EnergyProfile(sleep_power = 5.7e-3 mW)
-        "sleep_power_w": 5.7e-6,
-        # 868 MHz wake-up receiver, 5.71 uW (Fromm et al., Sensors 23(19) 8188, 2023)
-        "wakeup_receiver_power_w": 5.71e-6,
-        # SLEEP -> TX in 0.194 ms at 62 mW (github boulis/Castalia, Parameters/Radio/CC2420.txt)
-        "wakeup_s": 0.194e-3,
-        "wakeup_power_w": 0.062,
-    },
 }
+"""The scalar presets. The datasheet radios (cc2420, nrf24l01p, esp8266) are in
+`wsnsim.energy.radios.RADIOS`, with their sources."""
+
+DATASHEET_RADIOS = ("cc2420", "nrf24l01p", "esp8266")
 
 
 class Radio(_Frozen):
-    """SN radio state powers. `paper` and `realistic` are fixed presets (values in
-    `RADIO_PROFILES`, with sources); `custom` takes any field, the rest from `realistic`."""
+    """SN radio state powers.
 
-    profile: Literal["paper", "realistic", "custom"] = "paper"
+    `paper`: only the radiated P_k (the plan's energy). `cc2420`, `nrf24l01p`,
+    `esp8266`: the numbers of one real radio each (`wsnsim.energy.radios`: TX
+    current per output power, idle, sleep, wake-up, supply voltage), and the
+    config's link must be one that radio can run (output power within its range,
+    bandwidth within its channel, planned bit rates within its maximum). `custom`:
+    TX = P_k / pa_efficiency + tx_circuit_power_w and the other fields as given,
+    the rest from `paper` (no datasheet, so no link check).
+    """
+
+    profile: Literal["paper", "cc2420", "nrf24l01p", "esp8266", "custom"] = "paper"
     pa_efficiency: float | None = Field(None, gt=0, le=1)  # eta: radiated / drawn by the PA
     tx_circuit_power_w: NonNegative | None = None  # drawn while transmitting, besides the PA
     idle_power_w: NonNegative | None = None  # awake within a burst, between own blocks
@@ -435,6 +437,17 @@ class Radio(_Frozen):
     wakeup_receiver_power_w: NonNegative | None = None  # added while asleep
     wakeup_s: NonNegative | None = None  # SLEEP -> TX transition time
     wakeup_power_w: NonNegative | None = None  # drawn during that transition
+
+    @field_validator("profile", mode="before")
+    @classmethod
+    def _retired(cls, v: Any) -> Any:
+        if v == "realistic":
+            raise ValueError(
+                "'realistic' was retired (it mixed an SX1276 TX fit, CC2420 wake-up timing and "
+                "a link neither radio runs): use cc2420, nrf24l01p or esp8266 (datasheet "
+                "radios) or custom"
+            )
+        return v
 
     @model_validator(mode="after")
     def _custom_only(self) -> Radio:
@@ -444,9 +457,32 @@ class Radio(_Frozen):
                 raise ValueError(f"{given[0]} can only be set with profile: custom")
         return self
 
+    def datasheet(self) -> Any:
+        """The `wsnsim.energy.radios.Datasheet` of a datasheet profile, else None."""
+        if self.profile not in DATASHEET_RADIOS:
+            return None
+        from wsnsim.energy.radios import RADIOS
+
+        return RADIOS[self.profile]
+
     def values(self) -> dict[str, float]:
-        """Every radio value of this section, presets filled in."""
-        base = RADIO_PROFILES["realistic" if self.profile == "custom" else self.profile]
+        """Every scalar radio value of this section, presets filled in (W, s).
+
+        A datasheet radio's TX draw is its table, not P / eta + P_c: its
+        pa_efficiency and tx_circuit_power_w are NaN here.
+        """
+        sheet = self.datasheet()
+        if sheet is not None:
+            return {
+                "pa_efficiency": math.nan,
+                "tx_circuit_power_w": math.nan,
+                "idle_power_w": sheet.idle_power_w,
+                "sleep_power_w": sheet.sleep_power_w,
+                "wakeup_receiver_power_w": 0.0,  # the node wakes on its own timer
+                "wakeup_s": sheet.wakeup_s,
+                "wakeup_power_w": sheet.wakeup_power_w,
+            }
+        base = RADIO_PROFILES["paper"]
         return {k: base[k] if getattr(self, k) is None else getattr(self, k) for k in RADIO_KEYS}
 
 
@@ -640,6 +676,32 @@ class Config(_Frozen):
         return self
 
     @model_validator(mode="after")
+    def _radio_runs_link(self) -> Config:
+        sheet = self.radio.datasheet()
+        if sheet is None:
+            return self
+        from wsnsim.channel import db_to_linear, dbm_to_w, fading_law, rate_bps_hz
+        from wsnsim.energy.radios import link_problem
+
+        link = self.link
+        power = self.per_node("tx_power_w")
+        peak = rate_bps_hz(
+            np.zeros(2),
+            np.zeros(2),
+            tx_power_w=power,
+            altitude_m=self.uav.altitude_m,
+            ref_gain=float(db_to_linear(link.ref_gain_db)),
+            exponent=link.pathloss_exponent,
+            noise_w=float(dbm_to_w(link.noise_dbm)),
+            snr_gap=float(db_to_linear(link.snr_gap_db)),
+            outage_quantile=float(fading_law(link.fading).ppf(link.outage_target)),
+        )
+        problem = link_problem(sheet, power, link.bandwidth_hz, peak)
+        if problem is not None:
+            raise ValueError(f"{problem[0]}: {problem[1]} (radio.profile: {sheet.name})")
+        return self
+
+    @model_validator(mode="after")
     def _resources(self) -> Config:
         k, m = self.sensors.count, self.mission.slots
         limits = (
@@ -674,6 +736,50 @@ class Config(_Frozen):
         return self
 
     @model_validator(mode="after")
+    def _ends(self) -> Config:
+        """A run bounded only by deaths must end within MAX_NODE_MISSIONS node-rounds."""
+        sim = self.simulation
+        if sim.until is None or sim.missions is not None or sim.duration_s is not None:
+            return self
+        missions = self.missions_to_deaths()
+        k = self.sensors.count
+        if missions * k > MAX_NODE_MISSIONS:
+            raise ValueError(
+                f"simulation.until: {sim.until} can take up to {missions:.3g} missions (battery "
+                "capacity over the least energy a node can spend per mission), more than "
+                f"{MAX_NODE_MISSIONS // k} for {k} nodes: bound the run with simulation.missions "
+                "or simulation.duration_s"
+            )
+        return self
+
+    def missions_to_deaths(self) -> float:
+        """Upper bound on the missions until `simulation.until` deaths (inf when none is
+        certain): each node spends at least P_k S_k / (B R_k(d=H)) radiated per mission, plus
+        its sleep power between missions. Nominal capacity (no rate-capacity gain)."""
+        from wsnsim.scenario import build
+
+        s = build(self)
+        data = s.data_bits
+        traffic = self.traffic
+        if getattr(traffic, "model", "fixed") != "fixed":
+            rate = getattr(traffic, "rate_hz", 0.0) * getattr(traffic, "packet_bits", 0.0)
+            data = np.full(s.n_nodes, rate * self.simulation.period_s)
+            if getattr(traffic, "buffer_bits", None):
+                data = np.minimum(data, traffic.buffer_bits)
+        per_mission = s.tx_power_w * data / (s.bandwidth_hz * s.overhead_rates())
+        idle = self.simulation.period_s - self.mission.duration_s
+        per_mission = per_mission + self.radio.values()["sleep_power_w"] * idle
+        with np.errstate(divide="ignore"):
+            missions = np.sort(
+                np.asarray(getattr(self.battery, "capacity_j", np.inf))
+                * np.asarray(getattr(self.battery, "initial_soc", 1.0))
+                / per_mission
+            )
+        k = len(missions)
+        needed = {"first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
+        return float(missions[needed.get(self.simulation.until, k) - 1])
+
+    @model_validator(mode="after")
     def _reachable(self) -> Config:
         q0, qf = np.asarray(self.uav.start_m), np.asarray(self.uav.end_m)
         reach = self.uav.max_speed_mps * (self.mission.duration_s - self.mission.slot_s)
@@ -702,14 +808,18 @@ class Config(_Frozen):
 
 # --------------------------------------------------------------------------- loading
 MAX_FILE_BYTES = 1 << 20  # a config file; the shipped ones are a few kB
-MAX_YAML_NODES = 100_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
+MAX_YAML_NODES = 50_000  # nodes of a document with its aliases expanded (an alias bomb has 1e9)
 MAX_YAML_DEPTH = 64
 MAX_ERROR_CHARS = 300
 
 
-class _Loader(yaml.SafeLoader):
-    """The safe loader, reading `1e-3` as a float as YAML 1.2 does (1.1 wants `1.0e-3`),
-    refusing duplicate keys and documents whose aliases expand past MAX_YAML_NODES nodes."""
+_SafeBase: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: 50x faster parsing
+
+
+class _Loader(_SafeBase):
+    """The safe loader (libyaml's when installed), reading `1e-3` as a float as YAML 1.2 does
+    (1.1 wants `1.0e-3`) and refusing duplicate keys. `_load_yaml` also refuses documents
+    whose aliases expand past MAX_YAML_NODES nodes, before anything is constructed."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen: dict[Any, yaml.Node] = {}
@@ -729,11 +839,6 @@ class _Loader(yaml.SafeLoader):
                     key_node.start_mark,
                 )
         return super().construct_mapping(node, deep)
-
-    def compose_document(self) -> yaml.Node | None:
-        node = super().compose_document()
-        _expanded_size(node)
-        return node
 
 
 def _expanded_size(root: yaml.Node | None) -> int:
@@ -783,8 +888,15 @@ def _yaml_problem(err: BaseException) -> str:
 
 
 def _load_yaml(text: str) -> Any:
-    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError)."""
-    return yaml.load(text, _Loader)
+    """Parse YAML text with `_Loader` (raises yaml.YAMLError or RecursionError): compose the
+    node graph, measure it with aliases expanded (without expanding them), then construct."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        _expanded_size(node)
+        return None if node is None else loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 # tags of the tagged unions (fading model, battery kind, traffic model): never key names

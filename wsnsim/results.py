@@ -139,7 +139,7 @@ ROUND_TALLIES = [  # summed over a round, per node
     "blocks_sent",
     "blocks_outage",
 ]
-ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "alive"]  # at the round's end
+ROUND_SNAPSHOTS = ["backlog_bits", "battery_j", "battery_reported_j", "alive"]  # round's end
 ROUND_AOI = [  # age of information of the node's data at the UAV, s (NaN: nothing delivered)
     "aoi_s",  # right after the round's collection: its last delivery less the newest generation
     "peak_aoi_s",  # just before it: its first delivery less the newest generation delivered before
@@ -188,6 +188,9 @@ SIMULATION_SUMMARY_COLUMNS = [
     "outage_meets_target",  # outage_rate <= outage_upper
     "blocks_sent",
     "uav_energy_j",  # rotary-wing propulsion energy per mission
+    "uav_depleted_missions",  # missions in which uav.battery_j ran out before the end
+    "uav_depleted_s",  # when it ran out, s after slot 0 (NaN: it lasted)
+    "uav_warning",  # e.g. the plan breaks uav.max_accel_mps2 ("" if none)
     "backlog_growth_max_bits",  # the fastest-growing node's mean backlog growth per mission
     "queues_stable",  # no node's backlog grows significantly (delay.csv: per node)
     "reason",
@@ -241,6 +244,9 @@ class SimulationRecord:
     death_s: np.ndarray  # (K,) when each node died, inf if it did not
     theta_design_j: float
     uav_energy_j: float
+    uav_depleted_missions: int = 0
+    uav_depleted_s: float = float("nan")
+    uav_warning: str = ""
     delays: Sequence[Any] | None = None  # per node, a wsnsim.sim.delay.LogHistogram
 
 
@@ -336,6 +342,9 @@ def simulation_summary(records: Iterable[SimulationRecord]) -> pd.DataFrame:
                 "outage_meets_target": bool(sent and outage <= upper),
                 "blocks_sent": int(sent),
                 "uav_energy_j": r.uav_energy_j,
+                "uav_depleted_missions": r.uav_depleted_missions,
+                "uav_depleted_s": r.uav_depleted_s,
+                "uav_warning": r.uav_warning,
             }
             growth = [backlog_growth(r, k)[0] for k in range(pr["alive"].shape[1])]
             stable = [backlog_growth(r, k)[2] for k in range(pr["alive"].shape[1])]
@@ -469,15 +478,23 @@ _PARAMETERS = (
     Column("fading_real", "", "fading law the simulator draws (`simulation.fading`, else planned)"),
     Column("arq", "", "True: bits of a block in outage stay buffered; False: they are lost"),
     Column("battery", "", "battery model: `linear`, `peukert` or `kibam`"),
-    Column("battery_capacity_j", "J", "each node's battery capacity at the start"),
-    Column("radio_profile", "", "radio power profile: `paper`, `realistic` or `custom`"),
+    Column(
+        "battery_capacity_j",
+        "J",
+        "each node's rated battery capacity (`a,b,...`, one per node, when they differ)",
+    ),
+    Column(
+        "radio_profile",
+        "",
+        "radio power profile: `paper`, `cc2420`, `nrf24l01p`, `esp8266` or `custom`",
+    ),
     Column("traffic", "", "traffic model: `fixed` (S_k per mission) or `poisson`"),
     Column("period_s", "s", "time from one mission's start to the next's"),
     Column(
         "transmit",
         "",
-        "`backlog`: a node sends only the bits it holds and sleeps once its buffer is empty; "
-        "`schedule`: every planned block is sent and paid for (the paper)",
+        "`schedule`: every planned block is sent and paid for (the paper); `backlog`: a node "
+        "sends only the bits it holds and sleeps once its buffer is empty",
     ),
 )
 _ENERGY_STATES = {
@@ -524,6 +541,12 @@ TABLES: dict[str, Table] = {
                     "max_k P_k S_k / (B R_k(d = H)): every node sending with the UAV overhead",
                 ),
                 Column("gap_to_bound", "", "theta_j / lower_bound_j - 1"),
+                Column(
+                    "uav_energy_j",
+                    "J",
+                    "the UAV's propulsion energy of one mission on this trajectory: rotary-wing "
+                    "power over every slot plus kinetic-energy gains (NaN if infeasible)",
+                ),
                 Column(
                     "outer_iterations",
                     "",
@@ -601,20 +624,26 @@ TABLES: dict[str, Table] = {
                 *(Column(c, u, m) for c, (u, m) in _TALLIES.items()),
                 Column("backlog_bits", "bit", "bits buffered at the round's end"),
                 Column("battery_j", "J", "charge left in the battery at the round's end"),
+                Column(
+                    "battery_reported_j",
+                    "J",
+                    "usable energy the node itself reports at the round's end: its state of "
+                    "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
+                ),
                 Column("alive", "", "whether the node is alive at the round's end"),
                 Column(
                     "aoi_s",
                     "s",
-                    "age of information right after the round's collection: its last delivery "
-                    "less the generation time of the newest packet delivered; empty when the "
-                    "round delivered nothing or delays are off (`simulation.delay`)",
+                    "age of information at the UAV right after the round's collection: its last "
+                    "delivery less the generation time of the newest bit delivered (NaN: none)",
+                    "`simulation.delay: true`",
                 ),
                 Column(
                     "peak_aoi_s",
                     "s",
-                    "age just before the collection: its first delivery less the generation "
-                    "time of the newest packet delivered before; empty likewise, and in the "
-                    "first round with a delivery",
+                    "peak age of information just before the collection: the round's first "
+                    "delivery less the newest generation delivered before it (NaN: none)",
+                    "`simulation.delay: true`",
                 ),
                 *_PARAMETERS,
             ),
@@ -707,20 +736,42 @@ TABLES: dict[str, Table] = {
                 Column(
                     "uav_energy_j",
                     "J",
-                    "the UAV's rotary-wing propulsion energy per mission",
+                    "the UAV's rotary-wing propulsion energy per mission (as in plan_summary)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_depleted_missions",
+                    "",
+                    "missions in which `uav.battery_j` ran out before the mission's end "
+                    "(0 without a UAV battery)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_depleted_s",
+                    "s",
+                    "when the UAV battery first ran out, s after slot 0 of that mission "
+                    "(NaN: it lasted)",
+                    SIMULATED,
+                ),
+                Column(
+                    "uav_warning",
+                    "",
+                    "what the plan breaks of the UAV's limits, e.g. `uav.max_accel_mps2` for a "
+                    "plan made without it (empty: none)",
                     SIMULATED,
                 ),
                 Column(
                     "backlog_growth_max_bits",
                     "bit",
-                    "the fastest-growing node's mean backlog growth per mission "
-                    "(`delay.csv` has every node's, with its confidence interval)",
+                    "the fastest-growing node's mean backlog growth per mission (delay.csv has "
+                    "every node's, with its confidence interval)",
                     SIMULATED,
                 ),
                 Column(
                     "queues_stable",
                     "",
-                    "no node's backlog grows significantly (every node's queue_stable)",
+                    "no node's backlog grows significantly (each node's growth minus the "
+                    "half-width of its 95 % confidence interval <= 0)",
                     SIMULATED,
                 ),
                 _REASON,
@@ -735,51 +786,42 @@ TABLES: dict[str, Table] = {
             (
                 _SCHEME,
                 _NODE,
-                Column(
-                    "packets_delivered",
-                    "",
-                    "packets whose every bit reached the UAV (FIFO; a packet with a bit lost "
-                    "in outage without ARQ, dropped by a full buffer or lost at death has no "
-                    "delay)",
-                ),
+                Column("packets_delivered", "", "packets received by the UAV over the run"),
                 Column(
                     "delay_mean_s",
                     "s",
-                    "mean delay from a packet's generation to the delivery of its last bit, "
-                    "from the arrival and departure curves (exact)",
+                    "generation-to-delivery delay of the delivered packets, FIFO, exact mean "
+                    "(dropped and lost packets have no delay and are not counted)",
                 ),
-                *(
-                    Column(
-                        f"delay_p{q}_s",
-                        "s",
-                        f"{q}th percentile of the delay, to within 0.23 % (log histogram)",
-                    )
-                    for q in (50, 95, 99)
+                Column("delay_p50_s", "s", "its median (log histogram, within 0.23 %)"),
+                Column("delay_p95_s", "s", "its 95th percentile (within 0.23 %)"),
+                Column("delay_p99_s", "s", "its 99th percentile (within 0.23 %)"),
+                Column("delay_max_s", "s", "its largest value, exact"),
+                Column(
+                    "aoi_mean_s", "s", "age of information after a collection, mean over rounds"
                 ),
-                Column("delay_max_s", "s", "largest delay (exact)"),
-                Column("aoi_mean_s", "s", "mean over rounds of `rounds.aoi_s`"),
-                Column("peak_aoi_mean_s", "s", "mean over rounds of `rounds.peak_aoi_s`"),
-                Column("peak_aoi_max_s", "s", "largest `rounds.peak_aoi_s`"),
+                Column(
+                    "peak_aoi_mean_s", "s", "peak age of information (rounds' peak_aoi_s), mean"
+                ),
+                Column("peak_aoi_max_s", "s", "peak age of information, largest"),
                 Column(
                     "backlog_growth_bits",
                     "bit",
-                    "mean backlog growth per mission over the whole rounds the node survives",
+                    "mean growth of the node's backlog per mission, over the whole rounds it lives",
                 ),
                 Column(
                     "backlog_growth_ci_bits",
                     "bit",
-                    "half-width of its 95 % confidence interval (t interval on 20 batch means; "
-                    "on the increments themselves with fewer than 40 rounds)",
+                    "half-width of the 95 % confidence interval of that mean (batch means)",
                 ),
                 Column(
                     "queue_stable",
                     "",
-                    "growth - half-width <= 0: no significant growth of the backlog",
+                    "backlog_growth_bits - backlog_growth_ci_bits <= 0: no significant growth",
                 ),
                 *_PARAMETERS,
             ),
-            "Delay columns are empty with `simulation.delay: false`. Packets still buffered "
-            "when the run stops are not counted.",
+            "Delay statistics need `simulation.delay: true` (else empty).",
         ),
         Table(
             "replans",

@@ -136,3 +136,11 @@ def test_simulate_closed_loop_without_adaptive_is_open_loop():
     open_ = simulate(config, plans)
     assert loops == {} and closed.replans.empty
     pd.testing.assert_frame_equal(closed.rounds, open_.rounds)
+
+
+def test_lifetime_adaptive_config():
+    config = load_config("configs/lifetime_adaptive.yaml")
+    assert "adaptive" in config.planner.schemes and "optimized" in config.planner.schemes
+    cap = config.battery.per_node("capacity_j", config.sensors.count)
+    np.testing.assert_allclose(cap / cap.max(), [0.5, 1, 1, 1])
+    assert config.mission.duration_s == 50.0 and config.radio.profile == "paper"

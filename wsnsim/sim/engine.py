@@ -40,7 +40,7 @@ from wsnsim.sim.node import AOI_KEYS, Clock, Node, node_process
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.schedule import bursts
 from wsnsim.sim.traffic import traffic_source
-from wsnsim.sim.uav import Uav, propulsion_energy_j, uav_process
+from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, propulsion_energy_j, uav_process
 
 __all__ = [
     "Controller",
@@ -187,6 +187,9 @@ class _Book:
         row = {c: np.array([n.tally[c] for n in self.nodes]) for c in ROUND_TALLIES}
         row["backlog_bits"] = np.array([n.buffer_bits for n in self.nodes])
         row["battery_j"] = np.array([n.battery.remaining_j(n.state) for n in self.nodes])
+        row["battery_reported_j"] = np.array(
+            [reported_energy_j(n.battery, n.state) for n in self.nodes]
+        )
         row["alive"] = np.array([n.alive for n in self.nodes])
         for c in AOI_KEYS:
             row[c] = np.array([n.aoi[c] for n in self.nodes])
@@ -211,7 +214,7 @@ class _Commands:
     """The UAV's commands of the plan in force (read by `uav_process` at each mission)."""
 
     def __init__(self, uav: Uav) -> None:
-        self.commands = uav.commands
+        self.commands, self.depleted_s = uav.commands, uav.depleted_s
 
 
 def _run(
@@ -292,7 +295,8 @@ def _run(
                 mission = bursts(fresh, scenario, radio)
                 for node in nodes:
                     node.set_bursts([b for b in mission if b.node == node.index])
-                flown.commands = Uav.for_bursts(mission).commands
+                swapped = Uav.for_bursts(mission, depletion_s(config, fresh.trajectory_m))
+                flown.commands, flown.depleted_s = swapped.commands, swapped.depleted_s
         for node in nodes:
             if node.alive:
                 i = node.index
@@ -303,8 +307,13 @@ def _run(
         if progress is not None:
             progress(1)
 
-    flown = _Commands(Uav.for_bursts(mission))
-    env.process(uav_process(env, flown, nodes, clock, start_round, end_mission, stop))
+    depleted: list[float] = []  # issue 9: missions in which the UAV's energy ran out
+
+    def on_depleted(n: int, t: float) -> None:
+        depleted.append(t)
+
+    flown = _Commands(Uav.for_bursts(mission, depletion_s(config, plan.trajectory_m)))
+    env.process(uav_process(env, flown, nodes, clock, start_round, end_mission, stop, on_depleted))
     for node in nodes:
         env.process(node_process(env, node))
     if sim.duration_s is not None:
@@ -325,6 +334,9 @@ def _run(
         death_s=np.array([node.death_s for node in nodes]),
         theta_design_j=plan.theta_block_j,
         uav_energy_j=propulsion_energy_j(config, plan.trajectory_m),
+        uav_depleted_missions=len(depleted),
+        uav_depleted_s=depleted[0] if depleted else math.nan,
+        uav_warning=plan_warnings(config, plan.trajectory_m),
         delays=[node.delays for node in nodes] if sim.delay else None,
     )
 
