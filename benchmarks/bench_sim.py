@@ -22,13 +22,21 @@ import numpy as np
 import simpy
 
 from wsnsim.channel import fading_law
-from wsnsim.config import Config, load_config
+from wsnsim.config import Config, apply_overrides, parse_overrides, read_yaml, validate
 from wsnsim.plan import Plan
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate
 
 PAPER = "configs/paper.yaml"
+SIMULATOR_SECTIONS = ("radio", "battery", "traffic", "simulation")
+
+
+def load_config(path: str, overrides: list[str] | None = None) -> Config:
+    """The paper scenario with the simulator's own defaults (paper radio, default battery):
+    configs/paper.yaml less its simulator sections, which its main job sets."""
+    data = {k: v for k, v in read_yaml(path).items() if k not in SIMULATOR_SECTIONS}
+    return validate(apply_overrides(data, parse_overrides(overrides or [])))
 
 
 def _best(run: Callable[[], object], repeat: int = 3) -> float:
