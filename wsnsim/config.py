@@ -577,6 +577,7 @@ class _TrafficDesign(_Frozen):
     `arq_quantile` (wsnsim.traffic.design_bits).
     """
 
+    model: str  # each traffic model's tag, first (error messages name it first)
     design: Literal["data_bits", "mean", "quantile"] = "data_bits"
     design_quantile: float = Field(0.95, gt=0, lt=1)
     arq_margin: Literal["none", "mean", "quantile"] = "none"
