@@ -74,7 +74,7 @@ def _simulate(config: Config, plans, out: Path) -> None:
     feasible = sum(p.feasible for p in plans)
     total = missions * feasible if missions and not config.simulation.until else None
     with mission_progress(total) as bar:
-        if any(p.scheme == "adaptive" for p in plans):  # the closed loop (issue 10)
+        if any(p.scheme == "adaptive" for p in plans):  # the closed loop (traffic helper)
             from wsnsim.adaptive import save_flown_plans, simulate_closed_loop
 
             result, loops = simulate_closed_loop(config, plans, progress=bar.update)

@@ -493,8 +493,8 @@ _PARAMETERS = (
     Column(
         "transmit",
         "",
-        "`backlog`: a node sends only the bits it holds and sleeps once its buffer is empty; "
-        "`schedule`: every planned block is sent and paid for (the paper)",
+        "`schedule`: every planned block is sent and paid for (the paper); `backlog`: a node "
+        "sends only the bits it holds and sleeps once its buffer is empty",
     ),
 )
 _ENERGY_STATES = {
@@ -634,16 +634,16 @@ TABLES: dict[str, Table] = {
                 Column(
                     "aoi_s",
                     "s",
-                    "age of information right after the round's collection: its last delivery "
-                    "less the generation time of the newest packet delivered; empty when the "
-                    "round delivered nothing or delays are off (`simulation.delay`)",
+                    "age of information at the UAV right after the round's collection: its last "
+                    "delivery less the generation time of the newest bit delivered (NaN: none)",
+                    "`simulation.delay: true`",
                 ),
                 Column(
                     "peak_aoi_s",
                     "s",
-                    "age just before the collection: its first delivery less the generation "
-                    "time of the newest packet delivered before; empty likewise, and in the "
-                    "first round with a delivery",
+                    "peak age of information just before the collection: the round's first "
+                    "delivery less the newest generation delivered before it (NaN: none)",
+                    "`simulation.delay: true`",
                 ),
                 *_PARAMETERS,
             ),
@@ -763,14 +763,15 @@ TABLES: dict[str, Table] = {
                 Column(
                     "backlog_growth_max_bits",
                     "bit",
-                    "the fastest-growing node's mean backlog growth per mission "
-                    "(`delay.csv` has every node's, with its confidence interval)",
+                    "the fastest-growing node's mean backlog growth per mission (delay.csv has "
+                    "every node's, with its confidence interval)",
                     SIMULATED,
                 ),
                 Column(
                     "queues_stable",
                     "",
-                    "no node's backlog grows significantly (every node's queue_stable)",
+                    "no node's backlog grows significantly (each node's growth minus the "
+                    "half-width of its 95 % confidence interval <= 0)",
                     SIMULATED,
                 ),
                 _REASON,
@@ -785,51 +786,42 @@ TABLES: dict[str, Table] = {
             (
                 _SCHEME,
                 _NODE,
-                Column(
-                    "packets_delivered",
-                    "",
-                    "packets whose every bit reached the UAV (FIFO; a packet with a bit lost "
-                    "in outage without ARQ, dropped by a full buffer or lost at death has no "
-                    "delay)",
-                ),
+                Column("packets_delivered", "", "packets received by the UAV over the run"),
                 Column(
                     "delay_mean_s",
                     "s",
-                    "mean delay from a packet's generation to the delivery of its last bit, "
-                    "from the arrival and departure curves (exact)",
+                    "generation-to-delivery delay of the delivered packets, FIFO, exact mean "
+                    "(dropped and lost packets have no delay and are not counted)",
                 ),
-                *(
-                    Column(
-                        f"delay_p{q}_s",
-                        "s",
-                        f"{q}th percentile of the delay, to within 0.23 % (log histogram)",
-                    )
-                    for q in (50, 95, 99)
+                Column("delay_p50_s", "s", "its median (log histogram, within 0.23 %)"),
+                Column("delay_p95_s", "s", "its 95th percentile (within 0.23 %)"),
+                Column("delay_p99_s", "s", "its 99th percentile (within 0.23 %)"),
+                Column("delay_max_s", "s", "its largest value, exact"),
+                Column(
+                    "aoi_mean_s", "s", "age of information after a collection, mean over rounds"
                 ),
-                Column("delay_max_s", "s", "largest delay (exact)"),
-                Column("aoi_mean_s", "s", "mean over rounds of `rounds.aoi_s`"),
-                Column("peak_aoi_mean_s", "s", "mean over rounds of `rounds.peak_aoi_s`"),
-                Column("peak_aoi_max_s", "s", "largest `rounds.peak_aoi_s`"),
+                Column(
+                    "peak_aoi_mean_s", "s", "peak age of information (rounds' peak_aoi_s), mean"
+                ),
+                Column("peak_aoi_max_s", "s", "peak age of information, largest"),
                 Column(
                     "backlog_growth_bits",
                     "bit",
-                    "mean backlog growth per mission over the whole rounds the node survives",
+                    "mean growth of the node's backlog per mission, over the whole rounds it lives",
                 ),
                 Column(
                     "backlog_growth_ci_bits",
                     "bit",
-                    "half-width of its 95 % confidence interval (t interval on 20 batch means; "
-                    "on the increments themselves with fewer than 40 rounds)",
+                    "half-width of the 95 % confidence interval of that mean (batch means)",
                 ),
                 Column(
                     "queue_stable",
                     "",
-                    "growth - half-width <= 0: no significant growth of the backlog",
+                    "backlog_growth_bits - backlog_growth_ci_bits <= 0: no significant growth",
                 ),
                 *_PARAMETERS,
             ),
-            "Delay columns are empty with `simulation.delay: false`. Packets still buffered "
-            "when the run stops are not counted.",
+            "Delay statistics need `simulation.delay: true` (else empty).",
         ),
         Table(
             "replans",

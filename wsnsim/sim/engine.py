@@ -214,8 +214,7 @@ class _Commands:
     """The UAV's commands of the plan in force (read by `uav_process` at each mission)."""
 
     def __init__(self, uav: Uav) -> None:
-        self.commands = uav.commands
-        self.depleted_s = uav.depleted_s  # when the UAV's energy runs out in a mission, s
+        self.commands, self.depleted_s = uav.commands, uav.depleted_s
 
 
 def _run(
@@ -296,8 +295,8 @@ def _run(
                 mission = bursts(fresh, scenario, radio)
                 for node in nodes:
                     node.set_bursts([b for b in mission if b.node == node.index])
-                fresh_uav = Uav.for_bursts(mission, depletion_s(config, fresh.trajectory_m))
-                flown.commands, flown.depleted_s = fresh_uav.commands, fresh_uav.depleted_s
+                swapped = Uav.for_bursts(mission, depletion_s(config, fresh.trajectory_m))
+                flown.commands, flown.depleted_s = swapped.commands, swapped.depleted_s
         for node in nodes:
             if node.alive:
                 i = node.index
