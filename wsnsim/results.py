@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special
 
 from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
@@ -311,6 +311,14 @@ def lifetime_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
     return table
 
 
+def _binom_ppf(q: float, n: int, p: float) -> float:
+    """scipy.stats.binom.ppf (the smallest k with P(X <= k) >= q), imported only when a
+    simulation is summarised: scipy.stats costs start-up time on every command."""
+    from scipy import stats
+
+    return float(stats.binom.ppf(q, n, p))
+
+
 def simulation_summary(records: Iterable[SimulationRecord]) -> pd.DataFrame:
     """Per scheme: designed versus realised energy and outage, delivery, UAV energy."""
     rows = []
@@ -328,7 +336,7 @@ def simulation_summary(records: Iterable[SimulationRecord]) -> pd.DataFrame:
             whole = pr["alive"].astype(bool) & (r.round_s[:, None] >= r.params["period_s"])
             sent, outage = pr["blocks_sent"].sum(), pr["blocks_outage"].sum()
             eps = float(r.params["outage_target"])
-            upper = stats.binom.ppf(OUTAGE_CONFIDENCE + (1 - OUTAGE_CONFIDENCE) / 2, sent, eps)
+            upper = _binom_ppf(OUTAGE_CONFIDENCE + (1 - OUTAGE_CONFIDENCE) / 2, sent, eps)
             generated = pr["bits_generated"].sum()
             row |= {
                 "rounds": len(r.round_start_s),
@@ -379,7 +387,7 @@ def backlog_growth(r: SimulationRecord, node: int) -> tuple[float, float, bool]:
         steps = steps[n - size * STABILITY_BATCHES :].reshape(STABILITY_BATCHES, size).mean(axis=1)
     mean = float(steps.mean())
     se = float(steps.std(ddof=1)) / math.sqrt(len(steps))
-    half = float(stats.t.ppf(0.5 + STABILITY_CONFIDENCE / 2, len(steps) - 1)) * se
+    half = float(special.stdtrit(len(steps) - 1, 0.5 + STABILITY_CONFIDENCE / 2)) * se
     return mean, half, bool(mean - half <= 0.0)
 
 
