@@ -1,5 +1,5 @@
-# Network lifetime against the offered load: configs/lifetime.yaml (paper layout, realistic
-# radio, 100 mAh KiBaM cell, hourly missions) with Poisson traffic at 1/10, 1/2 and 1 times
+# Network lifetime against the offered load: configs/lifetime.yaml (paper layout, ESP8266
+# radio at +18.5 dBm, 100 mAh KiBaM cell, hourly missions) with Poisson traffic at 1/10, 1/2 and 1 times
 # the rate that fills S_k per period (10 Mbit / (3600 s x 8000 bit) = 0.3472 packets/s).
 # Each node sends only what it holds (simulation.transmit: backlog), so its TX energy and
 # its lifetime follow the load; the plan is the same in every cell (designed for S_k).
@@ -8,7 +8,7 @@ seed: 2018
 sensors:
   positions_m: [[-600, 400], [-300, -500], [200, 500], [600, -400]]
   data_bits: 10.0e6        # S_k per mission
-  tx_power_w: 0.1          # P_k radiated (20 dBm)
+  tx_power_w: 0.0708       # P_k radiated: 18.5 dBm, the ESP8266's 11 Mbit/s level
 uav:
   altitude_m: 100.0
   max_speed_mps: 50.0
@@ -29,13 +29,18 @@ link:
 planner:
   schemes: [optimized, straight, static]
 radio:
-  profile: realistic       # values and sources: wsnsim.config.RADIO_PROFILES
+  # Espressif ESP8266 (datasheet values and source: wsnsim.energy.radios): the paper's
+  # 1 MHz link at up to ~5.1 Mbit/s needs a Wi-Fi-class radio; at +18.5 dBm (802.11b,
+  # at most 11 Mbit/s) it runs it, and all three schemes stay feasible.
+  profile: esp8266
 battery:
   # A 100 mAh, 3.7 V lithium-polymer cell: 0.1 A h x 3600 s/h x 3.7 V = 1332 J, with the
   # KiBaM parameters of a Li-ion cell (c = 0.625, k = 4.5e-5 /s: Jongerden & Haverkort,
   # IET Software 3(6), 2009; see wsnsim.energy.KiBaM).
   kind: kibam
   capacity_j: 1332.0
+  c: 0.625
+  k_per_s: 4.5e-5
 traffic:
   model: poisson
   rate_hz: 0.3472222222222222  # packets/s per node: fills S_k per period on average

@@ -221,19 +221,19 @@ def paper_plans():
 
 BACKLOG_CASES = {  # loads the buffers empty in: each node's buffer runs dry in some bursts
     "poisson-light-arq": [
-        "radio.profile=realistic",
+        *AFFINE_RADIO,
         "traffic={model: poisson, rate_hz: 0.1, packet_bits: 8000}",
     ],
     "poisson-noarq-dying": [
         "radio.profile=custom",
         "radio.sleep_power_w=0.004",
-        "battery.capacity_j=9.0",
+        "battery.capacity_j=5.0",
         "simulation.arq=false",
         "simulation.period_s=400",
         "traffic={model: poisson, rate_hz: 2.0, packet_bits: 8000}",
     ],
     "fixed-kibam-rayleigh": [
-        "radio.profile=realistic",
+        *AFFINE_RADIO,
         "battery.kind=kibam",
         "battery.capacity_j=3.0",
         "sensors.data_bits=4.0e6",

@@ -144,7 +144,8 @@ def test_full_buffer_drops_and_death_with_data_in_flight_conserve_bits():
         PAPER,
         [
             "traffic={model: poisson, rate_hz: 0.5, packet_bits: 8000, buffer_bits: 1.2e7}",
-            "radio.profile=realistic",
+            "radio.profile=esp8266",
+            "sensors.tx_power_w=0.0708",
             "battery.capacity_j=4.0",
             "simulation.arq=false",
             "simulation.missions=6",
