@@ -5,7 +5,8 @@
 Draws `--count` scenarios (default 200; `--quick` 20) from one seeded
 generator: K 2-12 SNs uniform in a square of side 800-2000 m (layout seed
 drawn too), T 30-200 s, S 1-40 Mbit per SN, outage target 1e-1 to 1e-3
-(log-uniform), Rician K-factor 1-30 (log-uniform); every other value from
+(log-uniform), Rician K-factor 1-30 (log-uniform); q_0 and q_F as the
+paper's (1600 m apart) unless T is too short to fly that; every other value from
 configs/paper.yaml, with the planner's defaults (the paper config's explicit
 straight start removed). For each it plans the three schemes in-process and
 records: exceptions (a crash is any exception out of `make_plans`),
@@ -47,13 +48,18 @@ DEFAULT_START = Planner.model_fields["initial_trajectory"].default
 
 def draw(rng: np.random.Generator) -> dict[str, object]:
     """One random scenario as config overrides."""
+    duration = round(float(rng.uniform(30.0, 200.0)) * 2) / 2  # whole slots
+    # the paper's q_0, q_F 1600 m apart, moved closer where T is too short to fly it
+    half = min(800.0, 0.49 * 50.0 * (duration - 0.5))
     return {
+        "uav.start_m": [-half, 0.0],
+        "uav.end_m": [half, 0.0],
         "sensors.random": {
             "count": int(rng.integers(2, 13)),
             "side_m": round(float(rng.uniform(800.0, 2000.0)), 1),
             "seed": int(rng.integers(0, 1_000_000)),
         },
-        "mission.duration_s": round(float(rng.uniform(30.0, 200.0)) * 2) / 2,  # whole slots
+        "mission.duration_s": duration,
         "sensors.data_bits": round(float(rng.uniform(1.0, 40.0)), 2) * 1e6,
         "link.outage_target": float(f"{10 ** rng.uniform(-3.0, -1.0):.3g}"),
         "link.fading.k_factor": float(f"{10 ** rng.uniform(0.0, np.log10(30.0)):.3g}"),
@@ -145,7 +151,11 @@ def main() -> None:
     ap.add_argument("--compare-every", type=int, help="compare starts/solvers every N-th")
     ap.add_argument("--seed", type=int, default=7, help="seed of the scenario generator")
     ap.add_argument("--csv", type=Path, help="write one row per scenario here")
+    ap.add_argument("--report", type=Path, help="only print the report of a CSV written before")
     args = ap.parse_args()
+    if args.report:
+        report(read_csv(args.report))
+        return
     count = args.count or (20 if args.quick else 200)
     every = args.compare_every or (1 if args.quick else 4)
     rng = np.random.default_rng(args.seed)
@@ -153,6 +163,8 @@ def main() -> None:
     for i in range(count):
         overrides = draw(rng)
         rows.append(run_one(i, overrides, compare=i % every == 0))
+        if args.csv:  # after every scenario, so that an interrupted run keeps what it did
+            write_csv(rows, args.csv)
         r = rows[-1]
         print(
             f"[{i + 1}/{count}] K={r['K']} T={r['T_s']:g} wall {r['wall_s']:.1f} s "
@@ -161,13 +173,37 @@ def main() -> None:
             file=sys.stderr,
             flush=True,
         )
-    if args.csv:
-        keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in rows[0], k))
-        with args.csv.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=keys)
-            w.writeheader()
-            w.writerows(rows)
     report(rows)
+
+
+def write_csv(rows: list[dict[str, object]], path: Path) -> None:
+    keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in rows[0], k))
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def read_csv(path: Path) -> list[dict[str, object]]:
+    """Rows written by `write_csv`, numbers and booleans parsed back, blanks dropped."""
+
+    def parse(v: str) -> object:
+        if v in ("True", "False"):
+            return v == "True"
+        try:
+            return float(v)
+        except ValueError:
+            return v
+
+    with path.open() as f:
+        return [
+            {
+                k: (v if k in ("crash", "stdout") or k.endswith("reason") else parse(v))
+                for k, v in r.items()
+                if v != "" or k in ("crash", "stdout")
+            }
+            for r in csv.DictReader(f)
+        ]
 
 
 def report(rows: list[dict[str, object]]) -> None:
@@ -194,14 +230,14 @@ def report(rows: list[dict[str, object]]) -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for r in worst:
         print(
-            f"| {r['K']} | {r['side_m']} | {r['layout_seed']} | {r['T_s']:g} | "
-            f"{r['S_bits'] / 1e6:g} | {r['eps']:.3g} | {r['rician_k']:.3g} | {r['outer']} | "
+            f"| {int(r['K'])} | {r['side_m']} | {int(r['layout_seed'])} | {r['T_s']:g} | "
+            f"{r['S_bits'] / 1e6:g} | {r['eps']:.3g} | {r['rician_k']:.3g} | {int(r['outer'])} | "
             f"{float(r.get('optimized_s', np.nan)):.2f} |"
         )
     reasons: dict[str, int] = {}
     for r in rows:
         if r.get("optimized_feasible") is False:
-            key = str(r["optimized_reason"]).split(":")[0][:90]
+            key = " ".join(str(r["optimized_reason"]).split()[:7])
             reasons[key] = reasons.get(key, 0) + 1
     if reasons:
         print("\nWhy the optimised design is infeasible (first words of the reason):\n")

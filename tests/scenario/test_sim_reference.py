@@ -186,7 +186,7 @@ AFFINE_RADIO = [
 CASES = {
     "paper": [],
     "realistic-dying-noarq-poisson": [
-        "radio.profile=custom",
+        *AFFINE_RADIO,
         "radio.sleep_power_w=0.004",
         "battery.capacity_j=7.0",
         "simulation.arq=false",
@@ -225,7 +225,7 @@ BACKLOG_CASES = {  # loads the buffers empty in: each node's buffer runs dry in 
         "traffic={model: poisson, rate_hz: 0.1, packet_bits: 8000}",
     ],
     "poisson-noarq-dying": [
-        "radio.profile=custom",
+        *AFFINE_RADIO,
         "radio.sleep_power_w=0.004",
         "battery.capacity_j=5.0",
         "simulation.arq=false",

@@ -23,7 +23,13 @@ from wsnsim.planning.schedule import (
     solve_throughput,
     spread_schedule,
 )
-from wsnsim.planning.trajectory import flight_infeasibility, flyable_start, sca_step
+from wsnsim.planning.trajectory import (
+    flight_infeasibility,
+    flyable_start,
+    limited,
+    sca_step,
+    within_limits,
+)
 from wsnsim.scenario import Scenario
 
 __all__ = [
@@ -68,6 +74,15 @@ def _eta(ratios: np.ndarray, binding: np.ndarray | None) -> float:
     return float(ratios[binding].min())
 
 
+def _unbound(scenario: Scenario, q_l: np.ndarray, q_new: np.ndarray) -> bool:
+    """The energy budget does not bind this step: Q^l is not within 0.1 % of it and the
+    unbudgeted step stays inside it (the rule of `trajectory.sca_step`)."""
+    budget = scenario.config.planner.uav_energy_budget_j
+    return uav_energy_j(scenario.config, q_l) <= budget * (1 - 1e-3) and uav_energy_j(
+        scenario.config, q_new
+    ) <= budget * (1 - 1e-6)
+
+
 def run_sca(
     scenario: Scenario,
     x: np.ndarray,
@@ -87,6 +102,7 @@ def run_sca(
     >= 1 (see `fast.sca_step`; the cvxpy path maximises every node's).
     """
     cfg = scenario.config.planner
+    budget = cfg.uav_energy_budget_j
     native = fast.applies(scenario)
     if not native:
         binding = None
@@ -101,11 +117,21 @@ def run_sca(
             except SolverError:
                 native, binding = False, None
                 eta = _eta(_ratios(scenario, x, q), None)
+            if q_new is not None and budget is not None and not _unbound(scenario, q, q_new):
+                q_new, binding = None, None  # the budget binds: (P4) with it, through cvxpy
+                eta = _eta(_ratios(scenario, x, q), None)
         if q_new is None:
-            _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
+            try:
+                _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
+            except PlanningError:
+                if not limited(scenario):
+                    raise
+                break  # (P4) with the UAV's limits unsolved: keep the last accepted point
         seconds += t
         eta_new = _eta(_ratios(scenario, x, q_new), binding)
         if eta_new < eta:
+            break
+        if limited(scenario) and not within_limits(scenario, q_new):  # issue 9
             break
         gain = (eta_new - eta) / abs(eta) if eta else np.inf
         q, eta = q_new, eta_new
@@ -233,6 +259,7 @@ def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[n
     starts.append(("the widest zigzag", zigzag_trajectory(scenario)))
     seconds, reached, best = 0.0, [], (-np.inf, start_m)
     for name, q0 in starts:
+        q0 = flyable_start(scenario, q0, scenario.config.planner.qcqp_solver)  # issue 9
         q, eta, t, ok = _feasible_from(scenario, q0)
         seconds += t
         if ok:
@@ -256,8 +283,14 @@ def optimize(
     start_m: np.ndarray | None = None,
     progress: Progress | None = None,
     weights: np.ndarray | None = None,
+    escape: bool = True,
 ) -> Design:
     """Algorithm 2 from `start_m` (default: `planner.initial_trajectory`), with a feasibility phase.
+
+    `escape=False`: where (P2) is infeasible on `start_m`, raise
+    InfeasibleError instead of running the feasibility phase; the "best"
+    start uses it for its further starts once the first one has been designed
+    (a second feasibility phase would mostly repeat the first's work).
 
     Stopping rule: the paper's (fractional decrease of theta below kappa) *and*
     a stationarity check: the last trajectory step raised the throughput ratio
@@ -275,13 +308,18 @@ def optimize(
         start = cfg.initial_trajectory
         tour = scenario.tour_trajectory() if start in ("tour", "best") else None
         if start == "best":
-            starts = [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
-            starts += [] if tour is None else [tour]
+            # the tour first: where it fits it often ends on the lower bound, and then no
+            # other start can do better (with the paper's objective)
+            starts = [] if tour is None else [tour]
+            starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+            bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
             # the first start's feasibility phase already tries the others: its verdict stands
             designs = [optimize(scenario, starts[0], progress, weights)]
             for q0 in starts[1:]:
+                if min(d.theta_j for d in designs) <= bound:
+                    break
                 try:
-                    designs.append(optimize(scenario, q0, progress, weights))
+                    designs.append(optimize(scenario, q0, progress, weights, escape=False))
                 except InfeasibleError:
                     continue
             best = min(designs, key=lambda d: d.theta_j)
@@ -297,6 +335,8 @@ def optimize(
         theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t
     except InfeasibleError:
+        if not escape:
+            raise
         q, t = find_feasible_trajectory(scenario, q)
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
         seconds += t + t2
