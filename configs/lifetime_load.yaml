@@ -39,6 +39,8 @@ battery:
   # IET Software 3(6), 2009; see wsnsim.energy.KiBaM).
   kind: kibam
   capacity_j: 1332.0
+  c: 0.625
+  k_per_s: 4.5e-5
 traffic:
   model: poisson
   rate_hz: 0.3472222222222222  # packets/s per node: fills S_k per period on average

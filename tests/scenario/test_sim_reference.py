@@ -227,7 +227,7 @@ BACKLOG_CASES = {  # loads the buffers empty in: each node's buffer runs dry in 
     "poisson-noarq-dying": [
         *AFFINE_RADIO,
         "radio.sleep_power_w=0.004",
-        "battery.capacity_j=9.0",
+        "battery.capacity_j=5.0",
         "simulation.arq=false",
         "simulation.period_s=400",
         "traffic={model: poisson, rate_hz: 2.0, packet_bits: 8000}",
