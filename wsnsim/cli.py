@@ -222,6 +222,9 @@ _OUTPUTS = {
     "rounds.parquet": "one row per scheme, round and node: energy by radio state, bits, battery",
     "alive.png": "alive nodes against rounds",
     "energy_by_state.png": "energy per radio state and scheme",
+    "delay.csv": "per scheme and node: packet delay, age of information, queue stability",
+    "delay.png": "distribution of packet delays per scheme",
+    "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
     "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
     "manifest.json": "config, versions, seed, times and the files of this run",
 }
@@ -251,6 +254,11 @@ def _print_outputs(out: Path, listed: bool = True) -> None:
         names = sorted({f.split("/")[1] for f in files if f.count("/") == 1})
         for name in names:
             lines.append(f"    {name:<{width - 2}}  {_SCHEME_FILES.get(name, '')}".rstrip())
+    if any(f.startswith("adaptive_plans/") for f in files):
+        lines.append(
+            f"  {'adaptive_plans/':<{width}}  every plan the adaptive scheme flew "
+            "(round_<r>/plan.npz: from round r on)"
+        )
     if Path(out, "cells").is_dir():
         lines.append(f"  {'cells/':<{width}}  one folder per sweep cell (resumable)")
     _say("\n".join(lines))
