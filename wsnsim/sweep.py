@@ -43,7 +43,14 @@ import numpy as np
 import pandas as pd
 
 from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, validate
-from wsnsim.pipeline import make_plans, manifest, staged_output, write_plans
+from wsnsim.pipeline import (
+    make_plans,
+    manifest,
+    output_lock,
+    refuse_foreign,
+    staged_output,
+    write_plans,
+)
 from wsnsim.plan import Plan
 from wsnsim.results import PLAN_SUMMARY_COLUMNS, plan_summary
 
@@ -466,6 +473,7 @@ def _claim(out: Path, config: Config, cells: list[Cell], force: bool) -> None:
             raise ConfigError(
                 f"--out {out}: folder exists and holds results of a different config (use --force)"
             )
+        refuse_foreign(out, "sweep")  # --force replaces only another sweep's folder
         keep = {c.id for c in cells}
         for path in out.iterdir():
             if path.name == "cells" and path.is_dir():
@@ -543,9 +551,26 @@ def run_sweep(
     """
     if workers < 1:
         raise ConfigError(f"--workers: must be at least 1 (got {workers})")
+    out = Path(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(f"--out {out}: cannot create its parent ({err.strerror})") from None
+    with output_lock(out):  # one writer per folder, as for the other commands
+        return _run_sweep(config, out, workers, scheduler, dask, progress, force)
+
+
+def _run_sweep(
+    config: Config,
+    out: Path,
+    workers: int,
+    scheduler: str | None,
+    dask: bool,
+    progress: Progress | None,
+    force: bool,
+) -> pd.DataFrame:
     sweep = _sweep_of(config)
     cells = expand(config)
-    out = Path(out)
     _claim(out, config, cells, force)
     started = time.time()
     todo = [(c, out / "cells" / c.id) for c in cells if not _finished(out / "cells" / c.id, c)]
