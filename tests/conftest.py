@@ -36,3 +36,16 @@ def paper_config(**overrides: object) -> Config:
 @pytest.fixture
 def paper() -> Config:
     return paper_config()
+
+
+# an affine radio with every state drawing power (the former `realistic` numbers, as custom)
+AFFINE_RADIO = [
+    "radio.profile=custom",
+    "radio.pa_efficiency=0.425",
+    "radio.tx_circuit_power_w=0.0884",
+    "radio.idle_power_w=0.00462",
+    "radio.sleep_power_w=5.7e-6",
+    "radio.wakeup_receiver_power_w=5.71e-6",
+    "radio.wakeup_s=0.000194",
+    "radio.wakeup_power_w=0.062",
+]

@@ -1,4 +1,4 @@
-"""Figure of the packet delay distribution per scheme (matplotlib, Agg backend)."""
+"""Figure of the packet delay distribution per scheme (Agg canvas, outside pyplot)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+
+from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
 
 __all__ = ["plot_delay"]
 
@@ -21,7 +19,8 @@ def plot_delay(histograms: Mapping[str, Sequence[Any]], path: Path) -> Path:
     `histograms`: scheme -> per-node `wsnsim.sim.delay.LogHistogram`. Delays in hours
     on a linear axis: with hourly collections the distribution spans about one period.
     """
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig = new_figure((6.4, 4.0))
+    ax = fig.add_subplot()
     drawn = False
     for scheme, hists in histograms.items():
         hists = [h for h in hists if h is not None and h.count]
@@ -32,7 +31,8 @@ def plot_delay(histograms: Mapping[str, Sequence[Any]], path: Path) -> Path:
         used = np.flatnonzero(counts)
         lo, hi = used[0], used[-1] + 1
         cdf = np.cumsum(counts[lo:hi]) / counts.sum()
-        ax.step(edges[lo + 1 : hi + 1] / 3600.0, cdf, where="post", label=scheme)
+        color = SCHEME_STYLE.get(scheme, {}).get("color")  # one colour per scheme everywhere
+        ax.step(edges[lo + 1 : hi + 1] / 3600.0, cdf, where="post", label=scheme, color=color)
         drawn = True
     ax.set_xlabel("delay, generation to delivery (h)")
     ax.set_ylabel("fraction of delivered packets")
@@ -42,7 +42,4 @@ def plot_delay(histograms: Mapping[str, Sequence[Any]], path: Path) -> Path:
         ax.legend()
     else:
         ax.text(0.5, 0.5, "no packet delivered", ha="center", transform=ax.transAxes)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import PAPER_DEFAULTS
+from tests.conftest import AFFINE_RADIO, PAPER_DEFAULTS
 from wsnsim.channel import fading_law
 from wsnsim.config import load_config
 from wsnsim.energy import make_battery, reported_energy_j
@@ -170,18 +170,6 @@ def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
         out["alive"][-1, k] = alive[k]
     return out, death
 
-
-# an affine radio with every state drawing power (the former `realistic` numbers, as custom)
-AFFINE_RADIO = [
-    "radio.profile=custom",
-    "radio.pa_efficiency=0.425",
-    "radio.tx_circuit_power_w=0.0884",
-    "radio.idle_power_w=0.00462",
-    "radio.sleep_power_w=5.7e-6",
-    "radio.wakeup_receiver_power_w=5.71e-6",
-    "radio.wakeup_s=0.000194",
-    "radio.wakeup_power_w=0.062",
-]
 
 CASES = {
     "paper": [],

@@ -6,24 +6,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import PAPER_DEFAULTS
+from tests.conftest import AFFINE_RADIO, PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import simulate, write_simulation
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
-# an affine radio with every state drawing power (the former `realistic` numbers, as custom)
-AFFINE_RADIO = [
-    "radio.profile=custom",
-    "radio.pa_efficiency=0.425",
-    "radio.tx_circuit_power_w=0.0884",
-    "radio.idle_power_w=0.00462",
-    "radio.sleep_power_w=5.7e-6",
-    "radio.wakeup_receiver_power_w=5.71e-6",
-    "radio.wakeup_s=0.000194",
-    "radio.wakeup_power_w=0.062",
-]
 
 
 @pytest.fixture(scope="module")

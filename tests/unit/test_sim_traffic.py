@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tests.conftest import PAPER_DEFAULTS
+from tests.conftest import AFFINE_RADIO, PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
@@ -144,15 +144,7 @@ def test_full_buffer_drops_and_death_with_data_in_flight_conserve_bits():
         PAPER,
         [
             "traffic={model: poisson, rate_hz: 0.5, packet_bits: 8000, buffer_bits: 1.2e7}",
-            # an affine radio drawing power in every state (the former `realistic` numbers)
-            "radio.profile=custom",
-            "radio.pa_efficiency=0.425",
-            "radio.tx_circuit_power_w=0.0884",
-            "radio.idle_power_w=0.00462",
-            "radio.sleep_power_w=5.7e-6",
-            "radio.wakeup_receiver_power_w=5.71e-6",
-            "radio.wakeup_s=0.000194",
-            "radio.wakeup_power_w=0.062",
+            *AFFINE_RADIO,  # drawing power in every state
             "battery.capacity_j=4.0",
             "simulation.arq=false",
             "simulation.missions=6",
