@@ -7,8 +7,16 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hypothesis import settings
 
 from wsnsim.config import Config, apply_overrides, read_yaml, validate
+
+# Property tests draw the same examples on every run (CI and here alike): a red CI then
+# means a change broke something, never an unlucky draw. `--hypothesis-profile=explore`
+# draws afresh, for hunting new failures.
+settings.register_profile("ci", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile("ci")
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper.yaml"

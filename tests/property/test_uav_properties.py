@@ -60,5 +60,7 @@ def test_front_is_monotone_and_every_plan_flyable_within_budget(p: dict) -> None
         if p["accel"] is not None:
             assert accel_steps_m(q).max() <= p["accel"] * s.slot_s**2 * (1 + 1e-6)
         assert uav_energy_j(s.config, q) <= budget + 1e-3
-        assert plan.theta_j >= free.theta_j * (1 - 1e-3)  # a budget cannot beat no budget
+        # never below the bound; not "never below the free design": both are local optima
+        # of a nonconvex problem, and the budgeted chain, warm-started, can end lower
+        assert plan.theta_j >= s.lower_bound_j() * (1 - 1e-9)
         assert np.all(np.diff(plan.theta_history_j) <= 0)
