@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import os
 import sys
 import tempfile
@@ -237,7 +238,11 @@ def report(rows: list[dict[str, object]]) -> None:
     reasons: dict[str, int] = {}
     for r in rows:
         if r.get("optimized_feasible") is False:
-            key = " ".join(str(r["optimized_reason"]).split()[:7])
+            # the words before the first number or parenthesis: one group per kind of reason
+            words = str(r["optimized_reason"]).split()
+            key = " ".join(
+                itertools.takewhile(lambda w: not w[0].isdigit() and "(" not in w, words)
+            )
             reasons[key] = reasons.get(key, 0) + 1
     if reasons:
         print("\nWhy the optimised design is infeasible (first words of the reason):\n")
