@@ -373,3 +373,24 @@ def test_feasibility_phase_escapes_a_stall() -> None:
     assert np.linalg.norm(np.diff(plan.trajectory_m, axis=0), axis=1).max() <= s.max_step_m * (
         1 + 1e-6
     )
+
+
+def test_best_start_keeps_a_further_start_that_needs_the_feasibility_phase() -> None:
+    """Robustness scenario 40 (issue 11): straight and tour end at 2.229 J, zigzag (which
+    (P2) cannot serve before its own feasibility phase) at 1.691 J; `best` must keep it."""
+    overrides = {
+        "sensors.random": {"count": 3, "side_m": 1347.8, "seed": 252774},
+        "sensors.data_bits": 2.663e7,
+        "mission.duration_s": 94.5,
+        "link.outage_target": 1.59e-3,
+        "link.fading.k_factor": 3.65,
+    }
+    plans = {
+        start: plan_scheme(
+            build(paper_config(**overrides, **{"planner.initial_trajectory": start})),
+            "optimized",
+        )
+        for start in ("best", "zigzag", "straight")
+    }
+    assert plans["zigzag"].theta_j < 0.9 * plans["straight"].theta_j  # the case is real
+    assert plans["best"].theta_j <= plans["zigzag"].theta_j * (1 + 1e-6)

@@ -313,13 +313,14 @@ def optimize(
             starts = [] if tour is None else [tour]
             starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
             bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
-            # the first start's feasibility phase already tries the others: its verdict stands
+            # the first start's verdict on feasibility stands; a further start that (P2) cannot
+            # serve gets its own feasibility phase too: from it the design can end much lower
             designs = [optimize(scenario, starts[0], progress, weights)]
             for q0 in starts[1:]:
                 if min(d.theta_j for d in designs) <= bound:
                     break
                 try:
-                    designs.append(optimize(scenario, q0, progress, weights, escape=False))
+                    designs.append(optimize(scenario, q0, progress, weights))
                 except InfeasibleError:
                     continue
             best = min(designs, key=lambda d: d.theta_j)
