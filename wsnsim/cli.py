@@ -422,6 +422,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupted(err: KeyboardInterrupt) -> int:
+    signum = getattr(err, "signum", signal.SIGINT)
+    print(f"wsnsim: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+    return 128 + signum
+
+
+def _interrupt_behind(err: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C or SIGTERM during whose unwinding `err` was raised, if any."""
+    seen: set[int] = set()
+    e: BaseException | None = err.__context__
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__context__
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `wsnsim` console script; returns the exit code."""
     try:
@@ -439,13 +457,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"wsnsim: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as err:
-        signum = getattr(err, "signum", signal.SIGINT)
-        print(f"wsnsim: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
-        return 128 + signum
+        return _interrupted(err)
     except MemoryError:
         print("wsnsim: error: out of memory", file=sys.stderr)
         return 1
     except OSError as err:  # e.g. a full disk while writing
+        cause = _interrupt_behind(err)
+        if cause is not None:  # cleanup after Ctrl-C or SIGTERM failed: still an interrupt
+            return _interrupted(cause)
         where = f": {err.filename}" if err.filename else ""
         print(f"wsnsim: error: {err.strerror or err}{where}", file=sys.stderr)
         return 1

@@ -76,7 +76,7 @@ def test_killed_run_keeps_the_previous_result(tmp_path, previous, sig) -> None:
         time.sleep(0.1)
     assert _group_gone(proc.pid), "a process of the run outlived it"
     if sig == signal.SIGTERM:
-        assert code == 128 + signal.SIGTERM and "Traceback" not in err
+        assert code == 128 + signal.SIGTERM and "Traceback" not in err, err
         assert "interrupted (SIGTERM)" in err
         assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]  # cleaned up at once
     else:
