@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -57,3 +58,15 @@ AFFINE_RADIO = [
     "radio.wakeup_s=0.000194",
     "radio.wakeup_power_w=0.062",
 ]
+
+
+def zeng_rotary_w(v: float) -> float:
+    """Rotary-wing propulsion power P(V), W, at speed v (m/s): Zeng, Xu, Zhang (IEEE TWC
+    2019) eq. (12) written out again with Table I's values, independent of wsnsim.energy."""
+    p0 = 0.012 / 8 * 1.225 * 0.05 * 0.503 * 300**3 * 0.4**3
+    pi = 1.1 * 20**1.5 / math.sqrt(2 * 1.225 * 0.503)
+    return (
+        p0 * (1 + 3 * v**2 / 120**2)
+        + pi * math.sqrt(math.sqrt(1 + v**4 / (4 * 4.03**4)) - v**2 / (2 * 4.03**2))
+        + 0.5 * 0.6 * 1.225 * 0.05 * 0.503 * v**3
+    )

@@ -6,19 +6,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
+from tests.conftest import zeng_rotary_w
 from wsnsim.config import load_config
 from wsnsim.energy import FixedWing, RotaryWing, mission_energy_j, slot_speeds_mps, uav_energy_j
-
-
-def _zeng_rotary(v):
-    """The 2019 formula written out with the paper's numbers, as a reference."""
-    p0 = 0.012 / 8 * 1.225 * 0.05 * 0.503 * 300**3 * 0.4**3
-    pi = 1.1 * 20**1.5 / math.sqrt(2 * 1.225 * 0.503)
-    return (
-        p0 * (1 + 3 * v**2 / 120**2)
-        + pi * math.sqrt(math.sqrt(1 + v**4 / (4 * 4.03**4)) - v**2 / (2 * 4.03**2))
-        + 0.5 * 0.6 * 1.225 * 0.05 * 0.503 * v**3
-    )
 
 
 def test_rotary_hover_components():
@@ -31,7 +21,7 @@ def test_rotary_hover_components():
 
 @pytest.mark.parametrize("v", [0.0, 1.0, 5.0, 10.2, 18.3, 30.0, 50.0])
 def test_rotary_matches_paper_formula(v):
-    assert RotaryWing().power_w(v) == pytest.approx(_zeng_rotary(v), rel=1e-9)
+    assert RotaryWing().power_w(v) == pytest.approx(zeng_rotary_w(v), rel=1e-9)
 
 
 def test_rotary_minimum_power_speed():
@@ -78,10 +68,10 @@ def test_fixed_wing():
 def test_zeng_2019_figures_recomputed():
     """Zeng, Xu, Zhang (2019): hover 168.48 W, least power and its speed, P(V_max)."""
     uav = RotaryWing()
-    assert _zeng_rotary(0.0) == pytest.approx(168.48, abs=0.005)
-    assert uav.power_w(0.0) == pytest.approx(_zeng_rotary(0.0), rel=1e-12)
+    assert zeng_rotary_w(0.0) == pytest.approx(168.48, abs=0.005)
+    assert uav.power_w(0.0) == pytest.approx(zeng_rotary_w(0.0), rel=1e-12)
     best = minimize_scalar(
-        _zeng_rotary, bounds=(0.0, 50.0), method="bounded", options={"xatol": 1e-8}
+        zeng_rotary_w, bounds=(0.0, 50.0), method="bounded", options={"xatol": 1e-8}
     )
     assert 10.0 < best.x < 10.5  # the paper's maximum-endurance speed, about 10.2 m/s
     v = np.linspace(0.0, 50.0, 500001)
@@ -89,7 +79,7 @@ def test_zeng_2019_figures_recomputed():
     assert p.min() == pytest.approx(best.fun, abs=1e-6)
     assert v[np.argmin(p)] == pytest.approx(best.x, abs=2e-3)
     # at V_max = 50 m/s of the paper scenario (the issue's 1284 W)
-    assert uav.power_w(50.0) == pytest.approx(_zeng_rotary(50.0), rel=1e-12)
+    assert uav.power_w(50.0) == pytest.approx(zeng_rotary_w(50.0), rel=1e-12)
     assert uav.power_w(50.0) == pytest.approx(1284.0, abs=1.0)
 
 
@@ -117,7 +107,7 @@ def test_mission_energy_constant_speed():
     heading = np.array([0.6, 0.8])
     q = np.array([-800.0, 0.0]) + np.arange(m)[:, None] * speed * slot * heading
     kinetic = 0.5 * (20.0 / 9.80665) * speed**2  # one start from rest, braking not recovered
-    want = (m - 1) * slot * _zeng_rotary(speed) + slot * _zeng_rotary(0.0) + kinetic
+    want = (m - 1) * slot * zeng_rotary_w(speed) + slot * zeng_rotary_w(0.0) + kinetic
     assert mission_energy_j(uav, q, slot) == pytest.approx(want, rel=1e-12)
 
 
@@ -126,7 +116,7 @@ def test_mission_energy_piecewise():
     uav = RotaryWing()
     q = np.array([[0, 0], [10, 0], [20, 0], [20, 0], [20, 30]], dtype=float)
     mass = 20.0 / 9.80665
-    power = 2 * _zeng_rotary(10.0) + 2 * _zeng_rotary(0.0) + _zeng_rotary(30.0)
+    power = 2 * zeng_rotary_w(10.0) + 2 * zeng_rotary_w(0.0) + zeng_rotary_w(30.0)
     kinetic = 0.5 * mass * (10.0**2 + 30.0**2)  # from rest to 10 m/s, from rest to 30 m/s
     assert mission_energy_j(uav, q, 1.0) == pytest.approx(power + kinetic, rel=1e-12)
     fw = FixedWing(mass_kg=10.0)  # ends at rest: a fixed wing cannot

@@ -66,6 +66,26 @@ def test_issue_capacities_do_not_crash(plans, capacity_j):
         ]
 
 
+def _sweep_point(plan, capacity_j, per_mission_j, arq, where, radio=()):
+    """Fly `plan` for 8 missions on `capacity_j` batteries; check every node's death round
+    against ceil(C / E_k) (the closed form) and return the result."""
+    config = load_config(
+        PAPER,
+        [
+            *radio,
+            f"battery.capacity_j={float(capacity_j)!r}",
+            "simulation.missions=8",
+            f"simulation.arq={str(arq).lower()}",
+            "simulation.transmit=schedule",
+        ],
+    )
+    result = simulate(config, [plan])
+    held = _missions_held(capacity_j, per_mission_j)
+    assert result.lifetime["fnd_round"].iloc[0] == held.min(), where
+    assert list(_death_rounds(result.rounds)) == [h if h <= 8 else 0 for h in held]
+    return result
+
+
 @pytest.mark.parametrize("arq", [True, False])
 @pytest.mark.parametrize("scheme", ["optimized", "straight", "static"])
 def test_capacity_sweep_at_whole_multiples_of_tx_energy(plans, scheme, arq):
@@ -75,20 +95,7 @@ def test_capacity_sweep_at_whole_multiples_of_tx_energy(plans, scheme, arq):
     energy = 0.1 * _tx_s(plan)  # P_k = 0.1 W radiated, the paper profile's only draw
     for n in range(1, 7):
         for k in range(4):
-            capacity = n * energy[k]
-            config = load_config(
-                PAPER,
-                [
-                    f"battery.capacity_j={float(capacity)!r}",
-                    "simulation.missions=8",
-                    f"simulation.arq={str(arq).lower()}",
-                    "simulation.transmit=schedule",
-                ],
-            )
-            result = simulate(config, [plan])
-            held = _missions_held(capacity, energy)
-            assert result.lifetime["fnd_round"].iloc[0] == held.min(), (n, k)
-            assert list(_death_rounds(result.rounds)) == [h if h <= 8 else 0 for h in held]
+            result = _sweep_point(plan, n * energy[k], energy, arq, (n, k))
             # node k sent every block of its last mission before dying
             r = result.rounds[(result.rounds["node"] == k) & (result.rounds["round"] == n)]
             assert int(r["blocks_sent"].iloc[0]) == int(plan.blocks[k].sum())
@@ -116,21 +123,9 @@ def test_capacity_sweep_with_sleep_power_dies_at_mission_starts(plans, scheme, a
     per_mission = p * PERIOD_S + (0.1 - p) * _tx_s(plan)
     for n in range(1, 7):
         for k in range(4):
-            capacity = n * per_mission[k]
-            config = load_config(
-                PAPER,
-                [
-                    *_flat_radio(p),
-                    f"battery.capacity_j={float(capacity)!r}",
-                    "simulation.missions=8",
-                    f"simulation.arq={str(arq).lower()}",
-                    "simulation.transmit=schedule",
-                ],
+            result = _sweep_point(
+                plan, n * per_mission[k], per_mission, arq, (n, k), _flat_radio(p)
             )
-            result = simulate(config, [plan])
-            held = _missions_held(capacity, per_mission)
-            assert result.lifetime["fnd_round"].iloc[0] == held.min(), (n, k)
-            assert list(_death_rounds(result.rounds)) == [h if h <= 8 else 0 for h in held]
             if k == per_mission.argmax():  # node k goes first, as mission n + 1 starts
                 assert result.lifetime["fnd_s"].iloc[0] == pytest.approx(n * PERIOD_S, rel=1e-12)
             later = result.rounds[(result.rounds["node"] == k) & (result.rounds["round"] == n + 1)]

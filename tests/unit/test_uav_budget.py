@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import cvxpy as cp
 import numpy as np
 import pytest
 
-from tests.conftest import paper_config
+from tests.conftest import paper_config, zeng_rotary_w
 from tests.unit.test_flyable import SMALL
 from wsnsim.energy import uav_energy_j
 from wsnsim.planning import plan_scheme
@@ -16,17 +14,6 @@ from wsnsim.planning.trajectory import energy_bound_j, flyable, least_energy_tra
 from wsnsim.scenario import build
 
 MASS_KG = 20.0 / 9.80665
-
-
-def _zeng_rotary(v):
-    """Zeng, Xu, Zhang (2019), P(V) with Table I's values, written out again."""
-    p0 = 0.012 / 8 * 1.225 * 0.05 * 0.503 * 300**3 * 0.4**3
-    pi = 1.1 * 20**1.5 / math.sqrt(2 * 1.225 * 0.503)
-    return (
-        p0 * (1 + 3 * v**2 / 120**2)
-        + pi * math.sqrt(math.sqrt(1 + v**4 / (4 * 4.03**4)) - v**2 / (2 * 4.03**2))
-        + 0.5 * 0.6 * 1.225 * 0.05 * 0.503 * v**3
-    )
 
 
 def _small(**extra):
@@ -57,7 +44,7 @@ def test_least_energy_of_the_paper_flight_by_hand():
     # Jensen), one start from rest, and the last slot hovers over q_F
     s = build(paper_config())
     v = 1600.0 / 99.5
-    want = 99.5 * _zeng_rotary(v) + 0.5 * _zeng_rotary(0.0) + 0.5 * MASS_KG * v**2
+    want = 99.5 * zeng_rotary_w(v) + 0.5 * zeng_rotary_w(0.0) + 0.5 * MASS_KG * v**2
     _, least = least_energy_trajectory(s)
     assert least == pytest.approx(want, rel=1e-9)
     # with an acceleration limit it can only cost more, and still reach q_F
