@@ -17,18 +17,21 @@ import threading
 import time
 import warnings
 from collections.abc import Iterator, Sequence
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
 from wsnsim.planning.errors import InfeasibleError, SolverError
 
+if TYPE_CHECKING:  # imported by `solve` only: the LPs and the paper's (P4) need no cvxpy
+    import cvxpy as cp
+
 __all__ = ["LP_SOLVERS", "QCQP_SOLVERS", "lp_order", "no_stdout", "solve", "solve_lp"]
 
-# config name -> cvxpy solver, then the fallbacks tried in order
-LP_SOLVERS = {"piqp": cp.PIQP, "highs": cp.HIGHS, "clarabel": cp.CLARABEL}
-QCQP_SOLVERS = {"clarabel": cp.CLARABEL, "scs": cp.SCS}
+# config name -> cvxpy solver name, then the fallbacks tried in order
+LP_SOLVERS = {"piqp": "PIQP", "highs": "HIGHS", "clarabel": "CLARABEL"}
+QCQP_SOLVERS = {"clarabel": "CLARABEL", "scs": "SCS"}
 
 _lock = threading.Lock()
 _depth = 0
@@ -75,6 +78,8 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
     Raises InfeasibleError when a solver proves infeasibility, SolverError when
     every solver fails or returns an unusable status.
     """
+    import cvxpy as cp
+
     failures, seconds = [], 0.0
     for i, name in enumerate(solvers):
         last = i == len(solvers) - 1

@@ -17,8 +17,8 @@ build (it runs out of memory at K=50, M=2000).
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
@@ -26,6 +26,9 @@ from wsnsim.energy.propulsion import RotaryWing, uav_energy_j
 from wsnsim.planning.errors import PlanningError
 from wsnsim.planning.solve import QCQP_SOLVERS, solve
 from wsnsim.scenario import Scenario
+
+if TYPE_CHECKING:  # cvxpy is imported where a model is built: the paper's (P4) needs none
+    import cvxpy as cp
 
 __all__ = [
     "accel_steps_m",
@@ -72,6 +75,8 @@ def flight_constraints(scenario: Scenario, q: cp.Variable) -> list[cp.Constraint
 
     `q` is the (M, 2) trajectory in km. All convex (second-order cones).
     """
+    import cvxpy as cp
+
     s = scenario
     cons = [
         cp.norm(q[1:] - q[:-1], 2, axis=1) <= s.max_step_m / _KM,  # (9)
@@ -92,6 +97,8 @@ def flyable_projection(
     least-squares sense, (M, 2) m; `trajectory_m` itself when it already is flyable."""
     if flyable(scenario, trajectory_m):
         return trajectory_m
+    import cvxpy as cp
+
     q = cp.Variable((scenario.slots, 2), name="q_km")
     problem = cp.Problem(
         cp.Minimize(cp.sum_squares(q - trajectory_m / _KM)), flight_constraints(scenario, q)
@@ -117,6 +124,8 @@ def energy_bound_j(
     its (lower) linearisation. Blade and parasite terms are convex as they are.
     Returns (the bound in J, the slack constraints).
     """
+    import cvxpy as cp
+
     model = RotaryWing(**scenario.config.uav.propulsion.model_dump())
     dt, n = scenario.slot_s, scenario.slots - 1
     v0 = model.hover_induced_velocity_mps
@@ -165,6 +174,8 @@ def least_energy_trajectory(
     speed above the least-power speed (about 10.2 m/s with Zeng's values) it is
     the least energy any trajectory can use, see the tests.
     """
+    import cvxpy as cp
+
     q_l = scenario.straight_trajectory()
     energy_l = uav_energy_j(scenario.config, q_l)
     for _ in range(max_iterations):
@@ -250,6 +261,8 @@ def sca_step(
     bind changes nothing); otherwise (P4) with the budget (`energy_bound_j`),
     directly when Q^l already uses the budget to within 0.1 %.
     """
+    import cvxpy as cp
+
     s = scenario
     k_idx, m_idx = np.nonzero(x > 0)
     a, i = taylor_terms(s, trajectory_m)
