@@ -108,14 +108,31 @@ def plot_trajectory_overlay(
     ax.plot(nodes_m[:, 0], nodes_m[:, 1], "k^", ms=9, label="SNs")
     for k, (x, y) in enumerate(nodes_m):
         ax.annotate(node_label(k), (x, y), textcoords="offset points", xytext=(6, 6))
-    ax.plot(*start_m, "go", label="start $q_0$")
-    ax.plot(*end_m, "ro", label="end $q_F$")
+    ax.plot(*start_m, "go", label="start")  # plain text: mathtext costs 0.3 s to load
+    ax.plot(*end_m, "ro", label="end")
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
+    _margins_in(fig, left=0.8, right=0.15, top=0.35, bottom=0.55)
     return save_figure(fig, path)
+
+
+def _margins_in(
+    fig: Figure, left: float, right: float, top: float, bottom: float, hspace_in: float = 0.0
+) -> None:
+    """Fixed margins in inches: the plan figures' layout is known, and `tight_layout`
+    (measuring every label) cost more than drawing them."""
+    w, h = fig.get_size_inches()
+    rows = max(len(fig.axes), 1)
+    height = h - top - bottom
+    fig.subplots_adjust(
+        left=left / w,
+        right=1 - right / w,
+        top=1 - top / h,
+        bottom=bottom / h,
+        hspace=hspace_in * rows / max(height - hspace_in * (rows - 1), 1e-3),
+    )
 
 
 def plot_schedule(plan: Plan, path: Path) -> Path:
@@ -140,8 +157,8 @@ def schedule_figure(plan: Plan) -> Figure:
         ax.grid(alpha=0.3)
     axes[0].set_title(f"Wake-up schedule ({plan.scheme}, T = {plan.config.mission.duration_s:g} s)")
     axes[-1].set_xlabel("time (s)")
-    fig.supylabel("awake share of each slot, $N_k[m] / L$", fontsize=10)
-    fig.tight_layout()
+    fig.supylabel("awake share of each slot, Nₖ[m] / L", fontsize=10, x=0.1 / fig.get_figwidth())
+    _margins_in(fig, left=1.05, right=0.15, top=0.35, bottom=0.5, hspace_in=0.12)
     return fig
 
 

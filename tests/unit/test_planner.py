@@ -31,6 +31,31 @@ def test_lp_closed_form_for_constant_rates(paper_scenario, solver: str) -> None:
     assert np.all((x * rates).sum(axis=1) >= s.required_bps_hz * (1 - 1e-6))
 
 
+@pytest.mark.parametrize("solver", ["piqp", "highs", "clarabel"])
+def test_solve_lp_primal_and_duals_by_hand(solver: str) -> None:
+    # min x1 + 2 x2 + t s.t. -x1 - x2 <= -3, x1 <= 2, -t <= 1 (x >= 0, t free):
+    # optimum x = (2, 1), t = -1 at cost 4 - 1 = 3; duals: u1 = 2 (x2 prices the
+    # demand row), u2 = 1 (x1's reduced cost 1 - u1 + u2 = 0), u3 = 1 (t's cost 1 - u3 = 0)
+    import scipy.sparse as sp
+
+    from wsnsim.planning.solve import solve_lp
+
+    a = sp.csc_array(np.array([[-1.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]))
+    x, u, _ = solve_lp(
+        np.array([1.0, 2.0, 1.0]), a, np.array([-3.0, 2.0, 1.0]), np.r_[0.0, 0.0, -np.inf], [solver]
+    )
+    assert x == pytest.approx([2.0, 1.0, -1.0], abs=1e-6)
+    assert u == pytest.approx([2.0, 1.0, 1.0], abs=1e-6)
+    with pytest.raises(InfeasibleError):  # x1 >= 3 and x1 <= 2
+        solve_lp(
+            np.ones(1),
+            sp.csc_array(np.array([[-1.0], [1.0]])),
+            np.array([-3.0, 2.0]),
+            np.zeros(1),
+            [solver],
+        )
+
+
 def test_lp_infeasible_is_typed(paper_scenario) -> None:
     s = paper_scenario
     with pytest.raises(InfeasibleError):

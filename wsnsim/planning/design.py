@@ -298,6 +298,8 @@ def optimize(
     theta^{r+1} <= theta^r / eta^r, eta^r - 1 < kappa means no further
     block-coordinate step can lower theta by more than that fraction: the
     design is at a fixed point of Algorithm 2, not stopped by a lull in theta.
+    It also stops once theta is within kappa of `theta_floor_j` (the lower
+    bound): a global optimum, certified without another outer iteration.
 
     `weights` w_k (K,) weigh each node's energy in (P2) (see `solve_schedule`):
     None is the paper's objective; `lifetime_weights(B)` the lifetime one.
@@ -344,7 +346,11 @@ def optimize(
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
     if progress:
         progress(0, theta)
+    floor_j = theta_floor_j(scenario, weights) * (1 + tol)
     for r in range(1, cfg.max_outer_iterations + 1):
+        if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
+            d.converged = True
+            break
         try:
             x_step, t0 = spread_schedule(
                 scenario,
@@ -375,6 +381,18 @@ def optimize(
             d.converged = True
             break
     return d
+
+
+def theta_floor_j(scenario: Scenario, weights: np.ndarray | None = None) -> float:
+    """max_k w_k P_k S_k / (B R_k(d=H)), J: no trajectory and schedule reach a lower (weighted)
+    theta, since each node at best sends all its data from straight above it."""
+    w = 1.0 if weights is None else np.asarray(weights, float)
+    per_node = (
+        scenario.tx_power_w
+        * scenario.data_bits
+        / (scenario.bandwidth_hz * scenario.overhead_rates())
+    )
+    return float(np.max(w * per_node))
 
 
 def _lp_on(scenario: Scenario, trajectory_m: np.ndarray) -> Design:

@@ -19,6 +19,15 @@ def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
     return rates / scenario.required_bps_hz[:, None]
 
 
+def _matrix(
+    shape: tuple[int, int], *entries: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> sp.csc_array:
+    """A sparse matrix from (rows, cols, values) triplets in one pass (sp.vstack/hstack of
+    blocks cost more than the LP solves they feed)."""
+    rows, cols, vals = (np.concatenate(part) for part in zip(*entries, strict=True))
+    return sp.csc_array((vals, (rows, cols)), shape=shape)
+
+
 def solve_schedule(
     scenario: Scenario,
     rates: np.ndarray,
@@ -86,23 +95,14 @@ def _restricted_schedule(
     slots, slot_of = np.unique(m_idx, return_inverse=True)
     cols = np.arange(n)
     # columns [x (n), theta]; rows: w E_k sum x - theta <= 0, -sum rho x <= -1, sum_k x <= 1
-    a_ub = sp.vstack(
-        [
-            sp.hstack([sp.csr_array((energy[k_idx], (k_idx, cols)), (k_n, n)), -np.ones((k_n, 1))]),
-            sp.hstack(
-                [
-                    sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)),
-                    sp.csr_array((k_n, 1)),
-                ]
-            ),
-            sp.hstack(
-                [
-                    sp.csr_array((np.ones(n), (slot_of, cols)), (len(slots), n)),
-                    sp.csr_array((len(slots), 1)),
-                ]
-            ),
-        ]
-    ).tocsc()
+    nodes = np.arange(k_n)
+    a_ub = _matrix(
+        (2 * k_n + len(slots), n + 1),
+        (k_idx, cols, energy[k_idx]),
+        (nodes, np.full(k_n, n), -np.ones(k_n)),
+        (k_n + k_idx, cols, -rho[k_idx, m_idx]),
+        (2 * k_n + slot_of, cols, np.ones(n)),
+    )
     b_ub = np.r_[np.zeros(k_n), -np.ones(k_n), np.ones(len(slots))]
     c = np.r_[np.zeros(n), 1.0]
     lower = np.r_[np.zeros(n), -np.inf]
@@ -131,16 +131,13 @@ def solve_throughput(
     k_idx, m_idx = np.nonzero(rho > 0)
     n = len(k_idx)
     cols = np.arange(n)
-    a_ub = sp.vstack(
-        [
-            sp.hstack(
-                [sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)), np.ones((k_n, 1))]
-            ),
-            sp.hstack(
-                [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, 1))]
-            ),
-        ]
-    ).tocsc()
+    nodes = np.arange(k_n)
+    a_ub = _matrix(
+        (k_n + m_n, n + 1),
+        (k_idx, cols, -rho[k_idx, m_idx]),
+        (nodes, np.full(k_n, n), np.ones(k_n)),
+        (k_n + m_idx, cols, np.ones(n)),
+    )
     z, _, seconds = solve_lp(
         np.r_[np.zeros(n), -1.0],
         a_ub,
@@ -151,20 +148,13 @@ def solve_throughput(
     eta = float(z[n])
     if spread and eta > 0:
         # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
-        a2 = sp.vstack(
-            [
-                sp.hstack(
-                    [
-                        sp.csr_array((-rho[k_idx, m_idx] / eta, (k_idx, cols)), (k_n, n)),
-                        sp.identity(k_n),
-                    ]
-                ),
-                sp.hstack(
-                    [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, k_n))]
-                ),
-                sp.hstack([sp.csr_array((k_n, n)), sp.identity(k_n)]),
-            ]
-        ).tocsc()
+        a2 = _matrix(
+            (2 * k_n + m_n, n + k_n),
+            (k_idx, cols, -rho[k_idx, m_idx] / eta),
+            (nodes, n + nodes, np.ones(k_n)),
+            (k_n + m_idx, cols, np.ones(n)),
+            (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
+        )
         try:
             z, _, t = solve_lp(
                 np.r_[np.zeros(n), -np.ones(k_n)],
@@ -350,29 +340,20 @@ def spread_schedule(
     k_idx, m_idx = np.nonzero(keep)
     n = len(k_idx)
     cols = np.arange(n)
-    # columns [x (n), y (K)], y_k <= ratio_k, y_k <= 2; max sum y
-    a_ub = sp.vstack(
-        [
-            sp.hstack(
-                [
-                    sp.csr_array((weighted_j[k_idx] / theta_j, (k_idx, cols)), (k_n, n)),
-                    sp.csr_array((k_n, k_n)),
-                ]
-            ),
-            sp.hstack(
-                [sp.csr_array((np.ones(n), (m_idx, cols)), (m_n, n)), sp.csr_array((m_n, k_n))]
-            ),
-            sp.hstack(
-                [sp.csr_array((-rho[k_idx, m_idx], (k_idx, cols)), (k_n, n)), sp.identity(k_n)]
-            ),
-        ]
-    ).tocsc()
-    b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n)]
+    # columns [x (n), y (K)], y_k <= ratio_k, y_k <= 2 (as rows: solve_lp takes lower
+    # bounds only); max sum y
+    nodes = np.arange(k_n)
+    a_ub = _matrix(
+        (3 * k_n + m_n, n + k_n),
+        (k_idx, cols, weighted_j[k_idx] / theta_j),
+        (k_n + m_idx, cols, np.ones(n)),
+        (k_n + m_n + k_idx, cols, -rho[k_idx, m_idx]),
+        (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
+        (2 * k_n + m_n + nodes, n + nodes, np.ones(k_n)),
+    )
+    b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n), np.full(k_n, 2.0)]
     lower = np.r_[np.zeros(n), np.ones(k_n)]
     c = np.r_[np.zeros(n), -np.ones(k_n)]
-    # y <= 2 as rows (solve_lp takes lower bounds only)
-    a_ub = sp.vstack([a_ub, sp.hstack([sp.csr_array((k_n, n)), sp.identity(k_n)])]).tocsc()
-    b_ub = np.r_[b_ub, np.full(k_n, 2.0)]
     z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(solver))
     x = np.zeros((k_n, m_n))
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)

@@ -145,15 +145,37 @@ def solve_lp(
 
 
 def _highs(c, a_ub, b_ub, lower):
-    from scipy.optimize import linprog
+    # highspy itself, not scipy's linprog: its argument checks cost four times the solve
+    import highspy
 
-    bounds = [(None if np.isinf(lo) else lo, None) for lo in lower]
-    res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs-ds")
-    if res.status == 2:
+    n, m = len(c), len(b_ub)
+    inf = highspy.kHighsInf
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = n, m
+    lp.col_cost_ = np.asarray(c, float)
+    lp.col_lower_ = np.where(np.isinf(lower), -inf, lower)
+    lp.col_upper_ = np.full(n, inf)
+    lp.row_lower_ = np.full(m, -inf)
+    lp.row_upper_ = np.asarray(b_ub, float)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = a_ub.indptr
+    lp.a_matrix_.index_ = a_ub.indices
+    lp.a_matrix_.value_ = a_ub.data
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("solver", "simplex")
+    h.passModel(lp)
+    h.run()
+    status = h.getModelStatus()
+    if status in (  # our LPs are bounded below: "unbounded or infeasible" is infeasible
+        highspy.HighsModelStatus.kInfeasible,
+        highspy.HighsModelStatus.kUnboundedOrInfeasible,
+    ):
         return "infeasible", None, None
-    if res.status != 0:
-        return f"{res.status} ({res.message})", np.full(len(c), np.nan), None
-    return "optimal", res.x, -res.ineqlin.marginals
+    if status != highspy.HighsModelStatus.kOptimal:
+        return h.modelStatusToString(status), np.full(n, np.nan), None
+    sol = h.getSolution()
+    return "optimal", np.asarray(sol.col_value), -np.asarray(sol.row_dual)
 
 
 def _piqp(c, a_ub, b_ub, lower):
