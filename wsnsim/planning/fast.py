@@ -1,11 +1,11 @@
 """(P4) handed to Clarabel's own interface: the trajectory step without a modelling layer.
 
 The same conic program as `trajectory.sca_step` (see there for the bound and
-the support): variables z = [q (M x 2, km, row-major), sq (M), eta];
+the support): variables z = [q (M x 2, km, row-major), sq (the slots S that x uses), eta];
 
     min -eta  s.t.  q[0] = q_0, q[M-1] = q_F                       (zero cone)
                     eta <= g_k / r_k + sum_j a_kj (2 w_j . q[m_j] - sq[m_j])  (K rows)
-                    ||(2 q[m], sq[m] - 1)|| <= sq[m] + 1             (||q[m]||^2 <= sq[m])
+                    ||(2 q[m], sq[m] - 1)|| <= sq[m] + 1, m in S      (||q[m]||^2 <= sq[m])
                     ||q[m+1] - q[m]|| <= D_max                       (9)
 
 built from sparse arrays in one pass (no per-slot Python objects but the
@@ -67,9 +67,11 @@ def sca_step(
     req = s.required_bps_hz
     g = np.bincount(k_idx, xs * (a + i * (d2 - np.sum(w**2, axis=1))), minlength=k_n) / req
     coef = xs * i * _KM**2 / req[k_idx]  # a_kj, per unit of (2 w.q - sq) in km^2
-    n = 3 * m_n + 1
+    # sq only in the slots some node uses: elsewhere it would sit in its own cone alone
+    used, pos = np.unique(m_idx, return_inverse=True)
+    n = 2 * m_n + len(used) + 1
     qcol = lambda m, d: 2 * m + d  # noqa: E731
-    sqcol = lambda m: 2 * m_n + m  # noqa: E731
+    sqcol = lambda j: 2 * m_n + j  # noqa: E731  (j: index into `used`)
     eta_col = n - 1
 
     rows, cols, vals, b, cones = [], [], [], [], []
@@ -85,7 +87,7 @@ def sca_step(
     # node rows: eta - sum_j a_kj (2 w_j . q - sq) <= g_k
     wk = w / _KM
     rr = np.concatenate([k_idx, k_idx, k_idx, np.arange(k_n)]) + r
-    cc = np.concatenate([qcol(m_idx, 0), qcol(m_idx, 1), sqcol(m_idx), np.full(k_n, eta_col)])
+    cc = np.concatenate([qcol(m_idx, 0), qcol(m_idx, 1), sqcol(pos), np.full(k_n, eta_col)])
     on = np.ones(k_n) if binding is None else np.asarray(binding, float)
     vv = np.concatenate([-2 * coef * wk[:, 0], -2 * coef * wk[:, 1], coef, on])
     rows, cols, vals = [np.asarray(rows), rr], [np.asarray(cols), cc], [np.asarray(vals), vv]
@@ -93,18 +95,18 @@ def sca_step(
     cones.append(clarabel.NonnegativeConeT(k_n))
     r += k_n
     # ||q[m]||^2 <= sq[m] as SOC(4): (sq + 1, 2 q0, 2 q1, sq - 1), s = b - A z
-    m = np.arange(m_n)
-    base = r + 4 * m
+    j = np.arange(len(used))
+    base = r + 4 * j
+    ones = np.ones(len(used))
     rows.append(np.concatenate([base, base + 1, base + 2, base + 3]))
-    cols.append(np.concatenate([sqcol(m), qcol(m, 0), qcol(m, 1), sqcol(m)]))
-    vals.append(
-        np.concatenate([-np.ones(m_n), -2 * np.ones(m_n), -2 * np.ones(m_n), -np.ones(m_n)])
-    )
-    bb = np.zeros(4 * m_n)
+    cols.append(np.concatenate([sqcol(j), qcol(used, 0), qcol(used, 1), sqcol(j)]))
+    vals.append(np.concatenate([-ones, -2 * ones, -2 * ones, -ones]))
+    bb = np.zeros(4 * len(used))
     bb[0::4], bb[3::4] = 1.0, -1.0
     b.append(bb)
-    cones += [clarabel.SecondOrderConeT(4)] * m_n
-    r += 4 * m_n
+    cones += [clarabel.SecondOrderConeT(4)] * len(used)
+    r += 4 * len(used)
+    m = np.arange(m_n)
     # speed limit (9) as SOC(3): (D, q[m+1] - q[m])
     mm = np.arange(m_n - 1)
     base = r + 3 * mm
