@@ -14,9 +14,8 @@ import re
 import reprlib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args, get_origin
+from typing import TYPE_CHECKING, Annotated, Any, Literal, get_args, get_origin
 
-import numpy as np
 import yaml
 from pydantic import (
     BaseModel,
@@ -31,6 +30,9 @@ from pydantic import (
     model_validator,
 )
 from pydantic_core import PydanticCustomError
+
+if TYPE_CHECKING:  # numpy is imported where used: a config error needs none
+    import numpy as np
 
 __all__ = [
     "Config",
@@ -92,7 +94,9 @@ class _Frozen(BaseModel):
     """Base of every config section: frozen, unknown keys rejected, and for every numeric
     field (also those added later): no NaN or infinity, no booleans, magnitude bounded."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    # defer_build: a section's validator is built when first used (most are only ever
+    # validated inside Config), not at import: a config error answers faster
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, defer_build=True)
 
     @model_validator(mode="before")
     @classmethod
@@ -188,7 +192,7 @@ class Uav(_Frozen):
     max_speed_mps: PositiveFloat = 50.0
     start_m: Point = (-800.0, 0.0)
     end_m: Point = (800.0, 0.0)
-    propulsion: Propulsion = Propulsion()
+    propulsion: Propulsion = Field(default_factory=Propulsion)
     # |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to rest; None: unlimited (the paper)
     max_accel_mps2: PositiveFloat | None = None
     battery_j: PositiveFloat | None = None  # on-board propulsion energy; None: unlimited
@@ -247,7 +251,7 @@ class Link(_Frozen):
     snr_gap_db: float = Field(7.0, ge=0)
     pathloss_exponent: float = Field(2.0, ge=2.0)
     outage_target: float = Field(1.0e-2, gt=0, lt=1)
-    fading: Fading = Rician()
+    fading: Fading = Field(default_factory=Rician)
 
 
 # --------------------------------------------------------------------------- planner
@@ -305,6 +309,8 @@ class Range(_Frozen):
 
     def values(self) -> tuple[float, ...]:
         """The values, rounded to 12 significant digits (a log range hits 0.01, not 0.0100...02)."""
+        import numpy as np
+
         space = np.geomspace if self.log else np.linspace
         return tuple(float(f"{v:.12g}") for v in space(self.start, self.stop, self.num))
 
@@ -514,6 +520,8 @@ class _Battery(_Frozen):
 
     def per_node(self, key: Literal["capacity_j", "initial_soc"], n: int) -> np.ndarray:
         """`capacity_j` or `initial_soc` broadcast to shape (n,)."""
+        import numpy as np
+
         return np.broadcast_to(np.asarray(getattr(self, key), float), n).copy()
 
     def model_params(self, node: int = 0) -> dict[str, Any]:
@@ -637,7 +645,8 @@ class Simulation(_Frozen):
     # buffer holds, then back to sleep (see wsnsim.sim.node)
     transmit: Literal["schedule", "backlog"] = "backlog"
     delay: bool = True  # track each packet's delay and the age of information (delay.csv)
-    replan: Replan = Replan()  # the adaptive scheme's rule (other schemes never replan)
+    # the adaptive scheme's rule (other schemes never replan)
+    replan: Replan = Field(default_factory=Replan)
 
     @model_validator(mode="after")
     def _stops(self) -> Simulation:
@@ -654,15 +663,15 @@ class Config(_Frozen):
 
     seed: int = Field(2018, ge=0)  # numpy SeedSequence entropy: a non-negative integer
     sensors: Sensors
-    uav: Uav = Uav()
-    mission: Mission = Mission()
-    link: Link = Link()
-    planner: Planner = Planner()
+    uav: Uav = Field(default_factory=Uav)
+    mission: Mission = Field(default_factory=Mission)
+    link: Link = Field(default_factory=Link)
+    planner: Planner = Field(default_factory=Planner)
     sweep: Sweep | None = None
-    radio: Radio = Radio()
-    battery: Battery = BatteryLinear()
-    traffic: Traffic = FixedTraffic()
-    simulation: Simulation = Simulation()
+    radio: Radio = Field(default_factory=Radio)
+    battery: Battery = Field(default_factory=BatteryLinear)
+    traffic: Traffic = Field(default_factory=FixedTraffic)
+    simulation: Simulation = Field(default_factory=Simulation)
 
     @model_validator(mode="after")
     def _timing(self) -> Config:
@@ -678,6 +687,8 @@ class Config(_Frozen):
 
     @model_validator(mode="after")
     def _radio_runs_link(self) -> Config:
+        import numpy as np
+
         sheet = self.radio.datasheet()
         if sheet is None:
             return self
@@ -757,6 +768,8 @@ class Config(_Frozen):
         """Upper bound on the missions until `simulation.until` deaths (inf when none is
         certain): each node spends at least P_k S_k / (B R_k(d=H)) radiated per mission, plus
         its sleep power between missions. Nominal capacity (no rate-capacity gain)."""
+        import numpy as np
+
         from wsnsim.scenario import build
 
         s = build(self)
@@ -782,9 +795,8 @@ class Config(_Frozen):
 
     @model_validator(mode="after")
     def _reachable(self) -> Config:
-        q0, qf = np.asarray(self.uav.start_m), np.asarray(self.uav.end_m)
         reach = self.uav.max_speed_mps * (self.mission.duration_s - self.mission.slot_s)
-        if np.linalg.norm(qf - q0) > reach * (1 + 1e-12):
+        if math.dist(self.uav.start_m, self.uav.end_m) > reach * (1 + 1e-12):
             raise ValueError(
                 "uav.end_m is out of reach: |end - start| must be <= "
                 "uav.max_speed_mps * (mission.duration_s - mission.slot_s)"
@@ -793,6 +805,8 @@ class Config(_Frozen):
 
     def sensor_positions_m(self) -> np.ndarray:
         """SN ground positions w_k, shape (K, 2), m. Random layouts are drawn here."""
+        import numpy as np
+
         s = self.sensors
         if s.positions_m is not None:
             return np.asarray(s.positions_m, dtype=float)
@@ -802,6 +816,8 @@ class Config(_Frozen):
 
     def per_node(self, key: Literal["data_bits", "tx_power_w"]) -> np.ndarray:
         """A per-node sensor value broadcast to shape (K,)."""
+        import numpy as np
+
         return np.broadcast_to(
             np.asarray(getattr(self.sensors, key), float), self.sensors.count
         ).copy()
