@@ -34,7 +34,6 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = [
     "DEFAULT_CAPACITY_J",
@@ -457,6 +456,8 @@ class KiBaM:
             return self._evolve(state, power_w, t).available_j
 
         # Relative precision only: an absolute xtol would swamp short lifetimes.
+        from scipy.optimize import brentq  # here: importing scipy.optimize costs 0.2 s
+
         return float(brentq(available, 0.0, t_hi, xtol=t_hi * 1e-18))
 
     def remaining_j(self, state: KiBaMState) -> float:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import Bounds, LinearConstraint, milp
 
 from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
@@ -233,6 +232,8 @@ def _exact_blocks(
     energy = sp.hstack(
         [sp.csr_array((scale[k_idx], (k_idx, cols)), shape=(k_n, n)), -np.ones((k_n, 1))]
     )
+    from scipy.optimize import Bounds, LinearConstraint, milp  # only when greedy fails
+
     with no_stdout():
         res = milp(
             np.r_[np.zeros(n), 1.0],
