@@ -20,11 +20,11 @@ __all__ = ["axis_label", "legend_label", "plot_front", "plot_lifetime", "plot_th
 
 # swept key -> (axis label, legend template, scale from SI to the unit shown)
 _AXES: dict[str, tuple[str, str, float]] = {
-    "sensors.data_bits": ("data size $S_k$ (Mbit)", "$S_k$ = {:g} Mbit", 1e-6),
-    "link.outage_target": (r"outage probability target $\epsilon$", r"$\epsilon$ = {:g}", 1.0),
+    "sensors.data_bits": ("data size Sₖ (Mbit)", "Sₖ = {:g} Mbit", 1e-6),
+    "link.outage_target": ("outage probability target ε", "ε = {:g}", 1.0),
     "mission.duration_s": ("mission time T (s)", "T = {:g} s", 1.0),
     "uav.altitude_m": ("altitude H (m)", "H = {:g} m", 1.0),
-    "sensors.tx_power_w": ("transmit power $P_k$ (W)", "$P_k$ = {:g} W", 1.0),
+    "sensors.tx_power_w": ("transmit power Pₖ (W)", "Pₖ = {:g} W", 1.0),
     "radio.sleep_power_w": ("SN sleep power (W)", "sleep {:g} W", 1.0),
     "simulation.period_s": ("mission period (h)", "period {:g} h", 1 / 3600),
     "battery.kind": ("battery model", "{}", 1.0),
@@ -101,7 +101,7 @@ def plot_theta(
         ax.plot(g.index.get_level_values(1), g.to_numpy(), "--", color="m", alpha=0.45 - 0.1 * i,
                 lw=3.5, zorder=1, label=label)  # fmt: skip
     _lines(ax, data, xs, "theta_j", joined=_numeric(data[x]))
-    ax.set(ylabel=r"min-max energy consumption $\theta$ (J)", title=title or "")
+    ax.set(ylabel="min-max energy consumption θ (J)", title=title or "")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper left")
@@ -164,7 +164,7 @@ def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path
         ax.axhline(g["lower_bound_j"].mean(), ls="--", color=color, alpha=0.6, lw=1.0,
                    label=f"lower bound{suffix}")  # fmt: skip
     ax.set(xlabel="UAV propulsion energy per mission (kJ)",
-           ylabel=r"min-max SN energy $\theta$ (J)", title=title or "")  # fmt: skip
+           ylabel="min-max SN energy θ (J)", title=title or "")  # fmt: skip
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
