@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from wsnsim.energy.propulsion import RotaryWing, uav_energy_j
-from wsnsim.planning.errors import PlanningError
+from wsnsim.planning.errors import PlanningError, SolverError
 from wsnsim.planning.solve import QCQP_SOLVERS, solve
 from wsnsim.scenario import Scenario
 
@@ -174,20 +174,13 @@ def least_energy_trajectory(
     speed above the least-power speed (about 10.2 m/s with Zeng's values) it is
     the least energy any trajectory can use, see the tests.
     """
-    import cvxpy as cp
-
     q_l = scenario.straight_trajectory()
     energy_l = uav_energy_j(scenario.config, q_l)
     for _ in range(max_iterations):
-        q = cp.Variable((scenario.slots, 2), name="q_km")
-        bound, cons = energy_bound_j(scenario, q, q_l)
-        problem = cp.Problem(cp.Minimize(bound / _KM), [*cons, *flight_constraints(scenario, q)])
         try:
-            solve(problem, _order(solver))
+            q_new = _least_energy_step(scenario, q_l, solver)
         except PlanningError:
             break
-        q_new = q.value * _KM
-        q_new[0], q_new[-1] = scenario.start_m, scenario.end_m
         energy = uav_energy_j(scenario.config, q_new)
         if energy >= energy_l or not flyable(scenario, q_new):
             break
@@ -198,6 +191,27 @@ def least_energy_trajectory(
     q_l = np.array(q_l)
     q_l.setflags(write=False)
     return q_l, energy_l
+
+
+def _least_energy_step(scenario: Scenario, local_m: np.ndarray, solver: str) -> np.ndarray:
+    """The flyable trajectory (M, 2) m minimising `energy_bound_j` tight at `local_m`:
+    Clarabel's own interface (`budgeted`), cvxpy with the fallback solvers otherwise."""
+    if solver == "clarabel":
+        from wsnsim.planning import budgeted
+
+        try:
+            return budgeted.least_energy_step(scenario, local_m)[0]
+        except SolverError:
+            pass
+    import cvxpy as cp
+
+    q = cp.Variable((scenario.slots, 2), name="q_km")
+    bound, cons = energy_bound_j(scenario, q, local_m)
+    problem = cp.Problem(cp.Minimize(bound / _KM), [*cons, *flight_constraints(scenario, q)])
+    solve(problem, _order(solver))
+    q_new = q.value * _KM
+    q_new[0], q_new[-1] = scenario.start_m, scenario.end_m
+    return q_new
 
 
 def flight_infeasibility(scenario: Scenario, solver: str = "clarabel") -> str | None:
@@ -259,10 +273,10 @@ def sca_step(
     With `planner.uav_energy_budget_j`, (P4) without the budget is solved first
     and its answer kept when it is within the budget (so a budget that does not
     bind changes nothing); otherwise (P4) with the budget (`energy_bound_j`),
-    directly when Q^l already uses the budget to within 0.1 %.
+    directly when Q^l already uses the budget to within 0.1 %. With a budget and
+    Clarabel, both go to Clarabel's own interface (`budgeted`), cvxpy with the
+    fallback solvers if it fails.
     """
-    import cvxpy as cp
-
     s = scenario
     k_idx, m_idx = np.nonzero(x > 0)
     a, i = taylor_terms(s, trajectory_m)
@@ -270,13 +284,32 @@ def sca_step(
     w = s.nodes_m[k_idx]
     d2 = np.sum((trajectory_m[m_idx] - w) ** 2, axis=1)
     g = np.bincount(k_idx, xs * (a + i * (d2 - np.sum(w**2, axis=1))), minlength=s.n_nodes)
-    # per-node sums of c_j u_j as one sparse (K x support) matrix, scaled by 1/r_k
-    c = xs * i * _KM**2
-    agg = sp.csr_array(
-        (c / s.required_bps_hz[k_idx], (k_idx, np.arange(len(k_idx)))),
-        shape=(s.n_nodes, len(k_idx)),
-    )
+    c = xs * i * _KM**2 / s.required_bps_hz[k_idx]  # per unit of (2 w . q - ||q||^2), km^2
+    budget = s.config.planner.uav_energy_budget_j
+    limits: tuple[float | None, ...] = (None,)
+    if budget is not None:
+        # a budget already (nearly) reached at Q^l binds: skip the unbudgeted attempt
+        binding = uav_energy_j(s.config, trajectory_m) > budget * (1 - _BINDING)
+        limits = (budget,) if binding else (None, budget)
+    if budget is not None and solver == "clarabel":
+        from wsnsim.planning import budgeted
 
+        try:
+            seconds = 0.0
+            for limit in limits:
+                eta, q_new, t = budgeted.sca_step(
+                    s, g / s.required_bps_hz, k_idx, m_idx, c, trajectory_m, limit
+                )
+                seconds += t
+                if uav_energy_j(s.config, q_new) <= budget * (1 - _MARGIN):
+                    break
+            return eta, q_new, seconds
+        except SolverError:
+            pass
+    import cvxpy as cp
+
+    # per-node sums of c_j u_j as one sparse (K x support) matrix, scaled by 1/r_k
+    agg = sp.csr_array((c, (k_idx, np.arange(len(k_idx)))), shape=(s.n_nodes, len(k_idx)))
     q = cp.Variable((s.slots, 2), name="q_km")
     sq = cp.Variable(s.slots, name="sq_km2")  # >= ||q[m]||^2, tight where it matters
     eta = cp.Variable(name="eta_lb")
@@ -286,15 +319,9 @@ def sca_step(
         cp.sum(cp.square(q), axis=1) <= sq,
         *flight_constraints(s, q),
     ]
-    budget = s.config.planner.uav_energy_budget_j
     seconds = 0.0
-    tries: tuple[list[cp.Constraint], ...] = ([],)
-    if budget is not None:
-        # a budget already (nearly) reached at Q^l binds: skip the unbudgeted attempt
-        binding = uav_energy_j(s.config, trajectory_m) > budget * (1 - _BINDING)
-        budgeted = _energy_budget(s, q, trajectory_m)
-        tries = (budgeted,) if binding else ([], budgeted)
-    for extra in tries:
+    for limit in limits:
+        extra = [] if limit is None else _energy_budget(s, q, trajectory_m)
         seconds += solve(cp.Problem(cp.Maximize(eta), p4 + extra), _order(solver))
         q_new = q.value * _KM
         q_new[0], q_new[-1] = s.start_m, s.end_m  # exact end points, not to solver tolerance

@@ -1,0 +1,264 @@
+"""(P4) with the UAV's limits and energy budget, and the least-energy flight, for Clarabel's
+own interface (no modelling layer), with second-order cones only.
+
+Variables are scaled so that the solver sees numbers near 1: positions in km, speeds in
+units of U = 10 m/s, energies in kJ. The propulsion-energy bound is `trajectory.energy_bound_j`'s
+(Zeng, Xu & Zhang 2019, Sec. IV), written with the slacks of each moving slot m = 0 .. M-2:
+
+    w[m] >= ||u[m]||^2                   u[m] = (q[m+1] - q[m]) / (delta_t U)
+    y[m]^-2 <= L[m] = y_l^2 + 2 y_l (y[m] - y_l) + (U / v0)^2 (2 u_l[m] . u[m] - ||u_l[m]||^2)
+    p[m] >= w[m]^(3/2)                   (>= ||u[m]||^3, the parasite term)
+    e[m] >= (mass U^2 / 2) (w[m] - (2 u_l[m-1] . u[m-1] - ||u_l[m-1]||^2)),  e[m] >= 0
+
+as rotated cones: y^-2 <= L is s^2 <= L with s y >= 1 (s = sqrt(L)); p >= w^(3/2) is
+2 r p >= w^2 with r^2 <= w / 4 (r = sqrt(w) / 2), MOSEK Modeling Cookbook, Sec. 3.2.
+Every constraint of a cone (t, x): ||x|| <= t is entered as s = b - A z in Clarabel's form.
+cvxpy compiles the same bound (its power atoms) to cones about as many, but it costs more
+than the solve at each SCA step and its answers need the fallback solver more often.
+"""
+
+from __future__ import annotations
+
+import time
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from wsnsim.energy.propulsion import RotaryWing
+from wsnsim.planning.errors import SolverError
+from wsnsim.planning.solve import no_stdout
+from wsnsim.scenario import Scenario
+
+__all__ = ["least_energy_step", "sca_step"]
+
+_KM = 1000.0  # m per km: positions in km
+_U = 10.0  # m/s per speed unit
+_KJ = 1000.0  # J per kJ
+_MARGIN = 1e-6  # as `trajectory._MARGIN`: limits posed this much (relative) tighter
+
+
+class _Program:
+    """A conic program min c.z s.t. b - A z in K assembled block by block."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.r = 0
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.vals: list[np.ndarray] = []
+        self.b: list[np.ndarray] = []
+        self.cones: list = []
+        self.objective: tuple[np.ndarray, np.ndarray] = (np.zeros(0, int), np.zeros(0))
+
+    def var(self, size: int) -> np.ndarray:
+        """Columns of `size` new variables."""
+        cols = np.arange(self.n, self.n + size)
+        self.n += size
+        return cols
+
+    def add(self, kind: str, count: int, dim: int, terms: list, const: np.ndarray) -> None:
+        """`count` cones of `dim` entries; entry k of cone i is const[i, k] + the terms with
+        (k, i, col, coef): coef z[col], arrays broadcast; kind "zero", "nonneg" or "soc"."""
+        for k, i, col, coef in terms:
+            i, col, coef = np.broadcast_arrays(np.asarray(i), np.asarray(col), np.asarray(coef))
+            self.rows.append(self.r + i.ravel() * dim + k)
+            self.cols.append(col.ravel())
+            self.vals.append(-coef.ravel().astype(float))
+        self.b.append(np.broadcast_to(np.asarray(const, float), (count, dim)).ravel())
+        if kind == "zero":
+            self.cones.append(clarabel.ZeroConeT(count * dim))
+        elif kind == "nonneg":
+            self.cones.append(clarabel.NonnegativeConeT(count * dim))
+        else:
+            self.cones += [clarabel.SecondOrderConeT(dim)] * count
+        self.r += count * dim
+
+    def solve(self, what: str) -> tuple[np.ndarray, float]:
+        """(z, seconds in Clarabel); SolverError unless Solved or AlmostSolved."""
+        a = sp.csc_matrix(
+            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
+            shape=(self.r, self.n),
+        )
+        c = np.zeros(self.n)
+        np.add.at(c, *self.objective)
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        t0 = time.perf_counter()
+        with no_stdout():
+            sol = clarabel.DefaultSolver(
+                sp.csc_matrix((self.n, self.n)), c, a, np.concatenate(self.b), self.cones, settings
+            ).solve()
+        seconds = time.perf_counter() - t0
+        if str(sol.status) not in ("Solved", "AlmostSolved"):
+            raise SolverError(f"clarabel ({what}): status {sol.status}")
+        return np.asarray(sol.x), seconds
+
+
+def _flight(prog: _Program, s: Scenario, q: np.ndarray) -> None:
+    """(9), (10) and the acceleration limit from rest to rest on q (M, 2) columns, km."""
+    m_n = s.slots
+    prog.add(
+        "zero",
+        4,
+        1,
+        [(0, np.arange(4), q[[0, 0, -1, -1], [0, 1, 0, 1]], 1.0)],
+        -np.r_[s.start_m, s.end_m][:, None] / _KM,
+    )
+    i = np.arange(m_n - 1)
+    const = np.zeros((m_n - 1, 3))
+    const[:, 0] = s.max_step_m / _KM
+    terms = [
+        (1 + d, i, col, sign) for d in range(2) for col, sign in ((q[1:, d], 1), (q[:-1, d], -1))
+    ]
+    prog.add("soc", m_n - 1, 3, terms, const)
+    if s.max_accel_step_m is not None:
+        # ||q[m+1] - 2 q[m] + q[m-1]|| for m = 0 .. M-1 with q[-1] = q[0], q[M] = q[M-1]
+        padded = np.vstack([q[:1], q, q[-1:]])
+        i = np.arange(m_n)
+        const = np.zeros((m_n, 3))
+        const[:, 0] = s.max_accel_step_m * (1 - _MARGIN) / _KM
+        terms = [
+            (1 + d, i, col, coef)
+            for d in range(2)
+            for col, coef in ((padded[2:, d], 1.0), (padded[1:-1, d], -2.0), (padded[:-2, d], 1.0))
+        ]
+        prog.add("soc", m_n, 3, terms, const)
+
+
+def _energy(
+    prog: _Program, s: Scenario, q: np.ndarray, local_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Add the slacks of the bound on the propulsion energy (kJ) of q (M, 2 columns, km),
+    tight at `local_m` (M, 2) m; return it as (columns, kJ per unit, constant kJ)."""
+    model = RotaryWing(**s.config.uav.propulsion.model_dump())
+    dt, n = s.slot_s, s.slots - 1
+    kq = _KM / (dt * _U)  # speed units per km of step
+    u_l = np.diff(local_m, axis=0) / (dt * _U)  # (n, 2)
+    u2_l = np.sum(u_l**2, axis=1)
+    v0 = model.hover_induced_velocity_mps
+    x = u2_l * _U**2 / (2 * v0**2)
+    y_l = np.sqrt(1.0 / (np.sqrt(1.0 + x * x) + x))  # the true induced factor at Q^l
+    cv = (_U / v0) ** 2
+    w, y, s1, r, p, e = (prog.var(n) for _ in range(6))
+    i = np.arange(n)
+
+    def along(k: int, scale: np.ndarray) -> list:
+        """Terms putting sum_d scale[:, d] u[m, d] into entry k, u = kq (q[m+1] - q[m])."""
+        return [
+            (k, i, col, sign * kq * scale[:, d])
+            for d in range(2)
+            for col, sign in ((q[1:, d], 1.0), (q[:-1, d], -1.0))
+        ]
+
+    # w >= ||u||^2: (w + 1, 2 u, w - 1)
+    terms = [(0, i, w, 1.0), (3, i, w, 1.0)]
+    for d in range(2):
+        terms += [
+            (1 + d, i, col, sign * 2 * kq) for col, sign in ((q[1:, d], 1.0), (q[:-1, d], -1.0))
+        ]
+    const = np.zeros((n, 4))
+    const[:, 0], const[:, 3] = 1.0, -1.0
+    prog.add("soc", n, 4, terms, const)
+    # L = -y_l^2 + 2 y_l y + cv (2 u_l . u - ||u_l||^2); s1^2 <= L: (L + 1, 2 s1, L - 1)
+    l_const = -(y_l**2) - cv * u2_l
+    terms = [(1, i, s1, 2.0)]
+    for k in (0, 2):
+        terms += [(k, i, y, 2 * y_l), *along(k, 2 * cv * u_l)]
+    const = np.column_stack([l_const + 1, np.zeros(n), l_const - 1])
+    prog.add("soc", n, 3, terms, const)
+    # s1 y >= 1: (y + s1, 2, y - s1)
+    terms = [(0, i, y, 1.0), (0, i, s1, 1.0), (2, i, y, 1.0), (2, i, s1, -1.0)]
+    prog.add("soc", n, 3, terms, np.column_stack([np.zeros(n), np.full(n, 2.0), np.zeros(n)]))
+    # 2 r p >= w^2: (2 r + p, 2 w, 2 r - p)
+    terms = [(0, i, r, 2.0), (0, i, p, 1.0), (1, i, w, 2.0), (2, i, r, 2.0), (2, i, p, -1.0)]
+    prog.add("soc", n, 3, terms, np.zeros((n, 3)))
+    # r^2 <= w / 4: (w / 4 + 1, 2 r, w / 4 - 1)
+    terms = [(0, i, w, 0.25), (1, i, r, 2.0), (2, i, w, 0.25)]
+    prog.add("soc", n, 3, terms, np.column_stack([np.ones(n), np.zeros(n), -np.ones(n)]))
+    # e >= 0 and e >= ke (w[m] - (2 u_l[m-1] . u[m-1] - ||u_l[m-1]||^2)), the UAV at rest before
+    ke = 0.5 * model.mass_kg * _U**2 / _KJ
+    prog.add("nonneg", n, 1, [(0, i, e, 1.0)], np.zeros((n, 1)))
+    terms = [(0, i, e, 1.0), (0, i, w, -ke)]
+    if n > 1:
+        prev = np.arange(1, n)
+        terms += [
+            (0, prev, col[:-1], sign * 2 * ke * kq * u_l[:-1, d])
+            for d in range(2)
+            for col, sign in ((q[1:, d], 1.0), (q[:-1, d], -1.0))
+        ]
+    const = np.zeros(n)
+    const[1:] = -ke * u2_l[:-1]
+    prog.add("nonneg", n, 1, terms, const[:, None])
+    unit = dt / _KJ
+    cols = np.concatenate([w, y, p, e])
+    vals = np.repeat(
+        [
+            unit * model.blade_power_w * 3 * _U**2 / model.tip_speed_mps**2,
+            unit * model.induced_power_w,
+            unit * 0.5 * model.fuselage_drag_ratio * model._rho_s_a * _U**3,
+            1.0,
+        ],
+        n,
+    )
+    constant = unit * (n * model.blade_power_w + float(model.power_w(0.0)))  # + hover at q_F
+    return cols, vals, constant
+
+
+def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, float]:
+    """The flyable trajectory (M, 2) m minimising the energy bound tight at `local_m`, and
+    seconds in Clarabel. Raises SolverError."""
+    prog = _Program()
+    q = prog.var(2 * s.slots).reshape(s.slots, 2)
+    _flight(prog, s, q)
+    cols, vals, _ = _energy(prog, s, q, local_m)
+    prog.objective = (cols, vals)
+    z, seconds = prog.solve("least energy")
+    return _trajectory(s, z, q), seconds
+
+
+def sca_step(
+    s: Scenario,
+    g: np.ndarray,
+    k_idx: np.ndarray,
+    m_idx: np.ndarray,
+    coef: np.ndarray,
+    local_m: np.ndarray,
+    budget_j: float | None,
+) -> tuple[float, np.ndarray, float]:
+    """(P4) with the flight limits and, unless `budget_j` is None, the energy budget.
+
+    Node k's ratio lower bound is g_k + sum_j coef_j (2 w_j . q[m_j] - sq[m_j]) over its
+    support (k_idx, m_idx) (see `trajectory.sca_step`; w_j in km, q in km, sq >= ||q||^2
+    km^2). Returns (eta_lb, Q^{l+1} (M, 2) m, seconds in Clarabel); raises SolverError.
+    """
+    prog = _Program()
+    m_n, k_n = s.slots, s.n_nodes
+    q = prog.var(2 * m_n).reshape(m_n, 2)
+    sq = prog.var(m_n)
+    eta = prog.var(1)
+    _flight(prog, s, q)
+    w = s.nodes_m[k_idx] / _KM
+    j = np.arange(len(k_idx))
+    terms = [(0, k_idx[j], q[m_idx, d], 2 * coef * w[:, d]) for d in range(2)]
+    terms += [(0, k_idx, sq[m_idx], -coef), (0, np.arange(k_n), eta, -1.0)]
+    prog.add("nonneg", k_n, 1, terms, g[:, None])
+    # ||q[m]||^2 <= sq[m]: (sq + 1, 2 q, sq - 1)
+    i = np.arange(m_n)
+    terms = [(0, i, sq, 1.0), (1, i, q[:, 0], 2.0), (2, i, q[:, 1], 2.0), (3, i, sq, 1.0)]
+    const = np.zeros((m_n, 4))
+    const[:, 0], const[:, 3] = 1.0, -1.0
+    prog.add("soc", m_n, 4, terms, const)
+    if budget_j is not None:
+        cols, vals, constant = _energy(prog, s, q, local_m)
+        limit = budget_j * (1 - _MARGIN) / _KJ - constant
+        prog.add("nonneg", 1, 1, [(0, 0, cols, -vals)], np.array([[limit]]))
+    prog.objective = (eta, -np.ones(1))
+    z, seconds = prog.solve("P4 with the UAV budget" if budget_j is not None else "P4")
+    return float(z[eta[0]]), _trajectory(s, z, q), seconds
+
+
+def _trajectory(s: Scenario, z: np.ndarray, q: np.ndarray) -> np.ndarray:
+    q_new = z[q] * _KM
+    q_new[0], q_new[-1] = s.start_m, s.end_m  # exact end points, not to solver tolerance
+    return q_new
