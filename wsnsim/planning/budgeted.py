@@ -95,8 +95,9 @@ class _Program:
         return np.asarray(sol.x), seconds
 
 
-def _flight(prog: _Program, s: Scenario, q: np.ndarray) -> None:
-    """(9), (10) and the acceleration limit from rest to rest on q (M, 2) columns, km."""
+def _flight(prog: _Program, s: Scenario, q: np.ndarray, speed: bool = True) -> None:
+    """(10), the acceleration limit from rest to rest and, if `speed`, (9) on q (M, 2)
+    columns, km (`_energy` poses (9) as a bound on its slack w otherwise)."""
     m_n = s.slots
     prog.add(
         "zero",
@@ -105,13 +106,16 @@ def _flight(prog: _Program, s: Scenario, q: np.ndarray) -> None:
         [(0, np.arange(4), q[[0, 0, -1, -1], [0, 1, 0, 1]], 1.0)],
         -np.r_[s.start_m, s.end_m][:, None] / _KM,
     )
-    i = np.arange(m_n - 1)
-    const = np.zeros((m_n - 1, 3))
-    const[:, 0] = s.max_step_m / _KM
-    terms = [
-        (1 + d, i, col, sign) for d in range(2) for col, sign in ((q[1:, d], 1), (q[:-1, d], -1))
-    ]
-    prog.add("soc", m_n - 1, 3, terms, const)
+    if speed:
+        i = np.arange(m_n - 1)
+        const = np.zeros((m_n - 1, 3))
+        const[:, 0] = s.max_step_m / _KM
+        terms = [
+            (1 + d, i, col, sign)
+            for d in range(2)
+            for col, sign in ((q[1:, d], 1), (q[:-1, d], -1))
+        ]
+        prog.add("soc", m_n - 1, 3, terms, const)
     if s.max_accel_step_m is not None:
         # ||q[m+1] - 2 q[m] + q[m-1]|| for m = 0 .. M-1 with q[-1] = q[0], q[M] = q[M-1]
         padded = np.vstack([q[:1], q, q[-1:]])
@@ -160,6 +164,9 @@ def _energy(
     const = np.zeros((n, 4))
     const[:, 0], const[:, 3] = 1.0, -1.0
     prog.add("soc", n, 4, terms, const)
+    # (9) as w <= (V_max / U)^2: one row a slot instead of a cone
+    vmax2 = (s.max_step_m / (dt * _U)) ** 2
+    prog.add("nonneg", n, 1, [(0, i, w, -1.0)], np.full((n, 1), vmax2))
     # L = -y_l^2 + 2 y_l y + cv (2 u_l . u - ||u_l||^2); s1^2 <= L: (L + 1, 2 s1, L - 1)
     l_const = -(y_l**2) - cv * u2_l
     terms = [(1, i, s1, 2.0)]
@@ -210,7 +217,7 @@ def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, flo
     seconds in Clarabel. Raises SolverError."""
     prog = _Program()
     q = prog.var(2 * s.slots).reshape(s.slots, 2)
-    _flight(prog, s, q)
+    _flight(prog, s, q, speed=False)
     cols, vals, _ = _energy(prog, s, q, local_m)
     prog.objective = (cols, vals)
     z, seconds = prog.solve("least energy")
@@ -237,7 +244,7 @@ def sca_step(
     q = prog.var(2 * m_n).reshape(m_n, 2)
     sq = prog.var(m_n)
     eta = prog.var(1)
-    _flight(prog, s, q)
+    _flight(prog, s, q, speed=budget_j is None)
     w = s.nodes_m[k_idx] / _KM
     j = np.arange(len(k_idx))
     terms = [(0, k_idx[j], q[m_idx, d], 2 * coef * w[:, d]) for d in range(2)]
