@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -9,7 +13,9 @@ import pytest
 from tests.conftest import paper_config, zeng_rotary_w
 from tests.unit.test_flyable import SMALL
 from wsnsim.energy import uav_energy_j
-from wsnsim.planning import plan_scheme
+from wsnsim.planning import budgeted, plan_scheme
+from wsnsim.planning import trajectory as trajectory_module
+from wsnsim.planning.errors import SolverError
 from wsnsim.planning.trajectory import energy_bound_j, flyable, least_energy_trajectory
 from wsnsim.scenario import build
 
@@ -28,15 +34,67 @@ def _bound_at(s, q_value, local):
     return problem.value
 
 
-def test_energy_bound_is_an_upper_bound_tight_at_the_local_point():
+# the bound as cvxpy compiles it (power atoms) and as the SCA steps pose it to Clarabel
+# (second-order cones only, km / 10 m/s / kJ units; cvxpy's answer is often "inaccurate")
+@pytest.mark.parametrize(
+    ("bound_at", "rel"),
+    [(_bound_at, 1e-4), (budgeted.energy_bound_at, 1e-6)],
+    ids=["cvxpy", "native"],
+)
+def test_energy_bound_is_an_upper_bound_tight_at_the_local_point(bound_at, rel):
     s = _small()
     rng = np.random.default_rng(3)
     line = s.straight_trajectory()
-    for _ in range(3):
-        local = line + np.vstack([[0, 0], rng.normal(0, 6, (s.slots - 2, 2)), [0, 0]])
-        other = line + np.vstack([[0, 0], rng.normal(0, 6, (s.slots - 2, 2)), [0, 0]])
-        assert _bound_at(s, local, local) == pytest.approx(uav_energy_j(s.config, local), rel=1e-5)
-        assert _bound_at(s, other, local) >= uav_energy_j(s.config, other) * (1 - 1e-7)
+    for spread in (1.0, 6.0):
+        local = line + np.vstack([[0, 0], rng.normal(0, spread, (s.slots - 2, 2)), [0, 0]])
+        other = line + np.vstack([[0, 0], rng.normal(0, spread, (s.slots - 2, 2)), [0, 0]])
+        assert bound_at(s, local, local) == pytest.approx(uav_energy_j(s.config, local), rel=rel)
+        assert bound_at(s, other, local) >= uav_energy_j(s.config, other) * (1 - 1e-7)
+    # hovering, a dash near V_max, hovering: both ends of the induced and parasite terms
+    steps = int(np.ceil(np.linalg.norm(s.end_m - s.start_m) / (0.99 * s.max_step_m)))
+    where = np.clip(np.arange(s.slots) - 20, 0, steps) / steps
+    dash = s.start_m + where[:, None] * (s.end_m - s.start_m)
+    assert bound_at(s, dash, dash) == pytest.approx(uav_energy_j(s.config, dash), rel=rel)
+
+
+def test_budgeted_step_native_and_through_cvxpy_agree(monkeypatch):
+    # the same (P4) with the budget: Clarabel's own interface and, when it fails, cvxpy
+    s = _small(**{"planner.uav_energy_budget_j": 10000.0})
+    q_l = least_energy_trajectory(s)[0]
+    x = plan_scheme(_small(), "straight").x
+    eta, q_native, _ = trajectory_module.sca_step(s, x, q_l)
+
+    def fail(*args, **kwargs):
+        raise SolverError("clarabel (P4 with the UAV budget): status NumericalError")
+
+    monkeypatch.setattr(budgeted, "sca_step", fail)
+    eta_cvxpy, q_cvxpy, _ = trajectory_module.sca_step(s, x, q_l)
+    # cvxpy's compiled problem stops short (its step leaves 0.3 J of the bound unused here)
+    assert eta_cvxpy * (1 - 1e-6) <= eta <= eta_cvxpy * (1 + 1e-3)
+    assert budgeted.energy_bound_at(s, q_native, q_l) == pytest.approx(10000.0, rel=3e-6)
+    for q in (q_native, q_cvxpy):
+        assert uav_energy_j(s.config, q) <= 10000.0 and flyable(s, q)
+
+
+def test_budgeted_plans_import_no_cvxpy():
+    # the paper's plans and a budgeted one go to the solvers' own interfaces
+    code = (
+        "import sys\n"
+        "from tests.conftest import paper_config\n"
+        "from tests.unit.test_flyable import SMALL\n"
+        "from wsnsim.planning import plan_scheme\n"
+        "from wsnsim.scenario import build\n"
+        "for k in ('optimized', 'straight', 'static'):\n"
+        "    assert plan_scheme(build(paper_config()), k).feasible\n"
+        "budget = {'planner.uav_energy_budget_j': 10000.0, 'planner.tolerance': 1e-3}\n"
+        "assert plan_scheme(build(paper_config(**(SMALL | budget))), 'optimized').feasible\n"
+        "print('cvxpy' in sys.modules)\n"
+    )
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root
+    )
+    assert out.stdout.strip() == "False"
 
 
 def test_least_energy_of_the_paper_flight_by_hand():

@@ -30,7 +30,7 @@ from wsnsim.planning.errors import SolverError
 from wsnsim.planning.solve import no_stdout
 from wsnsim.scenario import Scenario
 
-__all__ = ["least_energy_step", "sca_step"]
+__all__ = ["energy_bound_at", "least_energy_step", "sca_step"]
 
 _KM = 1000.0  # m per km: positions in km
 _U = 10.0  # m/s per speed unit
@@ -131,10 +131,11 @@ def _flight(prog: _Program, s: Scenario, q: np.ndarray, speed: bool = True) -> N
 
 
 def _energy(
-    prog: _Program, s: Scenario, q: np.ndarray, local_m: np.ndarray
+    prog: _Program, s: Scenario, q: np.ndarray, local_m: np.ndarray, speed: bool = True
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Add the slacks of the bound on the propulsion energy (kJ) of q (M, 2 columns, km),
-    tight at `local_m` (M, 2) m; return it as (columns, kJ per unit, constant kJ)."""
+    tight at `local_m` (M, 2) m, and, if `speed`, (9) on its slack w; return the bound as
+    (columns, kJ per unit, constant kJ)."""
     model = RotaryWing(**s.config.uav.propulsion.model_dump())
     dt, n = s.slot_s, s.slots - 1
     kq = _KM / (dt * _U)  # speed units per km of step
@@ -164,9 +165,9 @@ def _energy(
     const = np.zeros((n, 4))
     const[:, 0], const[:, 3] = 1.0, -1.0
     prog.add("soc", n, 4, terms, const)
-    # (9) as w <= (V_max / U)^2: one row a slot instead of a cone
-    vmax2 = (s.max_step_m / (dt * _U)) ** 2
-    prog.add("nonneg", n, 1, [(0, i, w, -1.0)], np.full((n, 1), vmax2))
+    if speed:  # (9) as w <= (V_max / U)^2: one row a slot instead of a cone
+        vmax2 = (s.max_step_m / (dt * _U)) ** 2
+        prog.add("nonneg", n, 1, [(0, i, w, -1.0)], np.full((n, 1), vmax2))
     # L = -y_l^2 + 2 y_l y + cv (2 u_l . u - ||u_l||^2); s1^2 <= L: (L + 1, 2 s1, L - 1)
     l_const = -(y_l**2) - cv * u2_l
     terms = [(1, i, s1, 2.0)]
@@ -210,6 +211,19 @@ def _energy(
     )
     constant = unit * (n * model.blade_power_w + float(model.power_w(0.0)))  # + hover at q_F
     return cols, vals, constant
+
+
+def energy_bound_at(s: Scenario, trajectory_m: np.ndarray, local_m: np.ndarray) -> float:
+    """The bound (J) on the propulsion energy of `trajectory_m` (M, 2) m that the steps
+    use, tight at `local_m` (M, 2) m: its slacks minimised with q fixed."""
+    prog = _Program()
+    q = prog.var(2 * s.slots).reshape(s.slots, 2)
+    fixed = np.asarray(trajectory_m, float).reshape(-1, 1) / _KM
+    prog.add("zero", 2 * s.slots, 1, [(0, np.arange(2 * s.slots), q.ravel(), 1.0)], -fixed)
+    cols, vals, constant = _energy(prog, s, q, local_m, speed=False)
+    prog.objective = (cols, vals)
+    z, _ = prog.solve("energy bound")
+    return float((z[cols] @ vals + constant) * _KJ)
 
 
 def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, float]:

@@ -118,7 +118,7 @@ def run_sca(
                 native, binding = False, None
                 eta = _eta(_ratios(scenario, x, q), None)
             if q_new is not None and budget is not None and not _unbound(scenario, q, q_new):
-                q_new, binding = None, None  # the budget binds: (P4) with it, through cvxpy
+                q_new, binding = None, None  # the budget binds: (P4) with it, sca_step
                 eta = _eta(_ratios(scenario, x, q), None)
         if q_new is None:
             try:

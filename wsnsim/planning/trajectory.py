@@ -11,7 +11,12 @@ variable: its size grows with M, not K M. Lengths are in km inside the solver.
 
 (P4) is rebuilt at each step from constants: the support changes with x, and
 cvxpy's DPP compilation of K x M parameter products costs more than a fresh
-build (it runs out of memory at K=50, M=2000).
+build (it runs out of memory at K=50, M=2000). With a UAV energy budget and
+Clarabel, (P4) with the budget and the least-energy flight are assembled as
+sparse conic programs for Clarabel's own interface (`budgeted`): cvxpy's
+compilation cost more than the solve, and its "inaccurate" answers sent whole
+steps to the slow fallback solver (minutes at K = 20, M = 800); cvxpy remains
+the fallback.
 """
 
 from __future__ import annotations
