@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import cvxpy as cp
@@ -30,7 +31,9 @@ def _bound_at(s, q_value, local):
     q = cp.Variable((s.slots, 2))
     bound, cons = energy_bound_j(s, q, local)
     problem = cp.Problem(cp.Minimize(bound), [*cons, q == q_value / 1000.0])
-    problem.solve(solver=cp.CLARABEL)
+    with warnings.catch_warnings():  # "Solution may be inaccurate": the tolerance below says how
+        warnings.simplefilter("ignore", UserWarning)
+        problem.solve(solver=cp.CLARABEL)
     return problem.value
 
 
@@ -58,9 +61,11 @@ def test_energy_bound_is_an_upper_bound_tight_at_the_local_point(bound_at, rel):
 
 
 def test_budgeted_step_native_and_through_cvxpy_agree(monkeypatch):
-    # the same (P4) with the budget: Clarabel's own interface and, when it fails, cvxpy
-    s = _small(**{"planner.uav_energy_budget_j": 10000.0})
-    q_l = least_energy_trajectory(s)[0]
+    # the same (P4) with the budget: Clarabel's own interface and, when it fails, cvxpy;
+    # the budget binds at Q^l (within 0.1 %), so both solve (P4) with it straight away
+    q_l = _small().straight_trajectory()
+    budget = uav_energy_j(_small().config, q_l) * (1 + 5e-4)
+    s = _small(**{"planner.uav_energy_budget_j": budget})
     x = plan_scheme(_small(), "straight").x
     eta, q_native, _ = trajectory_module.sca_step(s, x, q_l)
 
@@ -69,11 +74,10 @@ def test_budgeted_step_native_and_through_cvxpy_agree(monkeypatch):
 
     monkeypatch.setattr(budgeted, "sca_step", fail)
     eta_cvxpy, q_cvxpy, _ = trajectory_module.sca_step(s, x, q_l)
-    # cvxpy's compiled problem stops short (its step leaves 0.3 J of the bound unused here)
-    assert eta_cvxpy * (1 - 1e-6) <= eta <= eta_cvxpy * (1 + 1e-3)
-    assert budgeted.energy_bound_at(s, q_native, q_l) == pytest.approx(10000.0, rel=3e-6)
+    assert eta == pytest.approx(eta_cvxpy, rel=1e-4)
+    assert budgeted.energy_bound_at(s, q_native, q_l) == pytest.approx(budget, rel=3e-6)
     for q in (q_native, q_cvxpy):
-        assert uav_energy_j(s.config, q) <= 10000.0 and flyable(s, q)
+        assert uav_energy_j(s.config, q) <= budget and flyable(s, q)
 
 
 def test_budgeted_plans_import_no_cvxpy():
@@ -159,3 +163,21 @@ def test_battery_too_small_is_a_reason_for_every_scheme():
         assert not plan.feasible and "uav.battery_j" in plan.reason
     assert "needs" in plan_scheme(small, "straight").reason
     assert plan_scheme(_small(**{"uav.battery_j": 1.01 * need["straight"]}), "straight").feasible
+
+
+@pytest.mark.slow
+def test_paper_scenario_budgets_between_the_baselines_and_monotone():
+    # issue 9's must-show: 16 kJ (just above straight flight's 14.4 kJ), 30 and 60 kJ
+    free = plan_scheme(build(paper_config()), "optimized")
+    straight = plan_scheme(build(paper_config()), "straight")
+    thetas = []
+    for budget in (16e3, 30e3, 60e3, 1e9):
+        s = build(paper_config(**{"planner.uav_energy_budget_j": budget}))
+        plan = plan_scheme(s, "optimized")
+        assert plan.feasible and flyable(s, plan.trajectory_m)
+        assert uav_energy_j(s.config, plan.trajectory_m) <= budget + 1e-3
+        assert np.all(np.diff(plan.theta_history_j) <= 0)
+        thetas.append(plan.theta_j)
+    assert free.theta_j * (1 - 1e-9) <= min(thetas) and max(thetas) <= straight.theta_j
+    assert np.all(np.diff(thetas) <= 0)
+    assert thetas[-1] == pytest.approx(free.theta_j, rel=1e-3)

@@ -256,20 +256,21 @@ def sca_step(
     prog = _Program()
     m_n, k_n = s.slots, s.n_nodes
     q = prog.var(2 * m_n).reshape(m_n, 2)
-    sq = prog.var(m_n)
+    # sq only in the slots some node uses (as `fast.sca_step`)
+    used, pos = np.unique(m_idx, return_inverse=True)
+    sq = prog.var(len(used))
     eta = prog.var(1)
     _flight(prog, s, q, speed=budget_j is None)
     w = s.nodes_m[k_idx] / _KM
-    j = np.arange(len(k_idx))
-    terms = [(0, k_idx[j], q[m_idx, d], 2 * coef * w[:, d]) for d in range(2)]
-    terms += [(0, k_idx, sq[m_idx], -coef), (0, np.arange(k_n), eta, -1.0)]
+    terms = [(0, k_idx, q[m_idx, d], 2 * coef * w[:, d]) for d in range(2)]
+    terms += [(0, k_idx, sq[pos], -coef), (0, np.arange(k_n), eta, -1.0)]
     prog.add("nonneg", k_n, 1, terms, g[:, None])
     # ||q[m]||^2 <= sq[m]: (sq + 1, 2 q, sq - 1)
-    i = np.arange(m_n)
-    terms = [(0, i, sq, 1.0), (1, i, q[:, 0], 2.0), (2, i, q[:, 1], 2.0), (3, i, sq, 1.0)]
-    const = np.zeros((m_n, 4))
+    i = np.arange(len(used))
+    terms = [(0, i, sq, 1.0), (1, i, q[used, 0], 2.0), (2, i, q[used, 1], 2.0), (3, i, sq, 1.0)]
+    const = np.zeros((len(used), 4))
     const[:, 0], const[:, 3] = 1.0, -1.0
-    prog.add("soc", m_n, 4, terms, const)
+    prog.add("soc", len(used), 4, terms, const)
     if budget_j is not None:
         cols, vals, constant = _energy(prog, s, q, local_m)
         limit = budget_j * (1 - _MARGIN) / _KJ - constant
