@@ -16,7 +16,7 @@ from tests.unit.test_flyable import SMALL
 from wsnsim.energy import uav_energy_j
 from wsnsim.planning import budgeted, plan_scheme
 from wsnsim.planning import trajectory as trajectory_module
-from wsnsim.planning.errors import SolverError
+from wsnsim.planning.errors import InfeasibleError, SolverError
 from wsnsim.planning.trajectory import energy_bound_j, flyable, least_energy_trajectory
 from wsnsim.scenario import build
 
@@ -78,6 +78,21 @@ def test_budgeted_step_native_and_through_cvxpy_agree(monkeypatch):
     assert budgeted.energy_bound_at(s, q_native, q_l) == pytest.approx(budget, rel=3e-6)
     for q in (q_native, q_cvxpy):
         assert uav_energy_j(s.config, q) <= budget and flyable(s, q)
+
+
+def test_budget_below_the_least_energy_is_a_certificate_of_infeasibility():
+    # the energy bound is at least the true energy, and no flight uses less than the least
+    s = _small()
+    least = least_energy_trajectory(s)[1]
+    q_l = s.straight_trajectory()
+    x = plan_scheme(s, "straight").x
+    k_idx, m_idx = np.nonzero(x > 0)
+    g = np.ones(s.n_nodes)
+    coef = np.full(len(k_idx), 1e-3)
+    with pytest.raises(InfeasibleError, match="infeasible"):
+        budgeted.sca_step(s, g, k_idx, m_idx, coef, q_l, 0.98 * least)
+    _, q, _ = budgeted.sca_step(s, g, k_idx, m_idx, coef, q_l, 1.02 * least)
+    assert uav_energy_j(s.config, q) <= 1.02 * least and flyable(s, q)
 
 
 def test_budgeted_plans_import_no_cvxpy():

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from wsnsim.energy.propulsion import RotaryWing
-from wsnsim.planning.errors import SolverError
+from wsnsim.planning.errors import InfeasibleError, SolverError
 from wsnsim.planning.solve import no_stdout
 from wsnsim.scenario import Scenario
 
@@ -75,7 +75,8 @@ class _Program:
         self.r += count * dim
 
     def solve(self, what: str) -> tuple[np.ndarray, float]:
-        """(z, seconds in Clarabel); SolverError unless Solved or AlmostSolved."""
+        """(z, seconds in Clarabel); InfeasibleError on a certificate of infeasibility (to
+        tolerance), SolverError on any other status but Solved or AlmostSolved."""
         a = sp.csc_matrix(
             (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
             shape=(self.r, self.n),
@@ -90,6 +91,9 @@ class _Program:
                 sp.csc_matrix((self.n, self.n)), c, a, np.concatenate(self.b), self.cones, settings
             ).solve()
         seconds = time.perf_counter() - t0
+        if str(sol.status) in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+            # a certificate (to tolerance): the slow fallback solvers would only confirm it
+            raise InfeasibleError(f"clarabel reports {what} infeasible ({sol.status})")
         if str(sol.status) not in ("Solved", "AlmostSolved"):
             raise SolverError(f"clarabel ({what}): status {sol.status}")
         return np.asarray(sol.x), seconds
@@ -228,7 +232,7 @@ def energy_bound_at(s: Scenario, trajectory_m: np.ndarray, local_m: np.ndarray) 
 
 def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, float]:
     """The flyable trajectory (M, 2) m minimising the energy bound tight at `local_m`, and
-    seconds in Clarabel. Raises SolverError."""
+    seconds in Clarabel. Raises InfeasibleError or SolverError."""
     prog = _Program()
     q = prog.var(2 * s.slots).reshape(s.slots, 2)
     _flight(prog, s, q, speed=False)
@@ -251,7 +255,9 @@ def sca_step(
 
     Node k's ratio lower bound is g_k + sum_j coef_j (2 w_j . q[m_j] - sq[m_j]) over its
     support (k_idx, m_idx) (see `trajectory.sca_step`; w_j in km, q in km, sq >= ||q||^2
-    km^2). Returns (eta_lb, Q^{l+1} (M, 2) m, seconds in Clarabel); raises SolverError.
+    km^2). Returns (eta_lb, Q^{l+1} (M, 2) m, seconds in Clarabel); raises InfeasibleError
+    (a certificate that no flyable trajectory keeps the bound within the budget) or
+    SolverError.
     """
     prog = _Program()
     m_n, k_n = s.slots, s.n_nodes
