@@ -55,14 +55,16 @@ def scenario(**overrides: object):
 
 
 def _design(repeat: int, **overrides: object) -> tuple[Plan, float]:
-    """The optimised plan and its best wall time (s) over `repeat` runs."""
+    """The optimised plan of the fastest of `repeat` runs, and its wall time (s)."""
     best, plan = float("inf"), None
     for _ in range(repeat):
         s = scenario(**overrides)
         least_energy_trajectory.cache_clear()
         t0 = time.perf_counter()
-        plan = plan_scheme(s, "optimized")
-        best = min(best, time.perf_counter() - t0)
+        run = plan_scheme(s, "optimized")
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, plan = wall, run
     return plan, best
 
 
