@@ -76,27 +76,37 @@ class _Program:
 
     def solve(self, what: str) -> tuple[np.ndarray, float]:
         """(z, seconds in Clarabel); InfeasibleError on a certificate of infeasibility (to
-        tolerance), SolverError on any other status but Solved or AlmostSolved."""
+        tolerance), SolverError on any other status but Solved or AlmostSolved.
+
+        First without iterative refinement: here it triples the time of each iteration
+        for no change in the answer (every step is checked against the true energy and
+        limits anyway); with it only if that attempt fails.
+        """
         a = sp.csc_matrix(
             (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
             shape=(self.r, self.n),
         )
         c = np.zeros(self.n)
         np.add.at(c, *self.objective)
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        t0 = time.perf_counter()
-        with no_stdout():
-            sol = clarabel.DefaultSolver(
-                sp.csc_matrix((self.n, self.n)), c, a, np.concatenate(self.b), self.cones, settings
-            ).solve()
-        seconds = time.perf_counter() - t0
-        if str(sol.status) in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-            # a certificate (to tolerance): the slow fallback solvers would only confirm it
-            raise InfeasibleError(f"clarabel reports {what} infeasible ({sol.status})")
-        if str(sol.status) not in ("Solved", "AlmostSolved"):
-            raise SolverError(f"clarabel ({what}): status {sol.status}")
-        return np.asarray(sol.x), seconds
+        b = np.concatenate(self.b)
+        seconds, status = 0.0, ""
+        for refine in (False, True):
+            settings = clarabel.DefaultSettings()
+            settings.verbose = False
+            settings.iterative_refinement_enable = refine
+            t0 = time.perf_counter()
+            with no_stdout():
+                sol = clarabel.DefaultSolver(
+                    sp.csc_matrix((self.n, self.n)), c, a, b, self.cones, settings
+                ).solve()
+            seconds += time.perf_counter() - t0
+            status = str(sol.status)
+            if status in ("Solved", "AlmostSolved"):
+                return np.asarray(sol.x), seconds
+            if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+                # a certificate (to tolerance): the slow fallback solvers would only confirm it
+                raise InfeasibleError(f"clarabel reports {what} infeasible ({status})")
+        raise SolverError(f"clarabel ({what}): status {status}")
 
 
 def _flight(prog: _Program, s: Scenario, q: np.ndarray, speed: bool = True) -> None:
