@@ -30,4 +30,4 @@ sweep:
   axes:
     sensors.data_bits: {start: 1.0e6, stop: 20.0e6, num: 20}
   figures:
-    - {kind: theta, x: sensors.data_bits, name: fig2a, title: "Fig. 2(a): θ versus $S_k$ (ε = 0.01)"}
+    - {kind: theta, x: sensors.data_bits, name: fig2a, title: "Fig. 2(a): θ versus Sₖ (ε = 0.01)"}

@@ -30,4 +30,4 @@ sweep:
   axes:
     link.outage_target: {start: 1.0e-1, stop: 1.0e-3, num: 20, log: true}
   figures:
-    - {kind: theta, x: link.outage_target, name: fig2b, title: "Fig. 2(b): θ versus ε ($S_k$ = 10 Mbit)"}
+    - {kind: theta, x: link.outage_target, name: fig2b, title: "Fig. 2(b): θ versus ε (Sₖ = 10 Mbit)"}
