@@ -137,19 +137,13 @@ def sca_step(
     )
     c = np.zeros(n)
     c[eta_col] = -1.0
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
     t0 = time.perf_counter()
-    # without iterative refinement first: the same steps in about 3/4 of the time; with it
-    # only where that fails
-    for refine in (False, True):
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        settings.iterative_refinement_enable = refine
-        with no_stdout():
-            sol = clarabel.DefaultSolver(
-                sp.csc_matrix((n, n)), c, a_mat, np.concatenate(b), cones, settings
-            ).solve()
-        if str(sol.status) in ("Solved", "AlmostSolved"):
-            break
+    with no_stdout():
+        sol = clarabel.DefaultSolver(
+            sp.csc_matrix((n, n)), c, a_mat, np.concatenate(b), cones, settings
+        ).solve()
     seconds = time.perf_counter() - t0
     if str(sol.status) not in ("Solved", "AlmostSolved"):
         raise SolverError(f"clarabel (native P4): status {sol.status}")
