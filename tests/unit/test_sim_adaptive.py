@@ -144,3 +144,55 @@ def test_lifetime_adaptive_config():
     cap = config.battery.per_node("capacity_j", config.sensors.count)
     np.testing.assert_allclose(cap / cap.max(), [0.5, 1, 1, 1])
     assert config.mission.duration_s == 50.0 and config.radio.profile == "paper"
+
+
+def test_the_adaptive_design_gives_a_dead_node_no_blocks():
+    config = load_config(PAPER, ["mission.duration_s=50.0"])
+    plan = replan(config, _report(config, alive=(True, True, False, True)))
+    assert plan.feasible and plan.scheme == "adaptive"
+    assert plan.blocks[2].sum() == 0 and plan.x[2].sum() == 0 and plan.node_energy_j()[2] == 0
+    s = build(config)
+    assert (plan.blocks.sum(axis=1)[[0, 1, 3]] > 0).all()
+    # the three live nodes still get their data, and the UAV no longer detours to the dead one
+    assert (plan.node_bits()[[0, 1, 3]] >= config.sensors.data_bits).all()
+    dead_at = config.sensor_positions_m()[2]
+    full = plan_scheme(s, "adaptive")
+    gap = np.linalg.norm(plan.trajectory_m - dead_at, axis=1).min()
+    assert gap > np.linalg.norm(full.trajectory_m - dead_at, axis=1).min() + 50.0
+
+
+def test_adaptive_on_equal_reported_batteries_is_the_papers_design():
+    """B_k all equal: the lifetime objective is the paper's min max_k E_k (w = 1)."""
+    config = load_config(PAPER, ["mission.duration_s=50.0"])
+    s = build(config)
+    paper = plan_scheme(s, "optimized", objective="energy")
+    equal = replan(config, _report(config, energy=[7.5] * 4))
+    np.testing.assert_array_equal(equal.blocks, paper.blocks)
+    np.testing.assert_allclose(equal.trajectory_m, paper.trajectory_m, atol=1e-9)
+    assert equal.theta_j == pytest.approx(paper.theta_j, rel=1e-7)  # LP solver tolerance
+
+
+def test_closed_loop_with_real_replans_is_deterministic():
+    """Same seed, same tables bit for bit, with several replans of the adaptive design."""
+    config = load_config(
+        PAPER,
+        [
+            "mission.duration_s=50.0",
+            "battery.capacity_j=[1.0, 2.0, 2.0, 2.0]",
+            "traffic={model: poisson, rate_hz: 0.003, packet_bits: 8000.0}",
+            "simulation.missions=6",
+            "simulation.replan={every_missions: 2, on_death: true, on_drift: null}",
+        ],
+    )
+    sc = build(config)
+    plans = [plan_scheme(sc, "adaptive"), plan_scheme(sc, "static")]
+    (a, la), (b, lb) = simulate_closed_loop(config, plans), simulate_closed_loop(config, plans)
+    assert len(a.replans) >= 2 and len(la["adaptive"].flown) >= 3
+    for name in ("rounds", "lifetime", "summary", "delay"):
+        pd.testing.assert_frame_equal(getattr(a, name), getattr(b, name), check_exact=True)
+    keep = [c for c in a.replans.columns if c != "solve_s"]
+    pd.testing.assert_frame_equal(a.replans[keep], b.replans[keep], check_exact=True)
+    for (ra, pa), (rb, pb) in zip(la["adaptive"].flown, lb["adaptive"].flown, strict=True):
+        assert ra == rb
+        np.testing.assert_array_equal(pa.blocks, pb.blocks)
+        np.testing.assert_array_equal(pa.trajectory_m, pb.trajectory_m)
