@@ -16,8 +16,8 @@ the initial batteries (`wsnsim.planning.plan_scheme`). A replan uses
   energies from those the plan assumed).
 
 Each replan is a row of `replans` (`wsnsim.results.REPLANS_COLUMNS`); the plans flown
-are kept with the mission they start at. There is no warm start: a replan is a fresh
-design (about the cost of the first one).
+are kept with the mission they start at. A replan starts from the trajectory flown
+(`simulation.replan.warm_start`), so it costs a small part of the first design.
 """
 
 from __future__ import annotations
@@ -36,11 +36,14 @@ from wsnsim.planning import plan_scheme
 from wsnsim.results import REPLANS_COLUMNS
 from wsnsim.scenario import build
 from wsnsim.sim.engine import NetworkReport, SimulationResult, simulate
+from wsnsim.sim.radio import RadioProfile
 from wsnsim.traffic import per_period_bits
 
 __all__ = ["AdaptiveLoop", "replan", "save_flown_plans", "simulate_closed_loop"]
 
 MIN_ENERGY_J = 1e-6  # a live node reporting an empty gauge still counts as this much
+FUEL_GAUGE_RESOLUTION = 0.01  # the SoC step nodes report in (wsnsim.energy.reported_energy_j)
+GAUGE_STEPS = 2  # a drift must exceed this many steps, J, besides `on_drift`: two readings
 
 
 def _subset(value: object, idx: np.ndarray) -> object:
@@ -50,10 +53,31 @@ def _subset(value: object, idx: np.ndarray) -> object:
     return value
 
 
-def replan(config: Config, report: NetworkReport, scheme: str = "adaptive") -> Plan:
+def fixed_energy_j(config: Config) -> np.ndarray:
+    """What a node draws each period whatever the plan, J, (K,): asleep power over the
+    period and the mission's wake-up (the TX time, a few seconds an hour, counted asleep)."""
+    radio = RadioProfile.from_config(config.radio)
+    per = radio.asleep_power_w * config.simulation.period_s + radio.wakeup_s * radio.wakeup_power_w
+    return np.full(config.sensors.count, per)
+
+
+def tx_draw_ratio(config: Config) -> np.ndarray:
+    """Battery energy per joule radiated, (K,): a node's TX draw (less the sleep it replaces)
+    over its radiated power P_k, the planner's E_k (1 for the paper's radio)."""
+    radio = RadioProfile.from_config(config.radio)
+    p = config.per_node("tx_power_w")
+    return (radio.tx_power_w(p) - radio.asleep_power_w) / p
+
+
+def replan(
+    config: Config, report: NetworkReport, scheme: str = "adaptive", warm: Plan | None = None
+) -> Plan:
     """The adaptive design for the reported state: live nodes only, lifetime objective
     with B_k the reported energies, targets the backlogs (at least a period's data).
 
+    `warm`: the plan in force, whose trajectory the design starts from (a warm start:
+    near the state it was made for, Algorithm 2 then needs an outer iteration or two);
+    None starts as the first design (`planner.initial_trajectory`).
     `scheme` another planner scheme on the same targets (the baselines ignore B_k)."""
     k = config.sensors.count
     idx = np.flatnonzero(report.alive)
@@ -71,7 +95,9 @@ def replan(config: Config, report: NetworkReport, scheme: str = "adaptive") -> P
             data["battery"][key] = _subset(data["battery"][key], idx)
     sub = Config.model_validate(data)
     energy = np.maximum(report.energy_j[idx], MIN_ENERGY_J)
-    plan = plan_scheme(build(sub), scheme, battery_j=energy if scheme == "adaptive" else None)
+    start = None if warm is None or not warm.feasible else warm.trajectory_m
+    battery = energy if scheme == "adaptive" else None
+    plan = plan_scheme(build(sub), scheme, battery_j=battery, start_m=start)
     plan = replace(plan, scheme="adaptive")
 
     def grow(a: np.ndarray) -> np.ndarray:
@@ -90,18 +116,42 @@ def replan(config: Config, report: NetworkReport, scheme: str = "adaptive") -> P
     )
 
 
+def mission_drain_j(config: Config, plan: Plan) -> np.ndarray:
+    """What each node's battery is expected to lose per mission flying `plan`, J, (K,):
+    its TX draw for the plan's radiated E_k and what it draws asleep (`fixed_energy_j`).
+    Not the battery model's rate effects (Peukert, KiBaM), which the fuel gauge shows."""
+    return tx_draw_ratio(config) * plan.node_energy_j() + fixed_energy_j(config)
+
+
+def drifted(
+    energy_j: np.ndarray,
+    expected_j: np.ndarray,
+    assumed_j: np.ndarray,
+    step_j: np.ndarray,
+    limit: float,
+) -> bool:
+    """Whether the reported energies left the plan's course: some node is more than
+    `limit` x its energy at the plan away from what the plan's drain predicts, and by more
+    than `step_j` J (each of two readings is rounded down by up to a gauge step; near
+    empty, that alone is a large fraction)."""
+    off = np.abs(energy_j - expected_j)
+    return bool(np.any((off > limit * assumed_j) & (off > step_j)))
+
+
 @dataclass
 class AdaptiveLoop:
     """The controller of one adaptive run (`wsnsim.sim.Controller`)."""
 
     config: Config
     plan: Plan
-    planner: Callable[[Config, NetworkReport], Plan] = replan
+    planner: Callable[..., Plan] = replan  # (config, report, warm=plan in force or None)
     rows: list[dict[str, object]] = field(default_factory=list)
     flown: list[tuple[int, Plan]] = field(default_factory=list)  # (first round, plan)
     _assumed: np.ndarray | None = None  # the energies the plan in force was made for, J
+    _drain: np.ndarray | None = None  # its expected drain per mission, J
     _alive: np.ndarray | None = None
-    _since: int = 0
+    _since: int = 0  # the mission the plan in force was made at
+    _step_j: np.ndarray | None = None  # the drift below which a gauge's rounding may hide, J
 
     def __post_init__(self) -> None:
         self.flown.append((1, self.plan))
@@ -115,21 +165,36 @@ class AdaptiveLoop:
         if rule.every_missions is not None and report.mission - self._since >= rule.every_missions:
             return "every_missions"
         if rule.on_drift is not None and alive.any():
-            ratio = report.energy_j[alive] / self._assumed[alive]
-            if np.max(np.abs(ratio - np.median(ratio))) > rule.on_drift:
+            expected = self._assumed - (report.mission - self._since) * self._drain
+            if drifted(
+                report.energy_j[alive],
+                expected[alive],
+                self._assumed[alive],
+                self._step_j[alive],
+                rule.on_drift,
+            ):
                 return "drift"
         return None
 
     def __call__(self, report: NetworkReport) -> Plan | None:
-        if self._assumed is None:  # the first mission flies the initial design
-            self._assumed, self._alive = report.energy_j.copy(), report.alive.copy()
-            return None
-        why = self.trigger(report)
+        if self._assumed is None:
+            # the initial design assumed full batteries (plan_scheme): where the nodes
+            # report otherwise (battery.initial_soc), replan before the first mission
+            cap = self.config.battery.per_node("capacity_j", self.config.sensors.count)
+            self._step_j = GAUGE_STEPS * FUEL_GAUGE_RESOLUTION * cap
+            self._assumed, self._alive = cap, report.alive.copy()
+            self._drain = mission_drain_j(self.config, self.plan)
+            why = "start" if self.trigger(report) == "drift" else None
+            if why is None:
+                self._assumed = report.energy_j.copy()
+        else:
+            why = self.trigger(report)
         self._alive = report.alive.copy()
         if why is None or not report.alive.any():
             return None
         t0 = time.perf_counter()
-        plan = self.planner(self.config, report)
+        warm = self.flown[-1][1] if self.config.simulation.replan.warm_start else None
+        plan = self.planner(self.config, report, warm=warm)
         self._since = report.mission
         self.rows.append(
             {
@@ -147,7 +212,11 @@ class AdaptiveLoop:
         if not plan.feasible:  # keep flying the plan in force
             return None
         self._assumed = report.energy_j.copy()
-        self.flown.append((report.mission + 1, plan))
+        self._drain = mission_drain_j(self.config, plan)
+        if report.mission == 0:  # replaces the initial design, which never flew
+            self.flown[0] = (1, plan)
+        else:
+            self.flown.append((report.mission + 1, plan))
         return plan
 
 

@@ -617,11 +617,14 @@ class Replan(_Frozen):
     """When the `adaptive` scheme replans (wsnsim.adaptive), checked at every mission start:
     every `every_missions` missions since the last plan, when a node has died
     (`on_death`), or when the reported energies drift from what the plan assumed by more
-    than `on_drift` (a fraction: max_k |B_k / B_k,plan - median_j B_j / B_j,plan|)."""
+    than `on_drift` (a fraction: max_k |B_k / B_k,plan - median_j B_j / B_j,plan|).
+    `warm_start`: a replan starts from the trajectory flown (else from
+    `planner.initial_trajectory`, as the first design)."""
 
     every_missions: PositiveInt | None = 500
     on_death: bool = True
     on_drift: Annotated[float, Field(gt=0, lt=1)] | None = 0.1
+    warm_start: bool = True
 
 
 class Simulation(_Frozen):
