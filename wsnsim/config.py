@@ -616,8 +616,10 @@ Traffic = Annotated[
 class Replan(_Frozen):
     """When the `adaptive` scheme replans (wsnsim.adaptive), checked at every mission start:
     every `every_missions` missions since the last plan, when a node has died
-    (`on_death`), or when the reported energies drift from what the plan assumed by more
-    than `on_drift` (a fraction: max_k |B_k / B_k,plan - median_j B_j / B_j,plan|).
+    (`on_death`), or when the reported energies drift from the plan's course by more than
+    `on_drift` (a fraction: some node's |B_k - B_k,expected| > on_drift B_k,plan, where
+    B_k,expected is B_k,plan less the plan's drain per mission, TX and sleep, and by more
+    than two fuel-gauge steps; wsnsim.adaptive.drifted).
     `warm_start`: a replan starts from the trajectory flown (else from
     `planner.initial_trajectory`, as the first design)."""
 

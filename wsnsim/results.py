@@ -842,7 +842,9 @@ TABLES: dict[str, Table] = {
                 Column(
                     "trigger",
                     "",
-                    "why it replanned (`simulation.replan`): `every_missions`, `death` or `drift`",
+                    "why it replanned (`simulation.replan`): `every_missions`, `death`, "
+                    "`drift`, or `start` (before the first mission: the nodes reported "
+                    "other than the full batteries the first design assumed)",
                 ),
                 _FEASIBLE,
                 Column("nodes_alive", "", "nodes alive, and designed for, at the replan"),
