@@ -10,7 +10,15 @@ import pandas as pd
 import pytest
 
 from tests.conftest import PAPER_DEFAULTS
-from wsnsim.adaptive import AdaptiveLoop, replan, simulate_closed_loop
+from wsnsim.adaptive import (
+    AdaptiveLoop,
+    drifted,
+    fixed_energy_j,
+    mission_drain_j,
+    replan,
+    simulate_closed_loop,
+    tx_draw_ratio,
+)
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
@@ -196,3 +204,65 @@ def test_closed_loop_with_real_replans_is_deterministic():
         assert ra == rb
         np.testing.assert_array_equal(pa.blocks, pb.blocks)
         np.testing.assert_array_equal(pa.trajectory_m, pb.trajectory_m)
+
+
+@pytest.mark.parametrize("duration_s", [50.0, 100.0])
+def test_a_warm_replan_of_an_unchanged_state_is_the_same_plan_in_fewer_iterations(duration_s):
+    """At T = 50 s every node's weighted energy binds: the very same blocks. At T = 100 s
+    the full nodes do not bind (node 0 on its bound sets max_k E_k / B_k) and the LP may
+    give them any energy up to that: same trajectory and same objective, the non-binding
+    nodes' blocks may differ (the weighted (P2) does not minimise them)."""
+    config = load_config(
+        PAPER, ["battery.capacity_j=[10.0, 20.0, 20.0, 20.0]", f"mission.duration_s={duration_s}"]
+    )
+    first = plan_scheme(build(config), "adaptive")
+    warm = replan(config, _report(config), warm=first)
+    np.testing.assert_allclose(warm.trajectory_m, first.trajectory_m, atol=0.01)  # m
+    cap = np.array([10.0, 20.0, 20.0, 20.0])
+    objective = [np.max(p.node_energy_j() / cap) for p in (first, warm)]
+    assert objective[1] == pytest.approx(objective[0], rel=1e-9)
+    assert first.outer_iterations >= 3 and warm.outer_iterations <= 1
+    if duration_s == 50.0:
+        np.testing.assert_array_equal(warm.blocks, first.blocks)
+
+
+def test_the_drain_a_plan_predicts_is_the_datasheet_s():
+    """ESP8266 (datasheet section 7.1): 0.9 mA asleep, 197 mA at +18.5 dBm, 60 mA for a
+    2 ms wake-up, all at 3.3 V; the paper's radio draws only what it radiates."""
+    config = load_config(
+        PAPER, ["radio.profile=esp8266", "sensors.tx_power_w=0.0708", "simulation.period_s=1800"]
+    )
+    sleep_j = 0.9e-3 * 3.3 * 1800 + 2e-3 * 60e-3 * 3.3
+    np.testing.assert_allclose(fixed_energy_j(config), sleep_j, rtol=1e-12)
+    ratio = (197e-3 * 3.3 - 0.9e-3 * 3.3) / 0.0708
+    np.testing.assert_allclose(tx_draw_ratio(config), ratio, rtol=2e-3)
+    plan = plan_scheme(build(config), "static")
+    np.testing.assert_allclose(
+        mission_drain_j(config, plan), ratio * plan.node_energy_j() + sleep_j, rtol=2e-3
+    )
+    paper = load_config(PAPER)
+    assert not fixed_energy_j(paper).any() and tx_draw_ratio(paper).tolist() == [1.0] * 4
+
+
+def test_drift_is_off_the_plans_course_beyond_the_gauges_rounding():
+    plan_j = np.array([100.0, 200.0, 200.0, 200.0])
+    step = np.array([2.0, 4.0, 4.0, 4.0])  # two 1 % gauge steps
+    expected = plan_j - 10 * np.array([8.0, 9.0, 9.0, 9.0])  # ten missions on
+    assert not drifted(expected, expected, plan_j, step, 0.1)
+    # node 0 9 J off its course: within 10 % of the 100 J it had at the plan; 11 J is not
+    assert not drifted(expected - [9.0, 0, 0, 0], expected, plan_j, step, 0.1)
+    assert drifted(expected - [11.0, 0, 0, 0], expected, plan_j, step, 0.1)
+    assert drifted(expected + np.array([0, 0, 21.0, 0]), expected, plan_j, step, 0.1)
+    # near empty a gauge step is a large fraction: 1.5 J off 10 J is rounding, not drift
+    assert not drifted(np.array([8.5]), np.array([10.0]), np.array([10.0]), step[:1], 0.1)
+
+
+def test_a_start_replan_when_the_nodes_report_less_than_full_batteries():
+    config = load_config(PAPER, ["battery.initial_soc=[0.5, 1.0, 1.0, 1.0]"])
+    loop = AdaptiveLoop(config, plan_scheme(build(config), "static"), planner=FAST)
+    cap = config.battery.capacity_j
+    fresh = loop(_report(config, 0, energy=[cap / 2, cap, cap, cap]))
+    assert fresh is not None and loop.rows[0]["trigger"] == "start" and loop.rows[0]["round"] == 1
+    assert [first for first, _ in loop.flown] == [1] and loop.flown[0][1] is fresh
+    full = AdaptiveLoop(load_config(PAPER), plan_scheme(build(config), "static"), planner=FAST)
+    assert full(_report(config, 0, energy=[cap * 0.995] * 4)) is None and not full.rows
