@@ -2,6 +2,11 @@
 # datasheet radio (ESP8266, wsnsim.energy.radios), KiBaM batteries of which node 0 holds
 # half the charge, Poisson traffic planned at its 95 % quantile with the ARQ margin, Rician
 # fading with outages retransmitted (ARQ), hourly missions until the last node is dead.
+# Sleep is 80 % of a node's draw here (10.7 J an hour against about 2.7 J of TX), so the
+# lifetime objective can spare the half battery little: node 0's TX at its lower bound
+# still leaves it ~56 missions. Measured (seed 2018): first / half / last node dead, missions,
+# optimized 51/102/102, adaptive 55/102/102 (1 replan, at node 0's death), straight
+# 44/82/89, static 34/66/79.
 #   wsnsim run configs/lifetime_adaptive_mixed.yaml --out runs/adaptive_mixed
 seed: 2018
 sensors:
@@ -14,7 +19,7 @@ uav:
   start_m: [-800.0, 0.0]
   end_m: [800.0, 0.0]
 mission:
-  duration_s: 50.0         # tight: the optimised design is far from every node's bound
+  duration_s: 55.0         # tight (50 s would leave the static baseline infeasible)
   slot_s: 0.5
   blocks_per_slot: 100
 link:
