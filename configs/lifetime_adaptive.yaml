@@ -41,4 +41,4 @@ simulation:
   until: all_dead
   arq: true
   transmit: backlog
-  replan: {every_missions: 500, on_death: true, on_drift: 0.1}
+  replan: {every_missions: null, on_death: true, on_drift: 0.1}   # the default rule

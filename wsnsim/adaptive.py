@@ -12,12 +12,25 @@ the initial batteries (`wsnsim.planning.plan_scheme`). A replan uses
 - data targets: each node's reported backlog, at least one period's data
   (`wsnsim.traffic.per_period_bits`), with the configured ARQ margin
   (`traffic.arq_margin`), so a plan carries what is waiting;
-- when: `simulation.replan` (every N missions, at a death, on drift of the reported
-  energies from those the plan assumed).
+- when: `simulation.replan`: at a death, when a node's reported energy leaves the
+  course the plan predicted (its TX draw and its sleep, `mission_drain_j`) by more than
+  `on_drift` of what it had, and beyond the fuel gauge's rounding, and every N missions
+  if asked (not by default); before the first mission too, if the nodes report other
+  than the full batteries the first design assumed (`battery.initial_soc`).
 
 Each replan is a row of `replans` (`wsnsim.results.REPLANS_COLUMNS`); the plans flown
 are kept with the mission they start at. A replan starts from the trajectory flown
-(`simulation.replan.warm_start`), so it costs a small part of the first design.
+(`simulation.replan.warm_start`), so it costs a small part of the first design
+(configs/lifetime_adaptive_mixed.yaml: 0.11 s against 0.71 s a replan, median).
+
+What it buys, and when not: the objective is the first node's death. With the paper's
+radio a half battery gets half the energy and all nodes run out together (T = 50 s:
+first death 30 -> 50 missions); where every node already sits on its lower bound
+(T = 100 s) there is nothing to trade. Where sleep dominates the draw (ESP8266: 10.7 J
+an hour against about 2.7 J of TX) the weak node lives little longer even with its TX
+at its bound (51 -> 55 missions), and more replans do not buy more: the objective's
+B_k are energies, so a node that falls behind its share by sleeping is spared further
+at the others' cost (every mission: half the nodes dead at 99 missions, not 102).
 """
 
 from __future__ import annotations

@@ -621,9 +621,13 @@ class Replan(_Frozen):
     B_k,expected is B_k,plan less the plan's drain per mission, TX and sleep, and by more
     than two fuel-gauge steps; wsnsim.adaptive.drifted).
     `warm_start`: a replan starts from the trajectory flown (else from
-    `planner.initial_trajectory`, as the first design)."""
+    `planner.initial_trajectory`, as the first design). No periodic replan by default:
+    where sleep dominates a node's draw, a small battery falls behind its share whatever
+    the plan, and each periodic replan spares it further at the others' cost (10,000
+    missions of configs/lifetime_adaptive_mixed.yaml: every 500 missions gave half the
+    nodes dead 3.4 % sooner than deaths and drift alone, for 0.6 % more first-node life)."""
 
-    every_missions: PositiveInt | None = 500
+    every_missions: PositiveInt | None = None
     on_death: bool = True
     on_drift: Annotated[float, Field(gt=0, lt=1)] | None = 0.1
     warm_start: bool = True

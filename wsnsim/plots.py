@@ -150,8 +150,10 @@ def _battery_text(rounds: pd.DataFrame) -> str:
     """`linear 1332 J, a mission every 1 h` from the parameters every row repeats."""
     first = rounds.iloc[0]
     period_h = float(first["period_s"]) / 3600.0
+    cap = str(first["battery_capacity_j"])  # one value, or one per node as "10,20,20,20"
+    cap = f"{float(cap):g}" if "," not in cap else cap
     return (
-        f"{first['battery']} battery {float(first['battery_capacity_j']):g} J, "
+        f"{first['battery']} battery {cap} J, "
         f"{first['radio_profile']} radio, a mission every {period_h:g} h"
     )
 

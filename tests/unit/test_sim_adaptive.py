@@ -266,3 +266,26 @@ def test_a_start_replan_when_the_nodes_report_less_than_full_batteries():
     assert [first for first, _ in loop.flown] == [1] and loop.flown[0][1] is fresh
     full = AdaptiveLoop(load_config(PAPER), plan_scheme(build(config), "static"), planner=FAST)
     assert full(_report(config, 0, energy=[cap * 0.995] * 4)) is None and not full.rows
+
+
+def test_the_alive_figure_names_per_node_capacities():
+    from wsnsim.plots import alive_figure
+
+    config = load_config(PAPER, ["battery.capacity_j=[10.0, 20.0, 20.0, 20.0]"])
+    rounds = simulate(config, [plan_scheme(build(config), "static")]).rounds
+    title = alive_figure(rounds).axes[0].get_title()
+    assert "linear battery 10,20,20,20 J" in title
+    config = load_config(PAPER)
+    one = simulate(config, [plan_scheme(build(config), "static")]).rounds
+    assert "linear battery 18720 J" in alive_figure(one).axes[0].get_title()
+
+
+def test_lifetime_adaptive_mixed_config():
+    config = load_config("configs/lifetime_adaptive_mixed.yaml")
+    cap = config.battery.per_node("capacity_j", config.sensors.count)
+    np.testing.assert_allclose(cap / cap.max(), [0.5, 1, 1, 1])
+    assert config.radio.profile == "esp8266" and config.battery.kind == "kibam"
+    assert config.traffic.model == "poisson" and config.traffic.arq_margin == "quantile"
+    assert config.simulation.arq and config.link.outage_target > 0
+    s = build(config)
+    assert all(plan_scheme(s, scheme).feasible for scheme in ("straight", "static"))
