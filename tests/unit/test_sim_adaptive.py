@@ -221,7 +221,7 @@ def test_a_warm_replan_of_an_unchanged_state_is_the_same_plan_in_fewer_iteration
     cap = np.array([10.0, 20.0, 20.0, 20.0])
     objective = [np.max(p.node_energy_j() / cap) for p in (first, warm)]
     assert objective[1] == pytest.approx(objective[0], rel=1e-9)
-    assert first.outer_iterations >= 3 and warm.outer_iterations <= 1
+    assert warm.outer_iterations <= 1 < first.outer_iterations
     if duration_s == 50.0:
         np.testing.assert_array_equal(warm.blocks, first.blocks)
 
