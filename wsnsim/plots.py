@@ -39,6 +39,7 @@ SCHEME_STYLE: dict[str, dict[str, object]] = {  # as in the public reproduction 
     "static": dict(color="k", marker="+"),
     "straight": dict(color="tab:blue", marker="o", mfc="none"),
     "optimized": dict(color="tab:red", marker="x"),
+    "adaptive": dict(color="tab:green", marker="s", mfc="none"),  # the closed loop (issue 10)
 }
 DPI = 120
 
@@ -204,7 +205,10 @@ def alive_figure(rounds: pd.DataFrame) -> Figure:
     ax.set_xlim(left=0)
     title = "Alive sensor nodes"
     if not rounds.empty:
-        title += f"\n({_battery_text(rounds)})"
+        text = _battery_text(rounds)
+        if len(text) > 60:  # per-node capacities: the radio on a line of its own
+            text = text.replace(" J, ", " J,\n", 1)
+        title += f"\n({text})"
     ax.set(xlabel="missions flown", ylabel="alive nodes", title=title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left")
