@@ -289,3 +289,25 @@ def test_lifetime_adaptive_mixed_config():
     assert config.simulation.arq and config.link.outage_target > 0
     s = build(config)
     assert all(plan_scheme(s, scheme).feasible for scheme in ("straight", "static"))
+
+
+def test_no_drift_replans_when_sleep_drains_a_small_battery_faster_than_its_share():
+    """ESP8266: 10.7 J an hour asleep, whatever the plan. Node 0's half battery falls in
+    proportion behind the others' every mission; that is the plan's own course, not drift
+    (the rule once read it as drift and replanned ever harder against it)."""
+    config = load_config(
+        "configs/lifetime_adaptive_mixed.yaml",
+        [
+            "battery={kind: linear, capacity_j: [150.0, 300.0, 300.0, 300.0]}",
+            "traffic={model: fixed}",
+            "planner.schemes=[adaptive]",
+        ],
+    )
+    result, _ = simulate_closed_loop(config, [plan_scheme(build(config), "adaptive")])
+    assert result.lifetime["lnd_round"].iloc[0] > 15
+    triggers = result.replans["trigger"].tolist()
+    assert triggers and set(triggers) == {"death"}
+    # the proportions did part: node 0 reported under half the others' share
+    r = result.rounds[result.rounds["round"] == result.lifetime["fnd_round"].iloc[0] - 1]
+    share = r["battery_reported_j"].to_numpy() / np.array([150.0, 300.0, 300.0, 300.0])
+    assert share[0] < 0.5 * share[1:].min()
