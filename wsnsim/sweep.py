@@ -146,7 +146,12 @@ def _with_simulation(
     """Simulate the plans into `folder`; add the summary and lifetime columns to `rows`."""
     from wsnsim.sim import simulate, write_simulation
 
-    result = simulate(config, plans)
+    if any(p.scheme == "adaptive" for p in plans):  # under its closed loop, as `wsnsim run`
+        from wsnsim.adaptive import simulate_closed_loop
+
+        result, _ = simulate_closed_loop(config, plans)
+    else:
+        result = simulate(config, plans)
     write_simulation(result, folder)
     for extra in (result.summary, result.lifetime):
         new = [c for c in extra.columns if c not in rows.columns]  # scheme, seed, ... once

@@ -311,3 +311,25 @@ def test_no_drift_replans_when_sleep_drains_a_small_battery_faster_than_its_shar
     r = result.rounds[result.rounds["round"] == result.lifetime["fnd_round"].iloc[0] - 1]
     share = r["battery_reported_j"].to_numpy() / np.array([150.0, 300.0, 300.0, 300.0])
     assert share[0] < 0.5 * share[1:].min()
+
+
+def test_a_sweep_runs_the_adaptive_scheme_under_its_closed_loop(tmp_path):
+    from wsnsim.sweep import run_sweep
+
+    small = [
+        "battery={kind: linear, capacity_j: [150.0, 300.0, 300.0, 300.0]}",
+        "traffic={model: fixed}",
+        "planner.schemes=[optimized, adaptive]",
+    ]
+    config = load_config(
+        "configs/lifetime_adaptive_mixed.yaml",
+        [*small, "sweep={simulate: true, axes: {mission.duration_s: [60.0]}}"],
+    )
+    table = run_sweep(config, tmp_path / "sweep")
+    cell = load_config("configs/lifetime_adaptive_mixed.yaml", [*small, "mission.duration_s=60.0"])
+    result, _ = simulate_closed_loop(cell, [plan_scheme(build(cell), s) for s in ("adaptive",)])
+    row = table[(table["mission.duration_s"] == 60.0) & (table["scheme"] == "adaptive")].iloc[0]
+    want = result.lifetime.iloc[0]
+    assert (row["fnd_round"], row["lnd_round"]) == (want["fnd_round"], want["lnd_round"])
+    replans = sorted((tmp_path / "sweep" / "cells").glob("*/replans.csv"))
+    assert len(replans) == 1 and len(pd.read_csv(replans[0])) >= 1
