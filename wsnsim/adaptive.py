@@ -16,7 +16,9 @@ the initial batteries (`wsnsim.planning.plan_scheme`). A replan uses
   course the plan predicted (its TX draw and its sleep, `mission_drain_j`) by more than
   `on_drift` of what it had, and beyond the fuel gauge's rounding, and every N missions
   if asked (not by default); before the first mission too, if the nodes report other
-  than the full batteries the first design assumed (`battery.initial_soc`).
+  than the full batteries the first design assumed (`battery.initial_soc`); and once the
+  backlog a replan was made to carry is delivered (`backlog`: back to a period's data,
+  not flying a plan sized for the queue it flushed).
 
 Each replan is a row of `replans` (`wsnsim.results.REPLANS_COLUMNS`); the plans flown
 are kept with the mission they start at. A replan starts from the trajectory flown
@@ -165,6 +167,8 @@ class AdaptiveLoop:
     _alive: np.ndarray | None = None
     _since: int = 0  # the mission the plan in force was made at
     _step_j: np.ndarray | None = None  # the drift below which a gauge's rounding may hide, J
+    _over: bool = False  # the plan in force was made for more than a period's data
+    _period: np.ndarray | None = None  # a period's data per node, bits
 
     def __post_init__(self) -> None:
         self.flown.append((1, self.plan))
@@ -177,6 +181,8 @@ class AdaptiveLoop:
             return "death"
         if rule.every_missions is not None and report.mission - self._since >= rule.every_missions:
             return "every_missions"
+        if self._over and np.all(report.backlog_bits[alive] <= self._period[alive]):
+            return "backlog"  # the queue it was made to flush is gone: back to a period's data
         if rule.on_drift is not None and alive.any():
             expected = self._assumed - (report.mission - self._since) * self._drain
             if drifted(
@@ -195,6 +201,7 @@ class AdaptiveLoop:
             # report otherwise (battery.initial_soc), replan before the first mission
             cap = self.config.battery.per_node("capacity_j", self.config.sensors.count)
             self._step_j = GAUGE_STEPS * FUEL_GAUGE_RESOLUTION * cap
+            self._period = per_period_bits(self.config)
             self._assumed, self._alive = cap, report.alive.copy()
             self._drain = mission_drain_j(self.config, self.plan)
             why = "start" if self.trigger(report) == "drift" else None
@@ -226,6 +233,8 @@ class AdaptiveLoop:
             return None
         self._assumed = report.energy_j.copy()
         self._drain = mission_drain_j(self.config, plan)
+        alive = report.alive
+        self._over = bool(np.any(report.backlog_bits[alive] > self._period[alive]))
         if report.mission == 0:  # replaces the initial design, which never flew
             self.flown[0] = (1, plan)
         else:

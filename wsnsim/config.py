@@ -627,7 +627,9 @@ class Replan(_Frozen):
     (`on_death`), or when the reported energies drift from the plan's course by more than
     `on_drift` (a fraction: some node's |B_k - B_k,expected| > on_drift B_k,plan, where
     B_k,expected is B_k,plan less the plan's drain per mission, TX and sleep, and by more
-    than two fuel-gauge steps; wsnsim.adaptive.drifted).
+    than two fuel-gauge steps; wsnsim.adaptive.drifted). Always, whatever the rule: before
+    the first mission if the nodes report other than full batteries, and once the backlog
+    a replan was sized for is delivered (a plan for one period's data again).
     `warm_start`: a replan starts from the trajectory flown (else from
     `planner.initial_trajectory`, as the first design). No periodic replan by default:
     where sleep dominates a node's draw, a small battery falls behind its share whatever

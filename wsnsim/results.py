@@ -843,8 +843,9 @@ TABLES: dict[str, Table] = {
                     "trigger",
                     "",
                     "why it replanned (`simulation.replan`): `every_missions`, `death`, "
-                    "`drift`, or `start` (before the first mission: the nodes reported "
-                    "other than the full batteries the first design assumed)",
+                    "`drift`, `start` (before the first mission: the nodes reported "
+                    "other than the full batteries the first design assumed) or `backlog` "
+                    "(the queue the plan in force was sized to flush is delivered)",
                 ),
                 _FEASIBLE,
                 Column("nodes_alive", "", "nodes alive, and designed for, at the replan"),

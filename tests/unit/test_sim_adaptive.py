@@ -306,7 +306,7 @@ def test_no_drift_replans_when_sleep_drains_a_small_battery_faster_than_its_shar
     result, _ = simulate_closed_loop(config, [plan_scheme(build(config), "adaptive")])
     assert result.lifetime["lnd_round"].iloc[0] > 15
     triggers = result.replans["trigger"].tolist()
-    assert triggers and set(triggers) == {"death"}
+    assert "death" in triggers and "drift" not in triggers
     # the proportions did part: node 0 reported under half the others' share
     r = result.rounds[result.rounds["round"] == result.lifetime["fnd_round"].iloc[0] - 1]
     share = r["battery_reported_j"].to_numpy() / np.array([150.0, 300.0, 300.0, 300.0])
@@ -333,3 +333,19 @@ def test_a_sweep_runs_the_adaptive_scheme_under_its_closed_loop(tmp_path):
     assert (row["fnd_round"], row["lnd_round"]) == (want["fnd_round"], want["lnd_round"])
     replans = sorted((tmp_path / "sweep" / "cells").glob("*/replans.csv"))
     assert len(replans) == 1 and len(pd.read_csv(replans[0])) >= 1
+
+
+def test_a_backlog_replan_once_the_queue_a_plan_was_sized_for_is_delivered():
+    config = load_config(PAPER, ["simulation.replan={every_missions: null, on_death: true}"])
+    loop = AdaptiveLoop(config, plan_scheme(build(config), "static"), planner=FAST)
+    s = config.sensors.data_bits
+    assert loop(_report(config, 0, backlog=[s] * 4)) is None
+    dead = (False, True, True, True)
+    queued = loop(_report(config, 1, alive=dead, backlog=[0, 1.4 * s, s, s]))
+    assert queued is not None and loop.rows[-1]["trigger"] == "death"
+    assert queued.node_bits()[1] >= 1.4 * s
+    assert loop(_report(config, 2, alive=dead, backlog=[0, 1.1 * s, s, s])) is None  # not yet
+    again = loop(_report(config, 3, alive=dead, backlog=[0, s, s, s]))
+    assert again is not None and loop.rows[-1]["trigger"] == "backlog"
+    assert again.node_bits()[1] < 1.4 * s
+    assert loop(_report(config, 4, alive=dead, backlog=[0, s, s, s])) is None
