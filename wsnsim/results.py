@@ -842,7 +842,10 @@ TABLES: dict[str, Table] = {
                 Column(
                     "trigger",
                     "",
-                    "why it replanned (`simulation.replan`): `every_missions`, `death` or `drift`",
+                    "why it replanned (`simulation.replan`): `every_missions`, `death`, "
+                    "`drift`, `start` (before the first mission: the nodes reported "
+                    "other than the full batteries the first design assumed) or `backlog` "
+                    "(the queue the plan in force was sized to flush is delivered)",
                 ),
                 _FEASIBLE,
                 Column("nodes_alive", "", "nodes alive, and designed for, at the replan"),
