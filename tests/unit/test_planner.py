@@ -308,6 +308,20 @@ def test_lifetime_objective_gives_a_weak_battery_less_energy() -> None:
         plan_scheme(s, "optimized", battery_j=np.array([1.0, 0.0, 1.0, 1.0]), objective="lifetime")
 
 
+def test_lifetime_objective_counts_the_initial_charge() -> None:
+    # half charged is, for the design, half the battery: the same weights, the same plan
+    common = {
+        "mission.duration_s": 50.0,
+        "planner.tolerance": 1e-3,
+        "planner.objective": "lifetime",
+    }
+    soc = build(paper_config(**common, **{"battery.initial_soc": [0.5, 1.0, 1.0, 1.0]}))
+    half = plan_scheme(soc, "optimized", battery_j=np.array([0.5, 1.0, 1.0, 1.0]))
+    e = plan_scheme(soc, "optimized").node_energy_j()
+    assert e == pytest.approx(half.node_energy_j(), rel=1e-9)
+    assert e[0] == pytest.approx(0.5 * e[1:].max(), rel=0.02)
+
+
 _EVERY_SOLVER_PATH = r"""
 import sys
 import cvxpy as cp

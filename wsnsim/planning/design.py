@@ -444,7 +444,7 @@ def plan_scheme(
     The optimised design uses `objective` (default `planner.objective`):
     "energy" is the paper's min max_k E_k, "lifetime" min max_k E_k / B_k with
     B_k = `battery_j` (K,), J, the nodes' remaining usable energy (default: the
-    configured `battery.capacity_j`). Scheme "adaptive" is the optimised design
+    configured `battery.capacity_j` times `battery.initial_soc`). Scheme "adaptive" is the optimised design
     with the lifetime objective (the closed loop calls it with the state's B_k).
     Straight and static keep the paper's objective whatever is asked.
     `start_m`: the optimised scheme's starting trajectory (default as `optimize`).
@@ -456,10 +456,9 @@ def plan_scheme(
     objective = objective or scenario.config.planner.objective
     weights = None
     if scheme == "adaptive" or (scheme == "optimized" and objective == "lifetime"):
-        if battery_j is None:
-            battery_j = np.broadcast_to(
-                np.asarray(scenario.config.battery.capacity_j, float), scenario.n_nodes
-            )
+        if battery_j is None:  # the stored energy at the start: capacity x initial charge
+            bat, k = scenario.config.battery, scenario.n_nodes
+            battery_j = bat.per_node("capacity_j", k) * bat.per_node("initial_soc", k)
         weights = lifetime_weights(np.asarray(battery_j, float).reshape(-1))
         if len(weights) != scenario.n_nodes:
             raise ValueError(f"battery_j has {len(weights)} values for {scenario.n_nodes} nodes")
