@@ -9,6 +9,7 @@ wsnsim never deletes a file it cannot prove it wrote (see `staged_output`).
 from __future__ import annotations
 
 import fcntl
+import functools
 import glob
 import json
 import os
@@ -166,7 +167,16 @@ def load_plans(folder: Path, config: Config | None = None) -> list[Plan]:
     return plans
 
 
-def _git_revision() -> str | None:
+@functools.cache
+def _provenance() -> tuple[dict[str, str | None], str | None]:
+    """(dependency versions, git revision of the source): looked up once per process, since
+    a sweep writes a manifest per cell and `git rev-parse` costs a process start."""
+    versions: dict[str, str | None] = {}
+    for name in _DEPENDENCIES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],
@@ -175,26 +185,22 @@ def _git_revision() -> str | None:
             timeout=5,
             cwd=Path(__file__).resolve().parent,
         )
+        revision = out.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
+        revision = None
+    return versions, revision
 
 
 def manifest(config: Config, command: str, started: float, ended: float) -> dict:
     """What a run was: resolved config, versions, seeds, git revision, times."""
-    versions = {}
-    for name in _DEPENDENCIES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
+    versions, revision = _provenance()
     iso = lambda t: datetime.fromtimestamp(t, timezone.utc).isoformat()  # noqa: E731
     return {
         "command": command,
         "wsnsim": __version__,
         "python": platform.python_version(),
-        "dependencies": versions,
-        "git_revision": _git_revision(),
+        "dependencies": dict(versions),
+        "git_revision": revision,
         "seed": config.seed,
         "config": config.model_dump(mode="json"),
         "started": iso(started),

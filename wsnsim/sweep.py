@@ -21,6 +21,7 @@ One sweep at a time per folder.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import itertools
 import json
 import multiprocessing
@@ -592,6 +593,10 @@ def _run_sweep(
         store_cell(cell, out / "cells" / cell.id, output)
         if output.files is None:
             failed[cell.id] = output.rows
+        if n == 1 and len(todo) > 1 and (workers > 1 or dask):
+            # the figures' modules (matplotlib: about 0.5 s) load while the workers compute,
+            # not after them; started once the workers exist, so none is forked mid-import
+            threading.Thread(target=importlib.import_module, args=("wsnsim.report",)).start()
         done += 1
         if progress:
             progress(done, total, (time.perf_counter() - t0) / n * (total - done))
