@@ -20,12 +20,27 @@ import math
 
 import numpy as np
 
-__all__ = ["BINS_PER_DECADE", "LogHistogram", "fifo_departures"]
+__all__ = ["BINS_PER_DECADE", "LogHistogram", "fifo_departures", "fifo_departures_lossless"]
 
 BINS_PER_DECADE = 1000
 LOG10_LOW = -6.0  # the first bin starts at 1 us; shorter delays go into it
 DECADES = 17  # up to 1e11 s
 BIT_TOL = 1e-6  # positions this close are the same bit
+
+
+def fifo_departures_lossless(
+    end_bits: np.ndarray, position_bits: np.ndarray
+) -> tuple[int, np.ndarray]:
+    """The packets a lossless burst (ARQ) completes, in FIFO order, and the block each leaves in.
+
+    end_bits: (n,) increasing absolute position of each queued packet's last bit.
+    position_bits: (b,) non-decreasing absolute position of the next bit to leave after
+    each block (the departure curve). Returns (count, block index (count,)): a packet
+    leaves with the first block whose position reaches its end.
+    """
+    count = int(np.searchsorted(end_bits, position_bits[-1] + BIT_TOL, side="right"))
+    block = np.searchsorted(position_bits, end_bits[:count] - BIT_TOL, side="left")
+    return count, np.minimum(block, len(position_bits) - 1)
 
 
 def fifo_departures(

@@ -44,7 +44,7 @@ import simpy
 from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
-from wsnsim.sim.delay import BIT_TOL, LogHistogram, fifo_departures
+from wsnsim.sim.delay import BIT_TOL, LogHistogram, fifo_departures, fifo_departures_lossless
 from wsnsim.sim.link import block_flow, deliver
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
@@ -100,6 +100,7 @@ class _BurstLoad:
     load: Load
     energy_j: np.ndarray  # (len(STATES),)
     capacity_bits: float  # what all its blocks carry together
+    cum_bits: np.ndarray  # (n,) cumulative bits its blocks carry, all in success
 
 
 class Node:
@@ -134,7 +135,6 @@ class Node:
         self.t_last = 0.0  # battery and tallies are settled up to here, s
         self.buffer_bits = 0.0
         self.tally = dict.fromkeys(TALLIES, 0.0)
-        self.gains = np.zeros(0)  # this mission's fading draws |rho|^2, one per block
         self._waiting: tuple[str, simpy.Event] | None = None  # the command awaited, if any
         # the burst in progress
         self._current: _BurstLoad | None = None
@@ -142,6 +142,8 @@ class Node:
         self._state0: Any = None
         self._end_state: Any = None
         self._success = np.zeros(0, bool)
+        self._success_all = np.zeros(0, bool)  # this mission's blocks not in outage, in order
+        self._cum: np.ndarray | None = None  # the burst's cumulative carried bits, if worked out
         self._buffer0 = 0.0
         self._empty_s = math.inf  # when the battery empties, s after the wake-up
         self._stop_s: float | None = None  # backlog mode: the buffer is empty then, s after
@@ -164,8 +166,14 @@ class Node:
             energy = np.bincount(
                 b.state, weights=load.power_w * b.duration_s, minlength=len(STATES)
             )
-            self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum())))
+            cum = np.cumsum(b.block_bits)
+            self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum()), cum))
         self.blocks_per_mission = sum(b.blocks for b in bursts)
+        self._wakes_s = [p.burst.wake_s for p in self.bursts]
+        # one threshold per block of a mission, in block order: one comparison per mission
+        self._threshold = (
+            np.concatenate([p.burst.threshold for p in self.bursts]) if self.bursts else np.zeros(0)
+        )
 
     def next_beacon_s(self, now: float) -> float:
         """Time of the next beacon after `now`, s (inf: none comes)."""
@@ -189,14 +197,19 @@ class Node:
         """New data in the buffer (and its packets: ends from the batch start, generation
         times) and this mission's fading draws."""
         if self.track_delay and packets is not None and len(packets[0]):
-            tail = self._q_base + self.buffer_bits
-            self._q_end = np.concatenate([self._q_end, tail + packets[0]])
-            self._q_gen = np.concatenate([self._q_gen, packets[1]])
+            ends = (self._q_base + self.buffer_bits) + packets[0]
+            if len(self._q_end):
+                self._q_end = np.concatenate([self._q_end, ends])
+                self._q_gen = np.concatenate([self._q_gen, packets[1]])
+            else:  # the arrays are never written in place, so they may be shared
+                self._q_end, self._q_gen = ends, packets[1]
         self.buffer_bits += admitted_bits
-        self.tally["bits_generated"] += generated_bits
-        self.tally["bits_dropped"] += dropped_bits
-        self.tally["blocks_scheduled"] += self.blocks_per_mission
-        self.gains = self.law.sample(self.rng, self.blocks_per_mission)
+        tally = self.tally
+        tally["bits_generated"] += generated_bits
+        tally["bits_dropped"] += dropped_bits
+        tally["blocks_scheduled"] += self.blocks_per_mission
+        # which blocks of the mission get through: one comparison for all its bursts
+        self._success_all = self.law.sample(self.rng, self.blocks_per_mission) >= self._threshold
 
     # --------------------------------------------------------------- sleep
     def settle(self, now: float) -> None:
@@ -251,19 +264,18 @@ class Node:
             return None
         plan = self.bursts[burst_index]
         b = plan.burst
-        gains = self.gains[b.first_block : b.first_block + b.blocks]
-        success = gains >= b.threshold
-        stop_s, stop_blocks = None, b.blocks
-        if self.transmit == "backlog" and self.buffer_bits < plan.capacity_bits + BIT_TOL:
-            if self.buffer_bits <= BIT_TOL:
+        success = self._success_all[b.first_block : b.first_block + b.blocks]
+        stop_s, stop_blocks, cum = None, b.blocks, None
+        buffer = self.buffer_bits
+        if self.transmit == "backlog" and buffer < plan.capacity_bits + BIT_TOL:
+            if buffer <= BIT_TOL:
                 return None
-            carried = b.block_bits * success if self.arq else b.block_bits
-            cum = np.cumsum(carried)
-            n = int(np.searchsorted(cum, self.buffer_bits - BIT_TOL, side="left"))
+            cum = np.cumsum(b.block_bits * success) if self.arq else plan.cum_bits
+            n = int(np.searchsorted(cum, buffer - BIT_TOL, side="left"))
             if n < b.blocks - 1:
                 stop_s, stop_blocks = float(b.block_end_s[n]), n + 1
         self.awake, self._current, self._t_wake, self._state0 = True, plan, now, self.state
-        self._success, self._buffer0 = success, self.buffer_bits
+        self._success, self._buffer0, self._cum = success, buffer, cum
         self._stop_s, self._stop_blocks = stop_s, stop_blocks
         end_s = float(plan.load.end_s[-1]) if stop_s is None else stop_s
         self._end_state, self._empty_s = drain(self.battery, self.state, plan.load, end_s)
@@ -321,42 +333,57 @@ class Node:
                 done = self._stop_blocks
             else:
                 done = int(np.searchsorted(b.block_end_s, elapsed + TIME_TOL_S, side="right"))
+        tally = self.tally
         for key, e in zip(_ENERGY_KEYS, energy.tolist(), strict=True):
-            self.tally[key] += e
+            tally[key] += e
         if done:
             success = self._success[:done]
+            got, taken = deliver(success, b.block_bits, self._buffer0, self.arq, done)
             if self.track_delay and len(self._q_end):
-                removed, delivered = block_flow(
-                    success, b.block_bits[:done], self._buffer0, self.arq
-                )
-                taken, got = float(removed.sum()), float(delivered.sum())
-                self._depart(removed, delivered, self._t_wake + b.block_end_s[:done], taken)
-            else:
-                got, taken = deliver(success, b.block_bits, self._buffer0, self.arq, done)
+                self._depart(plan, done, taken)
             self.buffer_bits -= taken
-            self.tally["bits_delivered"] += got
-            self.tally["bits_lost"] += taken - got
-            self.tally["blocks_sent"] += done
-            self.tally["blocks_outage"] += done - int(np.count_nonzero(success))
+            tally["bits_delivered"] += got
+            tally["bits_lost"] += taken - got
+            tally["blocks_sent"] += done
+            tally["blocks_outage"] += done - int(np.count_nonzero(success))
         self.awake, self._current, self.t_last = False, None, now
 
-    def _depart(
-        self, removed: np.ndarray, delivered: np.ndarray, times: np.ndarray, taken: float
-    ) -> None:
-        """Delays of the packets this burst completed, and the age of information."""
-        count, departure, lost, self._head_lost = fifo_departures(
-            self._q_end, self._q_base, removed, delivered, times, self._head_lost
-        )
+    def _depart(self, plan: _BurstLoad, done: int, taken: float) -> None:
+        """Delays of the packets the burst's first `done` blocks completed, and the age of
+        information: the departure curve (bits taken after each block) against the packets'
+        ends on the arrival curve."""
+        b, buffer0 = plan.burst, self._buffer0
+        if self.arq:  # lossless: the curve is the cumulative carried bits, capped by the buffer
+            cum = self._cum
+            if cum is None:
+                cum = np.cumsum(b.block_bits[:done] * self._success[:done])
+            position = self._q_base + np.minimum(cum[:done], buffer0)
+            count, block = fifo_departures_lossless(self._q_end, position)
+            lost = None
+        else:
+            removed, delivered = block_flow(
+                self._success[:done], b.block_bits[:done], buffer0, False
+            )
+            count, departure, lost, self._head_lost = fifo_departures(
+                self._q_end,
+                self._q_base,
+                removed,
+                delivered,
+                self._t_wake + b.block_end_s[:done],
+                self._head_lost,
+            )
         if count:
-            gen, dep = self._q_gen[:count], departure
-            if lost.any():
+            dep = self._t_wake + b.block_end_s[block] if lost is None else departure
+            gen = self._q_gen[:count]
+            if lost is not None and lost.any():
                 gen, dep = gen[~lost], dep[~lost]
             if len(gen):
                 self.delays.add(dep - gen)
-                if math.isnan(self.aoi["peak_aoi_s"]) and self._fresh_gen_s > -math.inf:
-                    self.aoi["peak_aoi_s"] = float(dep[0]) - self._fresh_gen_s
+                aoi = self.aoi
+                if math.isnan(aoi["peak_aoi_s"]) and self._fresh_gen_s > -math.inf:
+                    aoi["peak_aoi_s"] = float(dep[0]) - self._fresh_gen_s
                 self._fresh_gen_s = float(gen[-1])
-                self.aoi["aoi_s"] = float(dep[-1]) - self._fresh_gen_s
+                aoi["aoi_s"] = float(dep[-1]) - self._fresh_gen_s
             self._q_end, self._q_gen = self._q_end[count:], self._q_gen[count:]
         self._q_base += taken
         if self._q_base > REBASE_BITS:  # keep positions small enough for BIT_TOL
