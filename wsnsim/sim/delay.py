@@ -38,9 +38,13 @@ def fifo_departures_lossless(
     each block (the departure curve). Returns (count, block index (count,)): a packet
     leaves with the first block whose position reaches its end.
     """
+    blocks = len(position_bits)
     count = int(np.searchsorted(end_bits, position_bits[-1] + BIT_TOL, side="right"))
+    if blocks < count:  # fewer blocks than packets: count the packets done after each block
+        done = np.searchsorted(end_bits[:count], position_bits + BIT_TOL, side="right")
+        return count, np.repeat(np.arange(blocks), np.diff(done, prepend=0))
     block = np.searchsorted(position_bits, end_bits[:count] - BIT_TOL, side="left")
-    return count, np.minimum(block, len(position_bits) - 1)
+    return count, np.minimum(block, blocks - 1)
 
 
 def fifo_departures(
@@ -91,14 +95,20 @@ def fifo_departures(
 
 
 class LogHistogram:
-    """Counts of positive values (s) in logarithmic bins, with exact count, sum, min, max."""
+    """Counts of positive values (s) in logarithmic bins, with exact count, sum, min, max.
+
+    Values are binned in batches of at least `FLUSH_VALUES` (one pass of a few vector
+    operations over many small additions); the statistics are read after a flush.
+    """
+
+    FLUSH_VALUES = 1 << 16
 
     def __init__(self) -> None:
         self.counts = np.zeros(BINS_PER_DECADE * DECADES, np.int64)
         self.count = 0
-        self.sum = 0.0
-        self.min = math.inf
-        self.max = -math.inf
+        self._sum = 0.0
+        self._min = math.inf
+        self._max = -math.inf
         self._pending: list[np.ndarray] = []
         self._pending_n = 0
 
@@ -106,22 +116,37 @@ class LogHistogram:
         if len(values) == 0:
             return
         self.count += len(values)
-        self.sum += float(values.sum())
-        self.min = min(self.min, float(values.min()))
-        self.max = max(self.max, float(values.max()))
         self._pending.append(values)
         self._pending_n += len(values)
-        if self._pending_n > 1 << 18:
+        if self._pending_n >= self.FLUSH_VALUES:
             self._flush()
 
     def _flush(self) -> None:
         if not self._pending:
             return
-        v = np.concatenate(self._pending)
+        v = np.concatenate(self._pending) if len(self._pending) > 1 else self._pending[0]
         self._pending, self._pending_n = [], 0
+        self._sum += float(v.sum())
+        self._min = min(self._min, float(v.min()))
+        self._max = max(self._max, float(v.max()))
         idx = np.floor((np.log10(np.maximum(v, 1e-300)) - LOG10_LOW) * BINS_PER_DECADE)
         idx = np.clip(idx, 0, len(self.counts) - 1).astype(np.int64)
         self.counts += np.bincount(idx, minlength=len(self.counts))
+
+    @property
+    def sum(self) -> float:
+        self._flush()
+        return self._sum
+
+    @property
+    def min(self) -> float:
+        self._flush()
+        return self._min
+
+    @property
+    def max(self) -> float:
+        self._flush()
+        return self._max
 
     @property
     def mean(self) -> float:
@@ -135,7 +160,7 @@ class LogHistogram:
         rank = max(1, math.ceil(q * self.count))
         i = int(np.searchsorted(np.cumsum(self.counts), rank))
         centre = 10.0 ** (LOG10_LOW + (i + 0.5) / BINS_PER_DECADE)
-        return min(max(centre, self.min), self.max)
+        return min(max(centre, self._min), self._max)
 
     def edges_s(self) -> np.ndarray:
         """Bin edges, s, (bins + 1,)."""

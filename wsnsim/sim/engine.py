@@ -171,12 +171,17 @@ def _check(config: Config, scenario: Scenario, plan: Plan) -> None:
         )
 
 
+_BOOK_FLOATS = (*ROUND_TALLIES, "backlog_bits", "battery_j", "battery_reported_j", *AOI_KEYS)
+
+
 class _Book:
-    """Round records: the nodes' tallies and end-of-round snapshots."""
+    """Round records: the nodes' tallies and end-of-round snapshots, one (K, columns)
+    matrix a round."""
 
     def __init__(self, nodes: Sequence[Node]) -> None:
         self.nodes = nodes
-        self.rows: list[dict[str, np.ndarray]] = []
+        self.rows: list[list[list[float]]] = []
+        self.alive: list[list[bool]] = []
         self.start_s: list[float] = []
         self.length_s: list[float] = []
 
@@ -184,24 +189,30 @@ class _Book:
         self.start_s.append(now)
 
     def close(self, now: float) -> None:
-        row = {c: np.array([n.tally[c] for n in self.nodes]) for c in ROUND_TALLIES}
-        row["backlog_bits"] = np.array([n.buffer_bits for n in self.nodes])
-        row["battery_j"] = np.array([n.battery.remaining_j(n.state) for n in self.nodes])
-        row["battery_reported_j"] = np.array(
-            [reported_energy_j(n.battery, n.state) for n in self.nodes]
-        )
-        row["alive"] = np.array([n.alive for n in self.nodes])
-        for c in AOI_KEYS:
-            row[c] = np.array([n.aoi[c] for n in self.nodes])
-        self.rows.append(row)
-        self.length_s.append(now - self.start_s[-1])
+        row = []
         for n in self.nodes:
-            n.tally = dict.fromkeys(n.tally, 0.0)
+            tally, aoi = n.tally, n.aoi
+            row.append(
+                [
+                    *[tally[c] for c in ROUND_TALLIES],
+                    n.buffer_bits,
+                    n.battery.remaining_j(n.state),
+                    reported_energy_j(n.battery, n.state),
+                    *[aoi[c] for c in AOI_KEYS],
+                ]
+            )
+            n.tally = dict.fromkeys(tally, 0.0)
             n.aoi = dict.fromkeys(AOI_KEYS, math.nan)
+        self.rows.append(row)
+        self.alive.append([n.alive for n in self.nodes])
+        self.length_s.append(now - self.start_s[-1])
 
     def per_round(self) -> dict[str, np.ndarray]:
+        values = np.array(self.rows, float).reshape(len(self.rows), len(self.nodes), -1)
+        out = {c: values[:, :, i] for i, c in enumerate(_BOOK_FLOATS)}
+        out["alive"] = np.array(self.alive, bool).reshape(len(self.rows), len(self.nodes))
         columns = ROUND_TALLIES + ROUND_SNAPSHOTS + ROUND_AOI
-        return {c: np.array([r[c] for r in self.rows]) for c in columns}
+        return {c: out[c] for c in columns}
 
 
 def _alarm(env: simpy.Environment, at_s: float, stop: simpy.Event) -> Generator:

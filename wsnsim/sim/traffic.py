@@ -15,6 +15,7 @@ their own stream, so the counts are those of a run without delays).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -66,7 +67,8 @@ class TrafficSource:
             admitted = np.minimum(generated, free)
             if times_rng is not None:
                 packets = [
-                    self._fixed_packets(s, a, t0) for s, a in zip(generated, admitted, strict=False)
+                    self._fixed_packets(s, a, t0)
+                    for s, a in zip(generated.tolist(), admitted.tolist(), strict=True)
                 ]
         else:
             counts = rng.poisson(self.packets_per_round, len(backlog_bits))
@@ -84,9 +86,21 @@ class TrafficSource:
         self, generated: float, admitted: float, t0: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """S bits sensed evenly over the period, cut into packets; the first `admitted` kept."""
-        n = math.ceil(admitted / self.packet_bits - 1e-9) if admitted > 0 else 0
-        ends = np.minimum(np.arange(1, n + 1) * self.packet_bits, admitted)
-        return ends, t0 + self.period_s * ends / generated
+        ends, offsets = _packet_grid(self.packet_bits, self.period_s, generated, admitted)
+        return ends, t0 + offsets
+
+
+@functools.lru_cache(maxsize=256)
+def _packet_grid(
+    packet_bits: float, period_s: float, generated: float, admitted: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Packet ends (bits) and generation times after the period start (s) of fixed traffic:
+    the same every round with the same load, so made once (read only: never written to)."""
+    n = math.ceil(admitted / packet_bits - 1e-9) if admitted > 0 else 0
+    ends = np.minimum(np.arange(1, n + 1) * packet_bits, admitted)
+    offsets = period_s * ends / generated
+    ends.flags.writeable = offsets.flags.writeable = False
+    return ends, offsets
 
 
 def traffic_source(config: Config) -> TrafficSource:
