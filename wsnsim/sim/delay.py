@@ -20,12 +20,22 @@ import math
 
 import numpy as np
 
-__all__ = ["BINS_PER_DECADE", "LogHistogram", "fifo_departures", "fifo_departures_lossless"]
+__all__ = [
+    "BINS_PER_DECADE",
+    "LogHistogram",
+    "LosslessFifo",
+    "fifo_departures",
+    "fifo_departures_lossless",
+]
 
 BINS_PER_DECADE = 1000
 LOG10_LOW = -6.0  # the first bin starts at 1 us; shorter delays go into it
 DECADES = 17  # up to 1e11 s
 BIT_TOL = 1e-6  # positions this close are the same bit
+REBASE_BITS = (
+    1e9  # positions are rebased to the head past this many bits (BIT_TOL stays resolvable)
+)
+RESOLVE_BLOCKS = 1 << 16  # a lossless FIFO resolves its departures at least this often (blocks)
 
 
 def fifo_departures_lossless(
@@ -92,6 +102,123 @@ def fifo_departures(
     )
     new_head_lost = partial > BIT_TOL or (head_lost and count == 0)
     return count, departure, lost, new_head_lost
+
+
+class LosslessFifo:
+    """A lossless (ARQ) FIFO buffer's arrival and departure curves, resolved in bulk.
+
+    Arrivals are batches of packets (their ends on the arrival curve, their generation
+    times); departures are the curve of bits taken after each block of a burst and the
+    blocks' end times. Every `RESOLVE_BLOCKS` blocks (and on `resolve`) all pending packets
+    are matched to the departure curve at once: packet i leaves with the first block whose
+    position reaches its end, so its delay is that block's end less its generation time.
+    Delays go to `histogram`; per round with a delivery, its age of information right
+    after the collection (last delivery less its generation) and its peak (first delivery
+    less the generation of the newest packet delivered before) go to `aoi` and `peak`. The same
+    numbers as matching burst by burst, in a few vector operations per thousands of packets.
+    """
+
+    def __init__(self, histogram: LogHistogram) -> None:
+        self.histogram = histogram
+        self.base_bits = 0.0  # position of the next bit to leave (since the last rebase)
+        self.fresh_gen_s = -math.inf  # generation time of the newest packet delivered
+        self.aoi: list[tuple[np.ndarray, np.ndarray]] = []  # (rounds, aoi_s), later ones win
+        self.peak: list[tuple[np.ndarray, np.ndarray]] = []  # (rounds, peak_aoi_s)
+        self._peaked_round = -1  # the latest round whose peak is known
+        self._ends: list[np.ndarray] = []  # queued packets, oldest first
+        self._gens: list[np.ndarray] = []
+        self._taken: list[np.ndarray] = []  # per burst: bits taken after each block
+        self._bases: list[float] = []  # per burst: position before it
+        self._block_end_s: list[np.ndarray] = []  # per burst: block ends after its wake-up, s
+        self._wake_s: list[float] = []
+        self._round: list[int] = []
+        self._blocks = 0
+
+    def arrive(self, ends_bits: np.ndarray, gen_s: np.ndarray, held_bits: float) -> None:
+        """Packets joining a buffer that holds `held_bits`: ends from the batch start, bits."""
+        if len(ends_bits):
+            self._ends.append((self.base_bits + held_bits) + ends_bits)
+            self._gens.append(gen_s)
+
+    def depart(
+        self,
+        taken_bits: np.ndarray,
+        block_end_s: np.ndarray,
+        wake_s: float,
+        round_index: int,
+        total_bits: float,
+    ) -> None:
+        """A burst woken at `wake_s` (s) took `taken_bits` (non-decreasing, per block, from
+        its start) by the block ends `block_end_s` (s after `wake_s`), `total_bits` in all."""
+        self._taken.append(taken_bits)
+        self._bases.append(self.base_bits)
+        self._block_end_s.append(block_end_s)
+        self._wake_s.append(wake_s)
+        self._round.append(round_index)
+        self._blocks += len(taken_bits)
+        self.base_bits += total_bits
+        if self._blocks >= RESOLVE_BLOCKS or self.base_bits > REBASE_BITS:
+            self.resolve()
+
+    def clear(self) -> None:
+        """Drop the queued packets (the node died); departures so far are resolved first."""
+        self.resolve()
+        self._ends, self._gens = [], []
+
+    def resolve(self) -> None:
+        """Match the pending departures to the queued packets; rebase the positions."""
+        if not self._taken or not self._ends:
+            self._taken, self._bases, self._block_end_s, self._wake_s, self._round = (
+                [],
+                [],
+                [],
+                [],
+                [],
+            )
+            self._blocks = 0
+            self._rebase()
+            return
+        ends = np.concatenate(self._ends) if len(self._ends) > 1 else self._ends[0]
+        gens = np.concatenate(self._gens) if len(self._gens) > 1 else self._gens[0]
+        lengths = [len(t) for t in self._taken]
+        position = np.concatenate(self._taken) + np.repeat(self._bases, lengths)
+        times = np.concatenate(self._block_end_s) + np.repeat(self._wake_s, lengths)
+        # packets done after each block (a cumulative count, kept monotone against rounding)
+        done = np.maximum.accumulate(np.searchsorted(ends, position + BIT_TOL, side="right"))
+        count = int(done[-1])
+        if count:
+            departure = np.repeat(times, np.diff(done, prepend=0))
+            gen = gens[:count]
+            self.histogram.add(departure - gen)
+            # per burst that delivered: packets delivered before it and by its end
+            end = done[np.cumsum(lengths) - 1]
+            start = np.r_[0, end[:-1]]
+            got = end > start
+            rounds, start, end = np.asarray(self._round)[got], start[got], end[got]
+            first = np.r_[True, rounds[1:] != rounds[:-1]]  # a round's first delivering burst
+            last = np.r_[rounds[1:] != rounds[:-1], True]
+            s0 = start[first]
+            before = np.r_[self.fresh_gen_s, gen][s0]  # newest generation delivered before
+            peak = departure[s0] - before
+            if not math.isfinite(before[0]):  # the node's first delivery: from its next burst
+                peak[0] = math.nan
+                if len(rounds) > 1 and not first[1]:
+                    peak[0] = departure[start[1]] - gen[start[1] - 1]
+            set_peak = np.isfinite(peak) & (rounds[first] != self._peaked_round)
+            if set_peak.any():  # a round's peak is its first delivery after an earlier one
+                self.peak.append((rounds[first][set_peak], peak[set_peak]))
+                self._peaked_round = int(rounds[first][set_peak][-1])
+            self.aoi.append((rounds[last], departure[end[last] - 1] - gen[end[last] - 1]))
+            self.fresh_gen_s = float(gen[-1])
+        self._ends, self._gens = [ends[count:]], [gens[count:]]
+        self._taken, self._bases, self._block_end_s, self._wake_s, self._round = [], [], [], [], []
+        self._blocks = 0
+        self._rebase()
+
+    def _rebase(self) -> None:
+        if self.base_bits > REBASE_BITS:
+            self._ends = [e - self.base_bits for e in self._ends]
+            self.base_bits = 0.0
 
 
 class LogHistogram:

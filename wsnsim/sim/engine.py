@@ -333,13 +333,21 @@ def _run(
     for node in nodes:
         node.stop(env.now)
     book.close(env.now)
+    per_round = book.per_round()
+    for node in nodes:  # ages of information resolved in bulk (lossless FIFOs)
+        if node.fifo is not None:
+            node.fifo.resolve()
+            for rounds, aoi in node.fifo.aoi:
+                per_round["aoi_s"][rounds, node.index] = aoi
+            for rounds, peak in node.fifo.peak:
+                per_round["peak_aoi_s"][rounds, node.index] = peak
 
     return SimulationRecord(
         scheme=plan.scheme,
         feasible=True,
         reason="",
         params=_params(config, plan),
-        per_round=book.per_round(),
+        per_round=per_round,
         round_start_s=np.array(book.start_s),
         round_s=np.array(book.length_s),
         death_s=np.array([node.death_s for node in nodes]),

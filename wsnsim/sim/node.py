@@ -44,7 +44,13 @@ import simpy
 from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel
 from wsnsim.sim.battery import Load, drain, empties_within, make_load
-from wsnsim.sim.delay import BIT_TOL, LogHistogram, fifo_departures, fifo_departures_lossless
+from wsnsim.sim.delay import (
+    BIT_TOL,
+    REBASE_BITS,
+    LogHistogram,
+    LosslessFifo,
+    fifo_departures,
+)
 from wsnsim.sim.link import block_flow, deliver
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
@@ -65,7 +71,6 @@ TALLIES = (
     "blocks_sent",
     "blocks_outage",
 )
-REBASE_BITS = 1e9  # FIFO positions are rebased to the head past this many bits
 AOI_KEYS = ("aoi_s", "peak_aoi_s")  # per round: age after the collection, and just before it
 
 
@@ -155,6 +160,9 @@ class Node:
         self._head_lost = False  # the head packet, partly sent, lost bits on the way
         self._fresh_gen_s = -math.inf  # generation time of the newest packet delivered
         self.delays = LogHistogram()  # delay of every delivered packet, s
+        # with ARQ no bit is lost: the FIFO's curves are matched in bulk (no-ARQ: per burst)
+        self.fifo = LosslessFifo(self.delays) if track_delay and arq else None
+        self.round = -1  # the round in progress (rounds are booked from 0)
         self.aoi = dict.fromkeys(AOI_KEYS, math.nan)  # this round's
 
     # --------------------------------------------------------------- schedule
@@ -196,7 +204,10 @@ class Node:
     ) -> None:
         """New data in the buffer (and its packets: ends from the batch start, generation
         times) and this mission's fading draws."""
-        if self.track_delay and packets is not None and len(packets[0]):
+        self.round += 1
+        if self.fifo is not None and packets is not None:
+            self.fifo.arrive(packets[0], packets[1], self.buffer_bits)
+        elif self.track_delay and packets is not None and len(packets[0]):
             ends = (self._q_base + self.buffer_bits) + packets[0]
             if len(self._q_end):
                 self._q_end = np.concatenate([self._q_end, ends])
@@ -339,7 +350,10 @@ class Node:
         if done:
             success = self._success[:done]
             got, taken = deliver(success, b.block_bits, self._buffer0, self.arq, done)
-            if self.track_delay and len(self._q_end):
+            if self.fifo is not None:
+                if taken > 0.0:
+                    self._depart_lossless(plan, done, taken)
+            elif self.track_delay and len(self._q_end):
                 self._depart(plan, done, taken)
             self.buffer_bits -= taken
             tally["bits_delivered"] += got
@@ -348,34 +362,33 @@ class Node:
             tally["blocks_outage"] += done - int(np.count_nonzero(success))
         self.awake, self._current, self.t_last = False, None, now
 
+    def _depart_lossless(self, plan: _BurstLoad, done: int, taken: float) -> None:
+        """The burst's departure curve (ARQ): cumulative carried bits, capped by the buffer."""
+        b = plan.burst
+        cum = self._cum
+        cum = np.cumsum(b.block_bits[:done] * self._success[:done]) if cum is None else cum[:done]
+        if cum[-1] > self._buffer0:
+            cum = np.minimum(cum, self._buffer0)
+        self.fifo.depart(cum, b.block_end_s[:done], self._t_wake, self.round, taken)
+
     def _depart(self, plan: _BurstLoad, done: int, taken: float) -> None:
-        """Delays of the packets the burst's first `done` blocks completed, and the age of
-        information: the departure curve (bits taken after each block) against the packets'
-        ends on the arrival curve."""
-        b, buffer0 = plan.burst, self._buffer0
-        if self.arq:  # lossless: the curve is the cumulative carried bits, capped by the buffer
-            cum = self._cum
-            if cum is None:
-                cum = np.cumsum(b.block_bits[:done] * self._success[:done])
-            position = self._q_base + np.minimum(cum[:done], buffer0)
-            count, block = fifo_departures_lossless(self._q_end, position)
-            lost = None
-        else:
-            removed, delivered = block_flow(
-                self._success[:done], b.block_bits[:done], buffer0, False
-            )
-            count, departure, lost, self._head_lost = fifo_departures(
-                self._q_end,
-                self._q_base,
-                removed,
-                delivered,
-                self._t_wake + b.block_end_s[:done],
-                self._head_lost,
-            )
+        """Without ARQ: delays of the packets the burst's first `done` blocks completed (a
+        packet that lost a bit is lost), and the age of information, burst by burst."""
+        b = plan.burst
+        removed, delivered = block_flow(
+            self._success[:done], b.block_bits[:done], self._buffer0, False
+        )
+        count, dep, lost, self._head_lost = fifo_departures(
+            self._q_end,
+            self._q_base,
+            removed,
+            delivered,
+            self._t_wake + b.block_end_s[:done],
+            self._head_lost,
+        )
         if count:
-            dep = self._t_wake + b.block_end_s[block] if lost is None else departure
             gen = self._q_gen[:count]
-            if lost is not None and lost.any():
+            if lost.any():
                 gen, dep = gen[~lost], dep[~lost]
             if len(gen):
                 self.delays.add(dep - gen)
@@ -397,6 +410,8 @@ class Node:
         self.tally["bits_lost"] += self.buffer_bits
         self.buffer_bits = 0.0
         self._q_end, self._q_gen = np.zeros(0), np.zeros(0)
+        if self.fifo is not None:
+            self.fifo.clear()
         self.alive, self.awake, self.death_s, self.t_last = False, False, t, t
         self.on_death(self)
 
