@@ -35,7 +35,7 @@ BIT_TOL = 1e-6  # positions this close are the same bit
 REBASE_BITS = (
     1e9  # positions are rebased to the head past this many bits (BIT_TOL stays resolvable)
 )
-RESOLVE_BLOCKS = 1 << 16  # a lossless FIFO resolves its departures at least this often (blocks)
+RESOLVE_BLOCKS = 1 << 13  # a lossless FIFO resolves its departures at least this often (blocks)
 
 
 def fifo_departures_lossless(
@@ -187,18 +187,24 @@ class LosslessFifo:
         done = np.maximum.accumulate(np.searchsorted(ends, position + BIT_TOL, side="right"))
         count = int(done[-1])
         if count:
-            departure = np.repeat(times, np.diff(done, prepend=0))
+            per_block = np.empty_like(done)
+            per_block[0] = done[0]
+            np.subtract(done[1:], done[:-1], out=per_block[1:])
+            departure = np.repeat(times, per_block)
             gen = gens[:count]
             self.histogram.add(departure - gen)
             # per burst that delivered: packets delivered before it and by its end
             end = done[np.cumsum(lengths) - 1]
-            start = np.r_[0, end[:-1]]
+            start = np.empty_like(end)
+            start[0] = 0
+            start[1:] = end[:-1]
             got = end > start
             rounds, start, end = np.asarray(self._round)[got], start[got], end[got]
             first = np.r_[True, rounds[1:] != rounds[:-1]]  # a round's first delivering burst
             last = np.r_[rounds[1:] != rounds[:-1], True]
             s0 = start[first]
-            before = np.r_[self.fresh_gen_s, gen][s0]  # newest generation delivered before
+            before = gen[np.maximum(s0 - 1, 0)]  # newest generation delivered before
+            before[s0 == 0] = self.fresh_gen_s
             peak = departure[s0] - before
             if not math.isfinite(before[0]):  # the node's first delivery: from its next burst
                 peak[0] = math.nan
@@ -256,9 +262,12 @@ class LogHistogram:
         self._sum += float(v.sum())
         self._min = min(self._min, float(v.min()))
         self._max = max(self._max, float(v.max()))
-        idx = np.floor((np.log10(np.maximum(v, 1e-300)) - LOG10_LOW) * BINS_PER_DECADE)
-        idx = np.clip(idx, 0, len(self.counts) - 1).astype(np.int64)
-        self.counts += np.bincount(idx, minlength=len(self.counts))
+        x = np.maximum(v, 1e-300)
+        np.log10(x, out=x)
+        x -= LOG10_LOW
+        x *= BINS_PER_DECADE
+        np.clip(x, 0.0, len(self.counts) - 1, out=x)  # then truncation is the floor
+        self.counts += np.bincount(x.astype(np.int64), minlength=len(self.counts))
 
     @property
     def sum(self) -> float:
