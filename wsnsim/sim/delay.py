@@ -168,33 +168,32 @@ class LosslessFifo:
     def resolve(self) -> None:
         """Match the pending departures to the queued packets; rebase the positions."""
         if not self._taken or not self._ends:
-            self._taken, self._bases, self._block_end_s, self._wake_s, self._round = (
-                [],
-                [],
-                [],
-                [],
-                [],
-            )
-            self._blocks = 0
-            self._rebase()
+            self._pending_done()
             return
         ends = np.concatenate(self._ends) if len(self._ends) > 1 else self._ends[0]
         gens = np.concatenate(self._gens) if len(self._gens) > 1 else self._gens[0]
         lengths = [len(t) for t in self._taken]
         position = np.concatenate(self._taken) + np.repeat(self._bases, lengths)
         times = np.concatenate(self._block_end_s) + np.repeat(self._wake_s, lengths)
-        # packets done after each block (a cumulative count, kept monotone against rounding)
-        done = np.maximum.accumulate(np.searchsorted(ends, position + BIT_TOL, side="right"))
-        count = int(done[-1])
+        np.maximum.accumulate(position, out=position)  # monotone against rounding
+        count = int(np.searchsorted(ends, position[-1] + BIT_TOL, side="right"))
         if count:
-            per_block = np.empty_like(done)
-            per_block[0] = done[0]
-            np.subtract(done[1:], done[:-1], out=per_block[1:])
-            departure = np.repeat(times, per_block)
+            last = np.cumsum(lengths) - 1  # each burst's last block
+            if len(position) > count:  # more blocks than packets: place each packet
+                block = np.searchsorted(position, ends[:count] - BIT_TOL, side="left")
+                np.minimum(block, len(position) - 1, out=block)
+                departure = times[block]
+                end = np.searchsorted(block, last, side="right")
+            else:  # count the packets done by each block
+                done = np.searchsorted(ends[:count], position + BIT_TOL, side="right")
+                per_block = np.empty_like(done)
+                per_block[0] = done[0]
+                np.subtract(done[1:], done[:-1], out=per_block[1:])
+                departure = np.repeat(times, per_block)
+                end = done[last]
             gen = gens[:count]
             self.histogram.add(departure - gen)
             # per burst that delivered: packets delivered before it and by its end
-            end = done[np.cumsum(lengths) - 1]
             start = np.empty_like(end)
             start[0] = 0
             start[1:] = end[:-1]
@@ -217,11 +216,12 @@ class LosslessFifo:
             self.aoi.append((rounds[last], departure[end[last] - 1] - gen[end[last] - 1]))
             self.fresh_gen_s = float(gen[-1])
         self._ends, self._gens = [ends[count:]], [gens[count:]]
+        self._pending_done()
+
+    def _pending_done(self) -> None:
+        """Forget the resolved departures; rebase the positions if they grew large."""
         self._taken, self._bases, self._block_end_s, self._wake_s, self._round = [], [], [], [], []
         self._blocks = 0
-        self._rebase()
-
-    def _rebase(self) -> None:
         if self.base_bits > REBASE_BITS:
             self._ends = [e - self.base_bits for e in self._ends]
             self.base_bits = 0.0

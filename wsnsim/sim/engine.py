@@ -308,11 +308,16 @@ def _run(
                     node.set_bursts([b for b in mission if b.node == node.index])
                 swapped = Uav.for_bursts(mission, depletion_s(config, fresh.trajectory_m))
                 flown.commands, flown.depleted_s = swapped.commands, swapped.depleted_s
+        admitted, generated, dropped = (
+            new.admitted.tolist(),
+            new.generated.tolist(),
+            new.dropped.tolist(),
+        )  # Python floats: cheaper scalar arithmetic in the nodes, the same values
         for node in nodes:
             if node.alive:
                 i = node.index
                 packets = None if new.packets is None else new.packets[i]
-                node.start_round(new.admitted[i], new.generated[i], new.dropped[i], packets)
+                node.start_round(admitted[i], generated[i], dropped[i], packets)
 
     def end_mission(n: int) -> None:
         if progress is not None:
