@@ -4,9 +4,17 @@ A node's buffer is one FIFO line of bits. Packet i occupies the bits up to the
 absolute position ``end_bits[i]`` (bits ever admitted before it and with it);
 the departure curve of a burst is the position reached after each block. A
 packet leaves when its last bit does, so its departure is the first block whose
-cumulative position reaches its end: one `searchsorted` per burst, no Python
-object per packet. Without ARQ a block in outage loses the bits it takes; a
-packet that lost any bit is lost, not delivered, and has no delay.
+cumulative position reaches its end, no Python object per packet. With ARQ no
+bit is lost, and the curves are matched in bulk (`LosslessFifo`: one `searchsorted`
+over thousands of blocks and packets, the same delays as burst by burst). Without
+ARQ a block in outage loses the bits it takes; a packet that lost any bit is lost,
+not delivered, and has no delay (`fifo_departures`, burst by burst).
+
+Cost: the statistics are per packet (a search, a subtraction and a logarithmic bin
+for each), so they cost in proportion to the packets delivered, next to the fading
+draws' cost per block. On the paper scenario (1,250 packets of 8 kbit per node and
+mission, 357 to 1,836 blocks) that is about as much again as the rest of a mission;
+`simulation.delay: false` skips it.
 
 Delays are kept in a logarithmic histogram (`LogHistogram`): count, mean, min
 and max are exact; quantiles are exact to the bin, a relative error of at most
