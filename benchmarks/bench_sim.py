@@ -314,18 +314,19 @@ def compare(baseline: str, missions: int, repeat: int, plan_files: list[str] | N
         f" on {os.cpu_count()} CPUs.\n"
     )
     print(
-        "| scheme | simulator | blocks/mission | events/mission | missions/s | CPU missions/s | vs baseline |"
+        "| scheme | simulator | blocks/mission | events/mission | missions/s | vs baseline "
+        "| CPU missions/s | CPU vs baseline |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
     for plan in plans:
         scheme = os.path.splitext(os.path.basename(plan))[0]
-        ref = missions / best[(plan, "baseline")]["wall_s"]
+        ref, ref_cpu = (missions / best[(plan, "baseline")][k] for k in ("wall_s", "cpu_s"))
         for label, _, _ in sides:
             b = best[(plan, label)]
-            rate = missions / b["wall_s"]
+            rate, cpu = missions / b["wall_s"], missions / b["cpu_s"]
             print(
                 f"| {scheme} | {label} | {b['blocks']} | {b['events']:.1f} | {rate:,.0f} "
-                f"| {missions / b['cpu_s']:,.0f} | {100 * rate / ref:.0f} % |"
+                f"| {100 * rate / ref:.0f} % | {cpu:,.0f} | {100 * cpu / ref_cpu:.0f} % |"
             )
 
 
