@@ -33,7 +33,6 @@ __all__ = [
     "LogHistogram",
     "LosslessFifo",
     "fifo_departures",
-    "fifo_departures_lossless",
 ]
 
 BINS_PER_DECADE = 1000
@@ -44,25 +43,6 @@ REBASE_BITS = (
     1e9  # positions are rebased to the head past this many bits (BIT_TOL stays resolvable)
 )
 RESOLVE_BLOCKS = 1 << 13  # a lossless FIFO resolves its departures at least this often (blocks)
-
-
-def fifo_departures_lossless(
-    end_bits: np.ndarray, position_bits: np.ndarray
-) -> tuple[int, np.ndarray]:
-    """The packets a lossless burst (ARQ) completes, in FIFO order, and the block each leaves in.
-
-    end_bits: (n,) increasing absolute position of each queued packet's last bit.
-    position_bits: (b,) non-decreasing absolute position of the next bit to leave after
-    each block (the departure curve). Returns (count, block index (count,)): a packet
-    leaves with the first block whose position reaches its end.
-    """
-    blocks = len(position_bits)
-    count = int(np.searchsorted(end_bits, position_bits[-1] + BIT_TOL, side="right"))
-    if blocks < count:  # fewer blocks than packets: count the packets done after each block
-        done = np.searchsorted(end_bits[:count], position_bits + BIT_TOL, side="right")
-        return count, np.repeat(np.arange(blocks), np.diff(done, prepend=0))
-    block = np.searchsorted(position_bits, end_bits[:count] - BIT_TOL, side="left")
-    return count, np.minimum(block, blocks - 1)
 
 
 def fifo_departures(
