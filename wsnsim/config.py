@@ -624,12 +624,23 @@ Traffic = Annotated[
 class Replan(_Frozen):
     """When the `adaptive` scheme replans (wsnsim.adaptive), checked at every mission start:
     every `every_missions` missions since the last plan, when a node has died
-    (`on_death`), or when the reported energies drift from what the plan assumed by more
-    than `on_drift` (a fraction: max_k |B_k / B_k,plan - median_j B_j / B_j,plan|)."""
+    (`on_death`), or when the reported energies drift from the plan's course by more than
+    `on_drift` (a fraction: some node's |B_k - B_k,expected| > on_drift B_k,plan, where
+    B_k,expected is B_k,plan less the plan's drain per mission, TX and sleep, and by more
+    than two fuel-gauge steps; wsnsim.adaptive.drifted). Always, whatever the rule: before
+    the first mission if the nodes report other than full batteries, and once the backlog
+    a replan was sized for is delivered (a plan for one period's data again).
+    `warm_start`: a replan starts from the trajectory flown (else from
+    `planner.initial_trajectory`, as the first design). No periodic replan by default:
+    where sleep dominates a node's draw, a small battery falls behind its share whatever
+    the plan, and each periodic replan spares it further at the others' cost (10,000
+    missions of configs/lifetime_adaptive_mixed.yaml: every 500 missions gave half the
+    nodes dead 3.4 % sooner than deaths and drift alone, for 0.6 % more first-node life)."""
 
-    every_missions: PositiveInt | None = 500
+    every_missions: PositiveInt | None = None
     on_death: bool = True
     on_drift: Annotated[float, Field(gt=0, lt=1)] | None = 0.1
+    warm_start: bool = True
 
 
 class Simulation(_Frozen):
