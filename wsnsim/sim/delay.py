@@ -4,9 +4,17 @@ A node's buffer is one FIFO line of bits. Packet i occupies the bits up to the
 absolute position ``end_bits[i]`` (bits ever admitted before it and with it);
 the departure curve of a burst is the position reached after each block. A
 packet leaves when its last bit does, so its departure is the first block whose
-cumulative position reaches its end: one `searchsorted` per burst, no Python
-object per packet. Without ARQ a block in outage loses the bits it takes; a
-packet that lost any bit is lost, not delivered, and has no delay.
+cumulative position reaches its end, no Python object per packet. With ARQ no
+bit is lost, and the curves are matched in bulk (`LosslessFifo`: one `searchsorted`
+over thousands of blocks and packets, the same delays as burst by burst). Without
+ARQ a block in outage loses the bits it takes; a packet that lost any bit is lost,
+not delivered, and has no delay (`fifo_departures`, burst by burst).
+
+Cost: the statistics are per packet (a search, a subtraction and a logarithmic bin
+for each), so they cost in proportion to the packets delivered, next to the fading
+draws' cost per block. On the paper scenario (1,250 packets of 8 kbit per node and
+mission, 357 to 1,836 blocks) that is about as much again as the rest of a mission;
+`simulation.delay: false` skips it.
 
 Delays are kept in a logarithmic histogram (`LogHistogram`): count, mean, min
 and max are exact; quantiles are exact to the bin, a relative error of at most
@@ -20,12 +28,21 @@ import math
 
 import numpy as np
 
-__all__ = ["BINS_PER_DECADE", "LogHistogram", "fifo_departures"]
+__all__ = [
+    "BINS_PER_DECADE",
+    "LogHistogram",
+    "LosslessFifo",
+    "fifo_departures",
+]
 
 BINS_PER_DECADE = 1000
 LOG10_LOW = -6.0  # the first bin starts at 1 us; shorter delays go into it
 DECADES = 17  # up to 1e11 s
 BIT_TOL = 1e-6  # positions this close are the same bit
+REBASE_BITS = (
+    1e9  # positions are rebased to the head past this many bits (BIT_TOL stays resolvable)
+)
+RESOLVE_BLOCKS = 1 << 13  # a lossless FIFO resolves its departures at least this often (blocks)
 
 
 def fifo_departures(
@@ -75,15 +92,144 @@ def fifo_departures(
     return count, departure, lost, new_head_lost
 
 
+class LosslessFifo:
+    """A lossless (ARQ) FIFO buffer's arrival and departure curves, resolved in bulk.
+
+    Arrivals are batches of packets (their ends on the arrival curve, their generation
+    times); departures are the curve of bits taken after each block of a burst and the
+    blocks' end times. Every `RESOLVE_BLOCKS` blocks (and on `resolve`) all pending packets
+    are matched to the departure curve at once: packet i leaves with the first block whose
+    position reaches its end, so its delay is that block's end less its generation time.
+    Delays go to `histogram`; per round with a delivery, its age of information right
+    after the collection (last delivery less its generation) and its peak (first delivery
+    less the generation of the newest packet delivered before) go to `aoi` and `peak`. The same
+    numbers as matching burst by burst, in a few vector operations per thousands of packets.
+    """
+
+    def __init__(self, histogram: LogHistogram) -> None:
+        self.histogram = histogram
+        self.base_bits = 0.0  # position of the next bit to leave (since the last rebase)
+        self.fresh_gen_s = -math.inf  # generation time of the newest packet delivered
+        self.aoi: list[tuple[np.ndarray, np.ndarray]] = []  # (rounds, aoi_s), later ones win
+        self.peak: list[tuple[np.ndarray, np.ndarray]] = []  # (rounds, peak_aoi_s)
+        self._peaked_round = -1  # the latest round whose peak is known
+        self._ends: list[np.ndarray] = []  # queued packets, oldest first
+        self._gens: list[np.ndarray] = []
+        self._taken: list[np.ndarray] = []  # per burst: bits taken after each block
+        self._bases: list[float] = []  # per burst: position before it
+        self._block_end_s: list[np.ndarray] = []  # per burst: block ends after its wake-up, s
+        self._wake_s: list[float] = []
+        self._round: list[int] = []
+        self._blocks = 0
+
+    def arrive(self, ends_bits: np.ndarray, gen_s: np.ndarray, held_bits: float) -> None:
+        """Packets joining a buffer that holds `held_bits`: ends from the batch start, bits."""
+        if len(ends_bits):
+            self._ends.append((self.base_bits + held_bits) + ends_bits)
+            self._gens.append(gen_s)
+
+    def depart(
+        self,
+        taken_bits: np.ndarray,
+        block_end_s: np.ndarray,
+        wake_s: float,
+        round_index: int,
+        total_bits: float,
+    ) -> None:
+        """A burst woken at `wake_s` (s) took `taken_bits` (non-decreasing, per block, from
+        its start) by the block ends `block_end_s` (s after `wake_s`), `total_bits` in all."""
+        self._taken.append(taken_bits)
+        self._bases.append(self.base_bits)
+        self._block_end_s.append(block_end_s)
+        self._wake_s.append(wake_s)
+        self._round.append(round_index)
+        self._blocks += len(taken_bits)
+        self.base_bits += total_bits
+        if self._blocks >= RESOLVE_BLOCKS or self.base_bits > REBASE_BITS:
+            self.resolve()
+
+    def clear(self) -> None:
+        """Drop the queued packets (the node died); departures so far are resolved first."""
+        self.resolve()
+        self._ends, self._gens = [], []
+
+    def resolve(self) -> None:
+        """Match the pending departures to the queued packets; rebase the positions."""
+        if not self._taken or not self._ends:
+            self._pending_done()
+            return
+        ends = np.concatenate(self._ends) if len(self._ends) > 1 else self._ends[0]
+        gens = np.concatenate(self._gens) if len(self._gens) > 1 else self._gens[0]
+        lengths = [len(t) for t in self._taken]
+        position = np.concatenate(self._taken) + np.repeat(self._bases, lengths)
+        times = np.concatenate(self._block_end_s) + np.repeat(self._wake_s, lengths)
+        np.maximum.accumulate(position, out=position)  # monotone against rounding
+        count = int(np.searchsorted(ends, position[-1] + BIT_TOL, side="right"))
+        if count:
+            last = np.cumsum(lengths) - 1  # each burst's last block
+            if len(position) > count:  # more blocks than packets: place each packet
+                block = np.searchsorted(position, ends[:count] - BIT_TOL, side="left")
+                np.minimum(block, len(position) - 1, out=block)
+                departure = times[block]
+                end = np.searchsorted(block, last, side="right")
+            else:  # count the packets done by each block
+                done = np.searchsorted(ends[:count], position + BIT_TOL, side="right")
+                per_block = np.empty_like(done)
+                per_block[0] = done[0]
+                np.subtract(done[1:], done[:-1], out=per_block[1:])
+                departure = np.repeat(times, per_block)
+                end = done[last]
+            gen = gens[:count]
+            self.histogram.add(departure - gen)
+            # per burst that delivered: packets delivered before it and by its end
+            start = np.empty_like(end)
+            start[0] = 0
+            start[1:] = end[:-1]
+            got = end > start
+            rounds, start, end = np.asarray(self._round)[got], start[got], end[got]
+            first = np.r_[True, rounds[1:] != rounds[:-1]]  # a round's first delivering burst
+            last = np.r_[rounds[1:] != rounds[:-1], True]
+            s0 = start[first]
+            before = gen[np.maximum(s0 - 1, 0)]  # newest generation delivered before
+            before[s0 == 0] = self.fresh_gen_s
+            peak = departure[s0] - before
+            if not math.isfinite(before[0]):  # the node's first delivery: from its next burst
+                peak[0] = math.nan
+                if len(rounds) > 1 and not first[1]:
+                    peak[0] = departure[start[1]] - gen[start[1] - 1]
+            set_peak = np.isfinite(peak) & (rounds[first] != self._peaked_round)
+            if set_peak.any():  # a round's peak is its first delivery after an earlier one
+                self.peak.append((rounds[first][set_peak], peak[set_peak]))
+                self._peaked_round = int(rounds[first][set_peak][-1])
+            self.aoi.append((rounds[last], departure[end[last] - 1] - gen[end[last] - 1]))
+            self.fresh_gen_s = float(gen[-1])
+        self._ends, self._gens = [ends[count:]], [gens[count:]]
+        self._pending_done()
+
+    def _pending_done(self) -> None:
+        """Forget the resolved departures; rebase the positions if they grew large."""
+        self._taken, self._bases, self._block_end_s, self._wake_s, self._round = [], [], [], [], []
+        self._blocks = 0
+        if self.base_bits > REBASE_BITS:
+            self._ends = [e - self.base_bits for e in self._ends]
+            self.base_bits = 0.0
+
+
 class LogHistogram:
-    """Counts of positive values (s) in logarithmic bins, with exact count, sum, min, max."""
+    """Counts of positive values (s) in logarithmic bins, with exact count, sum, min, max.
+
+    Values are binned in batches of at least `FLUSH_VALUES` (one pass of a few vector
+    operations over many small additions); the statistics are read after a flush.
+    """
+
+    FLUSH_VALUES = 1 << 16
 
     def __init__(self) -> None:
         self.counts = np.zeros(BINS_PER_DECADE * DECADES, np.int64)
         self.count = 0
-        self.sum = 0.0
-        self.min = math.inf
-        self.max = -math.inf
+        self._sum = 0.0
+        self._min = math.inf
+        self._max = -math.inf
         self._pending: list[np.ndarray] = []
         self._pending_n = 0
 
@@ -91,22 +237,40 @@ class LogHistogram:
         if len(values) == 0:
             return
         self.count += len(values)
-        self.sum += float(values.sum())
-        self.min = min(self.min, float(values.min()))
-        self.max = max(self.max, float(values.max()))
         self._pending.append(values)
         self._pending_n += len(values)
-        if self._pending_n > 1 << 18:
+        if self._pending_n >= self.FLUSH_VALUES:
             self._flush()
 
     def _flush(self) -> None:
         if not self._pending:
             return
-        v = np.concatenate(self._pending)
+        v = np.concatenate(self._pending) if len(self._pending) > 1 else self._pending[0]
         self._pending, self._pending_n = [], 0
-        idx = np.floor((np.log10(np.maximum(v, 1e-300)) - LOG10_LOW) * BINS_PER_DECADE)
-        idx = np.clip(idx, 0, len(self.counts) - 1).astype(np.int64)
-        self.counts += np.bincount(idx, minlength=len(self.counts))
+        self._sum += float(v.sum())
+        self._min = min(self._min, float(v.min()))
+        self._max = max(self._max, float(v.max()))
+        x = np.maximum(v, 1e-300)
+        np.log10(x, out=x)
+        x -= LOG10_LOW
+        x *= BINS_PER_DECADE
+        np.clip(x, 0.0, len(self.counts) - 1, out=x)  # then truncation is the floor
+        self.counts += np.bincount(x.astype(np.int64), minlength=len(self.counts))
+
+    @property
+    def sum(self) -> float:
+        self._flush()
+        return self._sum
+
+    @property
+    def min(self) -> float:
+        self._flush()
+        return self._min
+
+    @property
+    def max(self) -> float:
+        self._flush()
+        return self._max
 
     @property
     def mean(self) -> float:
@@ -120,7 +284,7 @@ class LogHistogram:
         rank = max(1, math.ceil(q * self.count))
         i = int(np.searchsorted(np.cumsum(self.counts), rank))
         centre = 10.0 ** (LOG10_LOW + (i + 0.5) / BINS_PER_DECADE)
-        return min(max(centre, self.min), self.max)
+        return min(max(centre, self._min), self._max)
 
     def edges_s(self) -> np.ndarray:
         """Bin edges, s, (bins + 1,)."""
