@@ -29,8 +29,8 @@ def _config(args: argparse.Namespace) -> Config:
     return load_config(args.config, args.set)
 
 
-def _plan(config: Config, folder: Path) -> list[Plan]:
-    """Plan every scheme into `folder` and print the summary."""
+def _plan(config: Config, folder: Path, figures: bool = True) -> list[Plan]:
+    """Plan every scheme into `folder` (with its figures if `figures`), print the summary."""
     from wsnsim.pipeline import make_plans, write_plans
     from wsnsim.progress import debug, plan_progress
     from wsnsim.results import plan_summary
@@ -39,7 +39,7 @@ def _plan(config: Config, folder: Path) -> list[Plan]:
     plans = make_plans(config, plan_progress)
     for plan in plans:
         debug(f"planned {plan.scheme} in {plan.solve_s:.3g} s (feasible: {plan.feasible})")
-    write_plans(plans, folder)
+    write_plans(plans, folder, figures)
     _print_summary(plan_summary(plans), reason)
     return plans
 
@@ -49,7 +49,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from wsnsim.pipeline import staged_output
 
     with staged_output(args.out, config, "plan", args.force) as tmp:
-        _plan(config, tmp)
+        _plan(config, tmp, args.figures)
     _print_outputs(args.out)
     return 0
 
@@ -267,6 +267,7 @@ def _print_outputs(out: Path, listed: bool = True) -> None:
 _EXAMPLES = {
     "plan": """examples:
   wsnsim plan configs/paper.yaml --out runs/plan
+  wsnsim plan configs/paper.yaml --out runs/plan --figures --force   # with the figures
   wsnsim plan configs/paper.yaml --out runs/plan50 --set sensors.data_bits=50e6
   wsnsim plan configs/paper.yaml --out runs/rayleigh --set 'link.fading={model: rayleigh}'""",
     "simulate": """examples:
@@ -365,9 +366,15 @@ def build_parser() -> argparse.ArgumentParser:
         "plan",
         "design the trajectory and wake-up schedule of each scheme",
         "Design each scheme's UAV trajectory and sensor wake-up schedule (Algorithm 2 for "
-        "optimized), write tables, figures and the plans.",
+        "optimized), write the tables and the plans (and with --figures their figures).",
     )
     common(p)
+    p.add_argument(
+        "--figures",
+        action="store_true",
+        help="also draw trajectories.png and each scheme's schedule.png (matplotlib: about "
+        "1 s more; `wsnsim report FOLDER` draws them later, `run` always does)",
+    )
     p.set_defaults(func=cmd_plan)
 
     p = command(

@@ -196,8 +196,12 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM (or SIGHUP) received: unwinds like Ctrl-C, so staging folders are removed."""
 
     def __init__(self, signum: int) -> None:
-        super().__init__(f"signal {signum}")
-        self.signum = signum
+        # args stay (signum,): SimPy re-raises a process's exception as type(e)(*e.args)
+        super().__init__(int(signum))
+        self.signum = int(signum)
+
+    def __str__(self) -> str:
+        return f"signal {self.signum}"
 
 
 @contextmanager

@@ -195,14 +195,18 @@ def report(folder: Path) -> list[Path]:
 
 
 def _run_figures(folder: Path) -> list[Path]:
-    """The figures `wsnsim plan`/`simulate`/`run` draw, from the saved plans and rounds table."""
+    """The figures `wsnsim plan --figures`/`simulate`/`run` draw, from the saved plans and
+    rounds table."""
     paths = []
-    if any(folder.glob("*/plan.npz")):
-        plans = load_plans(folder)
-        paths.append(plot_trajectories(plans, folder / "trajectories.png"))
-        paths += [plot_schedule(p, folder / p.scheme / "schedule.png") for p in plans if p.feasible]
+    # every input read before the first figure is drawn: a broken one leaves nothing new
+    plans = load_plans(folder) if any(folder.glob("*/plan.npz")) else None
+    rounds = None
     if (folder / "rounds.parquet").exists():
         rounds = pd.read_parquet(folder / "rounds.parquet")
+    if plans is not None:
+        paths.append(plot_trajectories(plans, folder / "trajectories.png"))
+        paths += [plot_schedule(p, folder / p.scheme / "schedule.png") for p in plans if p.feasible]
+    if rounds is not None:
         paths += [
             plot_alive(rounds, folder / "alive.png"),
             plot_energy_by_state(rounds, folder / "energy_by_state.png"),

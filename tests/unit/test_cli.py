@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
 
@@ -67,7 +68,10 @@ def test_plan_writes_tables_figures_and_plans(tmp_path) -> None:
     sched = pd.read_csv(out / "static" / "schedule.csv")
     assert list(sched.columns) == ["slot", "node", "x", "blocks", "rate_bps_hz"]
     assert len(sched) == 800
-    for name in ("trajectories.png", "manifest.json", "straight/schedule.png"):
+    assert (out / "manifest.json").stat().st_size > 0
+    assert not list(out.rglob("*.png"))  # figures only on request (--figures, run, report)
+    assert main([*args, "--figures"]) == 0
+    for name in ("trajectories.png", "straight/schedule.png"):
         assert (out / name).stat().st_size > 0
     plan = load_plan(out / "static" / "plan.npz")
     assert plan.theta_j == summary.set_index("scheme").theta_j["static"]
@@ -215,3 +219,23 @@ def test_progress_log_line_and_rate() -> None:
     open_ended.start, open_ended.done = 0.0, 5
     assert open_ended.line(now=125.0) == "sweep: 5 cells, 0.04 cell/s, 2 min 05 s so far"
     assert stream.getvalue() == ""  # nothing logged before the interval
+
+
+def test_sigterm_inside_a_simpy_process_keeps_its_signal(capsys) -> None:
+    # SimPy re-raises a process's exception as type(e)(*e.args): a SIGTERM that lands in a
+    # node process must still exit as 128 + 15 with one line (it once crashed the handler)
+    import simpy
+
+    from wsnsim.cli import _interrupted
+    from wsnsim.progress import Terminated
+
+    def process(env):
+        yield env.timeout(1.0)
+        raise Terminated(signal.SIGTERM)
+
+    env = simpy.Environment()
+    env.process(process(env))
+    with pytest.raises(Terminated) as caught:
+        env.run()
+    assert _interrupted(caught.value) == 128 + signal.SIGTERM
+    assert capsys.readouterr().err == "wsnsim: interrupted (SIGTERM)\n"
