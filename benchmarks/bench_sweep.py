@@ -9,7 +9,8 @@ R runs (the machine may be shared). "Dask, own cluster" includes starting a
 LocalCluster; "Dask, running cluster" does not. Every engine's table is
 checked equal to the serial one.
 
-Then where the parallel time goes: the serial run's compute time per cell
+Then the machine's ceiling (N independent serial copies started together: what the
+hardware gives N processes that share nothing) and where the parallel time goes: the serial run's compute time per cell
 (its imbalance bound on N workers taking cells in grid order), the figures
 drawn once at the end (serial in every engine), the pickled size of a cell's
 output, and the import a freshly started worker pays (forkserver, spawn, Dask;
@@ -52,6 +53,42 @@ def _import_s() -> float:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     return float(out.stdout)
+
+
+_COPY = """
+import sys, time
+from pathlib import Path
+sys.path.insert(0, {root!r})
+from wsnsim.config import load_config
+from wsnsim.sweep import run_sweep
+config = load_config({config!r}, {sets!r})
+print("ready", flush=True)
+sys.stdin.readline()  # every copy starts at once, after its imports
+t0 = time.perf_counter()
+run_sweep(config, Path({out!r}), workers=1)
+print(time.perf_counter() - t0, flush=True)
+"""
+
+
+def _copies(config: str, sets: list[str], n: int, tmp: str, tag: int) -> float:
+    """Wall time (s) of `n` independent serial sweeps started together in `n` processes:
+    what the machine gives `n` copies of the same work, the ceiling of any engine on it."""
+    codes = [
+        _COPY.format(root=str(ROOT), config=str(config), sets=sets, out=f"{tmp}/copy_{tag}_{i}")
+        for i in range(n)  # a fresh folder each: nothing is reused
+    ]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+        )
+        for code in codes
+    ]
+    for proc in procs:
+        assert proc.stdout.readline().strip() == "ready"
+    for proc in procs:
+        proc.stdin.write("go\n")
+        proc.stdin.flush()
+    return max(float(proc.communicate()[0].strip()) for proc in procs)
 
 
 def main() -> None:
@@ -99,6 +136,7 @@ def main() -> None:
         pickle_s = time.perf_counter() - t2
         import_s = _import_s()
         timed("serial", 1)
+        copies = min(_copies(args.config, args.set, n, tmp, r) for r in range(args.repeat))
         timed("local processes", n)
         timed("Dask, own cluster", n, dask=True)
         with LocalCluster(
@@ -130,6 +168,11 @@ def main() -> None:
     for name, workers, wall in rows:
         print(f"| {name} | {workers} | {wall:.1f} | {wall / cells:.2f} | {base / wall:.2f} | "
               f"{base / (workers * wall):.0%} |")  # fmt: skip
+    print(
+        f"\nThe machine's own ceiling: {n} independent serial copies of this sweep started "
+        f"together in {n} processes take {copies:.1f} s each against {base:.1f} s alone, i.e. "
+        f"{base / copies:.0%} of perfect scaling for work that shares nothing."
+    )
 
 
 if __name__ == "__main__":
