@@ -698,11 +698,11 @@ class Config(_Frozen):
 
     @model_validator(mode="after")
     def _radio_runs_link(self) -> Config:
-        import numpy as np
-
         sheet = self.radio.datasheet()
         if sheet is None:
             return self
+        import numpy as np
+
         from wsnsim.channel import db_to_linear, dbm_to_w, fading_law, rate_bps_hz
         from wsnsim.energy.radios import link_problem
 

@@ -92,11 +92,14 @@ class Scenario:
         """R_k(d = H): the best rate each SN can have, bps/Hz, shape (K,)."""
         return self._rate(self.nodes_m, self.nodes_m, self.tx_power_w)
 
+    def node_lower_bounds_j(self) -> np.ndarray:
+        """P_k S_k / (B R_k(d=H)), (K,) J: each node's energy if it sent everything from
+        straight below the UAV; no trajectory and schedule do better."""
+        return self.tx_power_w * self.data_bits / (self.bandwidth_hz * self.overhead_rates())
+
     def lower_bound_j(self) -> float:
         """max_k P_k S_k / (B R_k(d=H)): no trajectory does better, J."""
-        return float(
-            np.max(self.tx_power_w * self.data_bits / (self.bandwidth_hz * self.overhead_rates()))
-        )
+        return float(np.max(self.node_lower_bounds_j()))
 
     @property
     def max_accel_step_m(self) -> float | None:

@@ -384,15 +384,10 @@ def optimize(
 
 
 def theta_floor_j(scenario: Scenario, weights: np.ndarray | None = None) -> float:
-    """max_k w_k P_k S_k / (B R_k(d=H)), J: no trajectory and schedule reach a lower (weighted)
-    theta, since each node at best sends all its data from straight above it."""
+    """max_k w_k P_k S_k / (B R_k(d=H)), J: no trajectory and schedule reach a lower
+    (weighted) theta (`Scenario.node_lower_bounds_j`)."""
     w = 1.0 if weights is None else np.asarray(weights, float)
-    per_node = (
-        scenario.tx_power_w
-        * scenario.data_bits
-        / (scenario.bandwidth_hz * scenario.overhead_rates())
-    )
-    return float(np.max(w * per_node))
+    return float(np.max(w * scenario.node_lower_bounds_j()))
 
 
 def _lp_on(scenario: Scenario, trajectory_m: np.ndarray) -> Design:

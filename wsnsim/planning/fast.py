@@ -106,7 +106,6 @@ def sca_step(
     b.append(bb)
     cones += [clarabel.SecondOrderConeT(4)] * len(used)
     r += 4 * len(used)
-    m = np.arange(m_n)
     # speed limit (9) as SOC(3): (D, q[m+1] - q[m])
     mm = np.arange(m_n - 1)
     base = r + 3 * mm
@@ -122,6 +121,7 @@ def sca_step(
     r += 3 * (m_n - 1)
     if trust_m is not None:
         # ||q[m] - q^l[m]|| <= trust as SOC(3): (t, q - q^l), s = b - A z
+        m = np.arange(m_n)
         base = r + 3 * m
         rows.append(np.concatenate([base + 1, base + 2]))
         cols.append(np.concatenate([qcol(m, 0), qcol(m, 1)]))

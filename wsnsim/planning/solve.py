@@ -27,10 +27,10 @@ from wsnsim.planning.errors import InfeasibleError, SolverError
 if TYPE_CHECKING:  # imported by `solve` only: the LPs and the paper's (P4) need no cvxpy
     import cvxpy as cp
 
-__all__ = ["LP_SOLVERS", "QCQP_SOLVERS", "lp_order", "no_stdout", "solve", "solve_lp"]
+__all__ = ["QCQP_SOLVERS", "lp_order", "no_stdout", "solve", "solve_lp"]
 
-# config name -> cvxpy solver name, then the fallbacks tried in order
-LP_SOLVERS = {"piqp": "PIQP", "highs": "HIGHS", "clarabel": "CLARABEL"}
+# config name -> cvxpy solver name, then the fallbacks tried in order (the LPs go to
+# the solvers' own interfaces: `_LP` below)
 QCQP_SOLVERS = {"clarabel": "CLARABEL", "scs": "SCS"}
 
 _lock = threading.Lock()
