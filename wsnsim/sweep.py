@@ -406,9 +406,31 @@ def _completed_local(
                 for future in done:
                     yield running.pop(future), future.result()
         finally:
-            for process in list(getattr(pool, "_processes", {}).values()):
-                process.terminate()
+            _stop_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's workers (killed after 2 s) and unblock its manager thread.
+
+    A worker killed while sending its result leaves half a message in the result
+    pipe; the pool's manager thread then waits in recv() for bytes that never come,
+    and both `shutdown` and the interpreter's exit hang. Once the workers are dead,
+    closing this process's write end of that pipe turns the wait into EOF: the pool
+    sees itself broken and shuts down.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    deadline = time.monotonic() + 2.0
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.exitcode is None:  # in a long solver call, where SIGTERM waits
+            process.kill()
+            process.join()
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    if writer is not None:
+        writer.close()
 
 
 def _completed_dask(

@@ -324,3 +324,32 @@ def test_computed_cell_carries_its_files_and_writes_nothing_else(
         cell.config.model_dump(mode="json")
     )
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "c" / "cell.parquet"), output.rows)
+
+
+STOP_AFTER_HALF_A_RESULT = """
+import os, struct
+from concurrent.futures import ProcessPoolExecutor
+import multiprocessing
+from wsnsim.sweep import _stop_workers
+
+pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+assert pool.submit(pow, 2, 3).result() == 8
+# what a worker killed while sending its result leaves: a header for 1000 bytes, then 10
+os.write(pool._result_queue._writer.fileno(), struct.pack("!i", 1000) + b"x" * 10)
+_stop_workers(pool)
+pool.shutdown(wait=True, cancel_futures=True)
+print("stopped")
+"""
+
+
+def test_a_worker_killed_mid_result_does_not_hang_the_sweep() -> None:
+    # in a child process: on a regression the hang is a timeout here, not a stuck pytest
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", STOP_AFTER_HALF_A_RESULT],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "stopped"
