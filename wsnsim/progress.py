@@ -210,13 +210,18 @@ def terminate_like_interrupt() -> Iterator[None]:
 
     Further signals of the same kind are ignored while the first unwinds (cleanup is not cut
     short). Signals set to anything but the default (e.g. SIGHUP under nohup) are left alone.
+    A signal that lands inside native code calling back into Python may see its exception
+    replaced (matplotlib's Agg renderer turns it into ``ValueError: Invalid bounding box``):
+    whatever then leaves the block is re-raised as the `Terminated` it stands for.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    received: list[int] = []
 
     def handler(signum: int, frame: object) -> None:
         signal.signal(signum, signal.SIG_IGN)
+        received.append(signum)
         raise Terminated(signum)
 
     previous = {}
@@ -225,6 +230,12 @@ def terminate_like_interrupt() -> Iterator[None]:
             previous[signum] = signal.signal(signum, handler)
     try:
         yield
+    except Terminated:
+        raise
+    except BaseException as err:
+        if received:
+            raise Terminated(received[0]) from err
+        raise
     finally:
         for signum, old in previous.items():
             signal.signal(signum, old)

@@ -239,3 +239,27 @@ def test_sigterm_inside_a_simpy_process_keeps_its_signal(capsys) -> None:
         env.run()
     assert _interrupted(caught.value) == 128 + signal.SIGTERM
     assert capsys.readouterr().err == "wsnsim: interrupted (SIGTERM)\n"
+
+
+def test_sigterm_replaced_by_native_code_is_still_a_sigterm() -> None:
+    # matplotlib's Agg renderer turns an exception raised by a signal handler during
+    # draw_path into "ValueError: Invalid bounding box"; the run must still end as SIGTERM
+    import os
+
+    from wsnsim.progress import Terminated, terminate_like_interrupt
+
+    def native_call() -> None:
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)  # the handler runs before the next bytecode
+            for _ in range(1000):
+                pass
+        except BaseException:
+            raise ValueError("Invalid bounding box") from None
+
+    with pytest.raises(Terminated) as caught, terminate_like_interrupt():
+        native_call()
+    assert caught.value.signum == signal.SIGTERM
+    assert isinstance(caught.value.__cause__, ValueError)
+    with pytest.raises(ValueError), terminate_like_interrupt():  # no signal: errors stay
+        raise ValueError("Invalid bounding box")
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
