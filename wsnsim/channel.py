@@ -9,6 +9,7 @@ values) so that the simulator never pays for importing `scipy.stats`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -117,11 +118,15 @@ class RicianFading:
     def sample(self, rng: np.random.Generator, size: int | tuple[int, ...]) -> np.ndarray:
         # LoS amplitude sqrt(K/(K+1)) plus complex Gaussian scatter of power 1/(K+1):
         # faster than rng.noncentral_chisquare and the same law.
-        s = np.sqrt(self.k_factor / (self.k_factor + 1.0))
-        sd = np.sqrt(0.5 / (self.k_factor + 1.0))
-        re = rng.standard_normal(size) * sd + s
-        im = rng.standard_normal(size) * sd
-        return re * re + im * im
+        # One draw of both parts and in-place arithmetic: the same numbers as drawing the
+        # real part, then the imaginary part (a Generator fills arrays in order).
+        s = math.sqrt(self.k_factor / (self.k_factor + 1.0))
+        sd = math.sqrt(0.5 / (self.k_factor + 1.0))
+        z = rng.standard_normal((2, size) if isinstance(size, int | np.integer) else (2, *size))
+        z *= sd
+        z[0] += s
+        np.square(z, out=z)
+        return z[0] + z[1]
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from wsnsim.results import (
 )
 from wsnsim.scenario import Scenario, build
 from wsnsim.sim.battery import node_batteries
-from wsnsim.sim.node import AOI_KEYS, Clock, Node, node_process
+from wsnsim.sim.node import AOI_KEYS, Clock, Node
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.schedule import bursts
 from wsnsim.sim.traffic import traffic_source
@@ -331,7 +331,7 @@ def _run(
     flown = _Commands(Uav.for_bursts(mission, depletion_s(config, plan.trajectory_m)))
     env.process(uav_process(env, flown, nodes, clock, start_round, end_mission, stop, on_depleted))
     for node in nodes:
-        env.process(node_process(env, node))
+        node.start(env)
     if sim.duration_s is not None:
         env.process(_alarm(env, sim.duration_s, stop))
     env.run(until=stop)

@@ -1,20 +1,26 @@
-"""A sensor node: battery, buffer and radio state, and its SimPy process.
+"""A sensor node: battery, buffer and radio state, driven by the UAV's commands and its timers.
 
 The node knows its wake-up schedule (the UAV announces it over the downlink,
-Section II of the paper), so while asleep it schedules its own death only when
-that comes before its next beacon: SimPy cannot cancel a timeout, and stale
-ones would pile up over a long lifetime run. One event per state change: a
-burst is worked out in one go when the beacon arrives (vectorised over its
-blocks) and booked when the UAV says sleep, or cut short at the node's death.
+Section II of the paper), so while asleep it sets a timer for its own death only
+when that comes before its next beacon: SimPy cannot cancel a timeout, and stale
+ones would pile up over a long lifetime run. A burst is worked out in one go when
+the beacon arrives (vectorised over its blocks) and booked when the UAV says sleep,
+or cut short at the node's death or when its buffer empties.
 
-Simultaneous events. Only the node's own process changes its state; the UAV's
-commands are messages, delivered only to the one event the process is waiting
-for (`Node.command`) and ignored otherwise: a dead node, or a node that is
-already running out its burst on its own timer (it empties at the same instant
-as the sleep command), simply does not listen. Death is idempotent, and every
-resumption checks that the node still lives, so a death at the same instant as
-a beacon, a sleep command or a mission start gives the same tables whichever
-SimPy processes first. A battery left with less than `EMPTY_RTOL` of its
+No SimPy process per node. The UAV's process hands its commands to the node
+(`wake_up`, `go_to_sleep`), which acts on them at once; the node's own moments (death
+while asleep, the end of a burst on its own timer) are timeouts with a callback. A
+process per node cost two more events per burst (resuming it at the beacon and at the
+sleep command), half of all events of a mission, for the same tables.
+
+Simultaneous events. A command is heard only in the phase that expects it (a beacon
+while asleep, the sleep command while awake on the UAV's timing) and ignored
+otherwise: a dead node, or a node that is already running out its burst on its own
+timer (it empties at the same instant as the sleep command), simply does not listen.
+A timer set for an earlier phase is stale and does nothing. Death is idempotent, and
+every action checks that the node still lives, so a death at the same instant as a
+beacon, a sleep command or a mission start gives the same tables whichever SimPy
+processes first. A battery left with less than `EMPTY_RTOL` of its
 capacity (rounding after a whole number of missions) counts as empty at the end
 of the burst that drained it; a death within `TIME_TOL_S` of a block's end
 completes that block.
@@ -34,7 +40,7 @@ takes them, and the node draws sleep power through them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Generator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,7 +61,7 @@ from wsnsim.sim.link import block_flow, deliver
 from wsnsim.sim.radio import STATES, RadioProfile
 from wsnsim.sim.schedule import Burst
 
-__all__ = ["EMPTY_RTOL", "TALLIES", "TIME_TOL_S", "Clock", "Node", "node_process"]
+__all__ = ["EMPTY_RTOL", "TALLIES", "TIME_TOL_S", "Clock", "Node"]
 
 EMPTY_RTOL = 1e-9  # a battery holding less than this fraction of its capacity is empty
 TIME_TOL_S = 1e-9  # events this close together are simultaneous, s
@@ -140,7 +146,9 @@ class Node:
         self.t_last = 0.0  # battery and tallies are settled up to here, s
         self.buffer_bits = 0.0
         self.tally = dict.fromkeys(TALLIES, 0.0)
-        self._waiting: tuple[str, simpy.Event] | None = None  # the command awaited, if any
+        self.env: simpy.Environment | None = None  # set by `start`
+        self._listening = False  # awake until the UAV's sleep command
+        self._timer: object | None = None  # the phase whose timer is live (others are stale)
         # the burst in progress
         self._current: _BurstLoad | None = None
         self._t_wake = 0.0
@@ -241,27 +249,57 @@ class Node:
         self.tally["energy_sleep_j"] += self.asleep_power_w * t_empty
         self.die(self.t_last + t_empty)
 
-    # --------------------------------------------------------------- bursts
-    def await_command(self, env: simpy.Environment, kind: str) -> simpy.Event:
-        """The event the node's process waits on for the UAV's next `kind` command."""
-        event = env.event()
-        self._waiting = (kind, event)
-        return event
+    # --------------------------------------------------------------- commands and timers
+    def start(self, env: simpy.Environment) -> None:
+        """Begin the node's life in `env`, asleep until its first beacon."""
+        self.env = env
+        self._sleep_until_beacon()
 
-    def command(self, kind: str, value: Any = None) -> None:
-        """A UAV command (`beacon` with a burst index, or `sleep`): it reaches the node
-        only if the node lives and its process awaits exactly that; otherwise it is ignored."""
-        if self.alive and self._waiting is not None and self._waiting[0] == kind:
-            event, self._waiting = self._waiting[1], None
-            event.succeed(value)
+    def _sleep_until_beacon(self) -> None:
+        """Asleep: a timer for the node's death if the battery empties before its next beacon
+        (a new plan may bring a beacon before then: the beacon is heard all the same)."""
+        self._timer = None
+        if not self.alive:
+            return
+        now = self.env.now
+        horizon = self.next_beacon_s(now) - now
+        t_empty = empties_within(self.battery, self.state, self.asleep_power_w, horizon)
+        if t_empty < horizon:
+            phase = self._timer = object()
+            self.env.timeout(t_empty).callbacks.append(lambda _: self._on_timer(phase, False))
+
+    def _on_timer(self, phase: object, in_burst: bool) -> None:
+        if phase is not self._timer or not self.alive:
+            return  # stale: set for a phase that has ended
+        self._timer = None
+        if in_burst:
+            self.end_burst(self.env.now)
+            self._sleep_until_beacon()
+        elif not self.awake:
+            self.expire()
 
     def wake_up(self, burst_index: int) -> None:
-        """The UAV's beacon for burst `burst_index`."""
-        self.command("beacon", burst_index)
+        """The UAV's beacon for burst `burst_index` (heard only by a live node asleep)."""
+        if not self.alive or self.awake:
+            return
+        self._timer = None
+        ends_in = self.wake(self.env.now, burst_index)
+        if not self.awake:  # dead, or nothing to send
+            self._sleep_until_beacon()
+        elif ends_in is None:
+            self._listening = True
+        else:  # the sleep command, if it comes then, is not heard
+            phase = self._timer = object()
+            self.env.timeout(ends_in).callbacks.append(lambda _: self._on_timer(phase, True))
 
     def go_to_sleep(self) -> None:
-        """The UAV's sleep command at the end of a burst."""
-        self.command("sleep")
+        """The UAV's sleep command at the end of a burst (heard only by a node awaiting it)."""
+        if self.alive and self._listening:
+            self._listening = False
+            self.finish(self.env.now)
+            self._sleep_until_beacon()
+
+    # --------------------------------------------------------------- bursts
 
     def wake(self, now: float, burst_index: int) -> float | None:
         """Work out the whole burst (outages, deliveries, battery) at its beacon.
@@ -406,7 +444,7 @@ class Node:
         """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""
         if not self.alive:
             return
-        self._waiting = None
+        self._listening, self._timer = False, None
         self.tally["bits_lost"] += self.buffer_bits
         self.buffer_bits = 0.0
         self._q_end, self._q_gen = np.zeros(0), np.zeros(0)
@@ -414,30 +452,3 @@ class Node:
             self.fifo.clear()
         self.alive, self.awake, self.death_s, self.t_last = False, False, t, t
         self.on_death(self)
-
-
-def node_process(env: simpy.Environment, node: Node) -> Generator[simpy.Event, Any, None]:
-    """Sleep until the UAV's beacon, transmit the burst, sleep; die when the battery empties."""
-    while node.alive:
-        horizon = node.next_beacon_s(env.now) - env.now
-        t_empty = empties_within(node.battery, node.state, node.asleep_power_w, horizon)
-        if t_empty < horizon:
-            # a new plan may bring a beacon before then: listen for it too
-            timer, beacon = env.timeout(t_empty), node.await_command(env, "beacon")
-            yield timer | beacon
-            if timer.processed or not beacon.triggered:
-                if node.alive:  # not already found dead by a settle at this instant
-                    node.expire()
-                return
-            burst_index = beacon.value
-        else:
-            burst_index = yield node.await_command(env, "beacon")
-        ends_in = node.wake(env.now, burst_index)
-        if not node.awake:  # dead, or nothing to send
-            continue
-        if ends_in is None:
-            yield node.await_command(env, "sleep")
-            node.finish(env.now)
-        else:
-            yield env.timeout(ends_in)  # the sleep command, if it comes now, is not heard
-            node.end_burst(env.now)
