@@ -48,3 +48,4 @@ simulation:
   period_s: 3600.0         # one data-collection mission an hour
   missions: null           # no mission limit:
   until: all_dead          # each scheme runs until its last SN is dead
+  delay: true              # per-packet delay and age of information (delay.csv, delay.png)

@@ -655,7 +655,10 @@ class Simulation(_Frozen):
     # schedule: every planned block is sent and paid for (the paper); backlog: only what the
     # buffer holds, then back to sleep (see wsnsim.sim.node)
     transmit: Literal["schedule", "backlog"] = "backlog"
-    delay: bool = True  # track each packet's delay and the age of information (delay.csv)
+    # track each packet's delay and the age of information (delay.csv): off by default, as
+    # statistics are in ns-3 and Castalia, for it costs per delivered packet (on the paper
+    # scenario about as much as the rest of a mission); configs/paper.yaml turns it on
+    delay: bool = False
     # the adaptive scheme's rule (other schemes never replan)
     replan: Replan = Field(default_factory=Replan)
 

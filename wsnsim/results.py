@@ -829,7 +829,7 @@ TABLES: dict[str, Table] = {
                 ),
                 *_PARAMETERS,
             ),
-            "Delay statistics need `simulation.delay: true` (else empty).",
+            "Delay statistics need `simulation.delay: true` (off by default, on in `configs/paper.yaml`; else empty).",
         ),
         Table(
             "replans",

@@ -120,7 +120,9 @@ def test_progress_counts_missions(plans):
 
 
 def test_write_simulation(plans, tmp_path):
-    result = simulate(load_config(PAPER, ["simulation.missions=2"]), plans[1:])
+    result = simulate(
+        load_config(PAPER, ["simulation.missions=2", "simulation.delay=true"]), plans[1:]
+    )
     written = write_simulation(result, tmp_path / "out")
     names = {p.name for p in written}
     assert names == {
@@ -140,3 +142,10 @@ def test_write_simulation(plans, tmp_path):
         pd.read_csv(tmp_path / "out" / "summary.csv")["theta_design_j"].iloc[0],
         result.summary["theta_design_j"].iloc[0],
     )
+
+
+def test_delay_statistics_are_opt_in(plans):
+    result = simulate(load_config(PAPER, ["simulation.missions=2"]), plans[2:])
+    assert result.delay["packets_delivered"].isna().all()  # delay.csv: rows, no statistics
+    assert not any(result.delay_histograms.values())  # and no delay.png
+    assert result.rounds["aoi_s"].isna().all()

@@ -25,6 +25,7 @@ ONE_NODE = [  # one SN under a hovering UAV, no fading in the real channel: no o
     "uav.end_m=[0.0, 0.0]",
     "planner.schemes=[static]",
     "simulation.fading={model: none}",
+    "simulation.delay=true",
 ]
 
 

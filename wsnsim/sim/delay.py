@@ -14,12 +14,13 @@ Cost: the statistics are per packet (a search, a subtraction and a logarithmic b
 for each), so they cost in proportion to the packets delivered, next to the fading
 draws' cost per block. On the paper scenario (1,250 packets of 8 kbit per node and
 mission, 357 to 1,836 blocks) that is about as much again as the rest of a mission;
-`simulation.delay: false` skips it.
+`simulation.delay` (off by default) turns it on.
 
 Delays are kept in a logarithmic histogram (`LogHistogram`): count, mean, min
 and max are exact; quantiles are exact to the bin, a relative error of at most
-``10**(1/BINS_PER_DECADE) - 1`` (0.23 %), in memory that does not grow with the
-number of packets.
+``2**-OCTAVE_BITS`` (0.2 %), in memory that does not grow with the number of packets.
+A value's bin is read off its float64 bits (exponent and leading mantissa bits: each
+octave cut into 2**OCTAVE_BITS equal bins), an integer shift instead of a logarithm.
 """
 
 from __future__ import annotations
@@ -29,15 +30,18 @@ import math
 import numpy as np
 
 __all__ = [
-    "BINS_PER_DECADE",
+    "OCTAVE_BITS",
     "LogHistogram",
     "LosslessFifo",
     "fifo_departures",
 ]
 
-BINS_PER_DECADE = 1000
-LOG10_LOW = -6.0  # the first bin starts at 1 us; shorter delays go into it
-DECADES = 17  # up to 1e11 s
+OCTAVE_BITS = 9  # 512 bins per octave (about 1,700 per decade)
+_SHIFT = 52 - OCTAVE_BITS  # float64 bits -> bin: sign 0, exponent, leading mantissa bits
+LOW_S = 2.0**-20  # the first bin starts at about 1 us; shorter delays go into it
+HIGH_S = 2.0**37  # the last ends at about 1.4e11 s; longer delays go into it
+_LOW_KEY = int(np.float64(LOW_S).view(np.int64)) >> _SHIFT
+N_BINS = (int(np.float64(HIGH_S).view(np.int64)) >> _SHIFT) - _LOW_KEY
 BIT_TOL = 1e-6  # positions this close are the same bit
 REBASE_BITS = (
     1e9  # positions are rebased to the head past this many bits (BIT_TOL stays resolvable)
@@ -225,7 +229,7 @@ class LogHistogram:
     FLUSH_VALUES = 1 << 16
 
     def __init__(self) -> None:
-        self.counts = np.zeros(BINS_PER_DECADE * DECADES, np.int64)
+        self.counts = np.zeros(N_BINS, np.int64)
         self.count = 0
         self._sum = 0.0
         self._min = math.inf
@@ -250,12 +254,10 @@ class LogHistogram:
         self._sum += float(v.sum())
         self._min = min(self._min, float(v.min()))
         self._max = max(self._max, float(v.max()))
-        x = np.maximum(v, 1e-300)
-        np.log10(x, out=x)
-        x -= LOG10_LOW
-        x *= BINS_PER_DECADE
-        np.clip(x, 0.0, len(self.counts) - 1, out=x)  # then truncation is the floor
-        self.counts += np.bincount(x.astype(np.int64), minlength=len(self.counts))
+        key = np.right_shift(v.view(np.int64), _SHIFT)  # negative values: below every bin
+        key -= _LOW_KEY
+        np.clip(key, 0, N_BINS - 1, out=key)
+        self.counts += np.bincount(key, minlength=N_BINS)
 
     @property
     def sum(self) -> float:
@@ -283,12 +285,14 @@ class LogHistogram:
         self._flush()
         rank = max(1, math.ceil(q * self.count))
         i = int(np.searchsorted(np.cumsum(self.counts), rank))
-        centre = 10.0 ** (LOG10_LOW + (i + 0.5) / BINS_PER_DECADE)
-        return min(max(centre, self._min), self._max)
+        lo, hi = self.edges_s()[i : i + 2]
+        return min(max(0.5 * (lo + hi), self._min), self._max)
 
-    def edges_s(self) -> np.ndarray:
+    @staticmethod
+    def edges_s() -> np.ndarray:
         """Bin edges, s, (bins + 1,)."""
-        return 10.0 ** (LOG10_LOW + np.arange(len(self.counts) + 1) / BINS_PER_DECADE)
+        keys = np.arange(_LOW_KEY, _LOW_KEY + N_BINS + 1, dtype=np.int64)
+        return np.left_shift(keys, _SHIFT).view(np.float64)
 
     def histogram(self) -> np.ndarray:
         """Counts per bin (all values added so far)."""
