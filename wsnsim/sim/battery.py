@@ -26,6 +26,7 @@ segment by segment.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -73,6 +74,16 @@ class Load:
     @property
     def start_s(self) -> np.ndarray:
         return self.end_s - self.duration_s
+
+    @functools.cached_property
+    def total_s(self) -> float:
+        """Length of the whole load, s."""
+        return float(self.end_s[-1])
+
+    @functools.cached_property
+    def tank_total(self) -> tuple[float, float]:
+        """(C, exp(-lambda T)) of the whole load, as floats (tank-like loads)."""
+        return float(self.charge_j[-1]), float(self.keep[-1])
 
 
 def _tank(battery: BatteryModel[Any]) -> bool:
@@ -135,7 +146,7 @@ def drain(
 
     If the battery empties first, the state is the one at that moment.
     """
-    until_s = min(until_s, float(load.end_s[-1]))
+    until_s = min(until_s, load.total_s)
     if load.decay is not None:
         return _drain_kibam(battery, state, load, until_s)
     if load.charge_j is not None:
@@ -156,6 +167,9 @@ def drain(
 def _drain_tank(
     battery: BatteryModel[Any], state: float, load: Load, until_s: float
 ) -> tuple[float, float]:
+    total_j, keep_total = load.tank_total
+    if state > total_j and until_s >= load.total_s:  # the usual case: it lasts the whole load
+        return keep_total * (state - total_j), math.inf
     charge, keep, end, start = load.charge_j, load.keep, load.end_s, load.start_s
 
     def at_start(i: int) -> float:
