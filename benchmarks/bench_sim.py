@@ -19,7 +19,8 @@ packages): the baseline's planner plans configs/paper.yaml (or --plans gives the
 and the SAME plan files are flown by the baseline's simulator (its defaults) and by this
 checkout's in each mode, every run in a fresh interpreter (`python -c`, with PYTHONPATH
 set to the checkout), after a 20-mission warm-up; runs interleaved round-robin, best of
---repeat, on the same machine in one go. Both sides read their own configs/paper.yaml
+--repeat and the median of the paired ratios (run r of a side against run r of the
+baseline, so that a drift in the machine's speed cancels), on the same machine in one go. Both sides read their own configs/paper.yaml
 less its simulator sections (paper radio, linear battery, fixed traffic). The load
 average is printed with the table: on a shared machine read the ratios.
 """
@@ -293,12 +294,14 @@ def compare(baseline: str, missions: int, repeat: int, plan_files: list[str] | N
         plans = plan_files or _baseline_plans(baseline, folder)
         sides = [("baseline", baseline, [])] + [("current: " + m, here, MODES[m]) for m in COMPARED]
         best: dict[tuple[str, str], dict] = {}
+        cpu_runs: dict[tuple[str, str], list[float]] = {}
         load = [os.getloadavg()]
         for r in range(repeat):
             for plan in plans:
                 for label, checkout, overrides in sides:
                     got = _fly(checkout, os.path.abspath(plan), missions, overrides, r == 0)
                     key = (plan, label)
+                    cpu_runs.setdefault(key, []).append(got["cpu_s"])
                     prev = best.get(key)
                     if prev is None:
                         best[key] = got
@@ -315,18 +318,22 @@ def compare(baseline: str, missions: int, repeat: int, plan_files: list[str] | N
     )
     print(
         "| scheme | simulator | blocks/mission | events/mission | missions/s | vs baseline "
-        "| CPU missions/s | CPU vs baseline |"
+        "| CPU missions/s | CPU vs baseline | median of paired CPU ratios |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for plan in plans:
         scheme = os.path.splitext(os.path.basename(plan))[0]
         ref, ref_cpu = (missions / best[(plan, "baseline")][k] for k in ("wall_s", "cpu_s"))
         for label, _, _ in sides:
             b = best[(plan, label)]
             rate, cpu = missions / b["wall_s"], missions / b["cpu_s"]
+            # run r of a side against run r of the baseline (one round apart at most):
+            # robust to the machine's speed drifting over the benchmark
+            pairs = np.divide(cpu_runs[(plan, "baseline")], cpu_runs[(plan, label)])
             print(
                 f"| {scheme} | {label} | {b['blocks']} | {b['events']:.1f} | {rate:,.0f} "
-                f"| {100 * rate / ref:.0f} % | {cpu:,.0f} | {100 * cpu / ref_cpu:.0f} % |"
+                f"| {100 * rate / ref:.0f} % | {cpu:,.0f} | {100 * cpu / ref_cpu:.0f} % "
+                f"| {100 * float(np.median(pairs)):.0f} % |"
             )
 
 
