@@ -353,12 +353,7 @@ def optimize(
             break
         try:
             x_step, t0 = spread_schedule(
-                scenario,
-                scenario.rates(d.trajectory_m),
-                d.theta_j,
-                cfg.lp_solver,
-                weights,
-                support=d.x > 0,
+                scenario, scenario.rates(d.trajectory_m), d.theta_j, weights
             )
         except PlanningError:
             x_step, t0 = d.x, 0.0

@@ -9,7 +9,20 @@ from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
-__all__ = ["block_schedule", "solve_schedule", "solve_throughput"]
+__all__ = ["TIE_SOLVER", "block_schedule", "solve_schedule", "solve_throughput"]
+
+# The (P2) optimum is degenerate (many x give the same theta): simplex returns a vertex,
+# interior-point solvers a point near the centre of the optimal face, and Algorithm 2's
+# trajectory step follows whichever x it is given into different local optima. The x it
+# is given therefore comes from tie-break LPs (`spread_schedule`, the spread stage of
+# `solve_throughput`) over solver-independent candidate pairs, always solved by this
+# solver first, whatever `planner.lp_solver` (which solves (P2) itself): the design no
+# longer depends on that choice. HiGHS (dual simplex) is deterministic, and its answer
+# moves only with the data, not with another solver's tolerance.
+TIE_SOLVER = "highs"
+# theta (eta) handed to a tie-break LP is relaxed by this fraction: an interior-point
+# solver's (P2) theta can lie 2e-7 below the exact one, which leaves the LP infeasible
+_MARGIN = 1e-6
 
 
 def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
@@ -123,7 +136,8 @@ def solve_throughput(
     the feasibility phase before Algorithm 2 uses it. `spread`: return
     instead, among the schedules reaching eta, one maximising
     sum_k min(ratio_k / eta, 2) (the nodes above the bottleneck get surplus
-    that the trajectory step can trade; see `spread_schedule`).
+    that the trajectory step can trade; see `spread_schedule`), reaching
+    eta (1 - 1e-6) and solved by TIE_SOLVER: the same whatever `solver`.
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -146,28 +160,46 @@ def solve_throughput(
     )
     eta = float(z[n])
     if spread and eta > 0:
-        # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
-        a2 = _matrix(
-            (2 * k_n + m_n, n + k_n),
-            (k_idx, cols, -rho[k_idx, m_idx] / eta),
-            (nodes, n + nodes, np.ones(k_n)),
-            (k_n + m_idx, cols, np.ones(n)),
-            (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
-        )
+        # the tie-break, solved by TIE_SOLVER whatever `solver` (see `spread_schedule`), at
+        # eta less a margin for the chosen solver's tolerance; where that is still too high
+        # for the tie-break solver, at the tie-break solver's own eta
         try:
-            z, _, t = solve_lp(
-                np.r_[np.zeros(n), -np.ones(k_n)],
-                a2,
-                np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
-                np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
-                lp_order(solver),
-            )
-            seconds += t
+            z, t = _spread_throughput(rho, k_idx, m_idx, eta * (1 - _MARGIN))
         except PlanningError:
-            pass  # keep the max-min optimum itself
+            try:
+                eta_tie, _, t = solve_throughput(scenario, rates, TIE_SOLVER)
+                seconds += t
+                z, t = _spread_throughput(rho, k_idx, m_idx, min(eta, eta_tie) * (1 - _MARGIN))
+            except PlanningError:
+                t = 0.0  # keep the max-min optimum itself
+        seconds += t
     x = np.zeros(rho.shape)
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return eta, x, seconds
+
+
+def _spread_throughput(
+    rho: np.ndarray, k_idx: np.ndarray, m_idx: np.ndarray, eta: float
+) -> tuple[np.ndarray, float]:
+    """max sum_k min(ratio_k / eta, 2) s.t. ratio_k >= eta, slot sums <= 1: (z [x, y], s)."""
+    k_n, m_n = rho.shape
+    n = len(k_idx)
+    cols, nodes = np.arange(n), np.arange(k_n)
+    # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
+    a2 = _matrix(
+        (2 * k_n + m_n, n + k_n),
+        (k_idx, cols, -rho[k_idx, m_idx] / eta),
+        (nodes, n + nodes, np.ones(k_n)),
+        (k_n + m_idx, cols, np.ones(n)),
+        (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
+    )
+    return solve_lp(
+        np.r_[np.zeros(n), -np.ones(k_n)],
+        a2,
+        np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
+        np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
+        lp_order(TIE_SOLVER),
+    )[::2]
 
 
 def block_schedule(
@@ -308,9 +340,7 @@ def spread_schedule(
     scenario: Scenario,
     rates: np.ndarray,
     theta_j: float,
-    solver: str = "highs",
     weights: np.ndarray | None = None,
-    support: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """The schedule that gives every node the most data within energy theta: (x (K, M), s).
 
@@ -322,9 +352,13 @@ def spread_schedule(
     at the cost of another's spare throughput); from a vertex solution of
     (P2), where every node has exactly its target, the step can barely move
     and Algorithm 2 stops early (HiGHS after 2 to 4 outer iterations).
-    Only pairs in `support` (K, M) bool (the (P2) optimum's, which keeps it
-    feasible) and each node's best slots, as many as could carry four times
-    its data, enter: a pair elsewhere carries little at this theta.
+
+    The answer depends on the rates and theta only, not on which solver found
+    theta (see TIE_SOLVER): theta is relaxed by 1e-6 for that solver's
+    tolerance, and the LP is solved by TIE_SOLVER over each node's best slots,
+    as many as could carry four times its data (a pair elsewhere carries
+    little at this theta), or over every pair where those cannot meet the
+    targets within theta.
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -336,8 +370,24 @@ def spread_schedule(
     keep = np.zeros((k_n, m_n), bool)
     keep[np.arange(k_n)[:, None], order] = np.arange(m_n)[None, :] < count[:, None]
     keep &= rho > 0
-    if support is not None:
-        keep |= support
+    try:  # the canonical candidate pairs; all of them where (P2) needs others
+        return _spread_lp(rho, weighted_j, theta_j * (1 + _MARGIN), keep)
+    except PlanningError:
+        pass
+    try:
+        return _spread_lp(rho, weighted_j, theta_j * (1 + _MARGIN), rho > 0)
+    except PlanningError:
+        # the chosen solver's theta is below the tie-break solver's by more than the margin
+        theta_tie, _, t = solve_schedule(scenario, rates, TIE_SOLVER, weights)
+        x, s = _spread_lp(rho, weighted_j, max(theta_j, theta_tie) * (1 + _MARGIN), rho > 0)
+        return x, s + t
+
+
+def _spread_lp(
+    rho: np.ndarray, weighted_j: np.ndarray, theta_j: float, keep: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """The LP of `spread_schedule` over the pairs in `keep`, by TIE_SOLVER: (x (K, M), s)."""
+    k_n, m_n = rho.shape
     k_idx, m_idx = np.nonzero(keep)
     n = len(k_idx)
     cols = np.arange(n)
@@ -355,7 +405,7 @@ def spread_schedule(
     b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n), np.full(k_n, 2.0)]
     lower = np.r_[np.zeros(n), np.ones(k_n)]
     c = np.r_[np.zeros(n), -np.ones(k_n)]
-    z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(solver))
+    z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(TIE_SOLVER))
     x = np.zeros((k_n, m_n))
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return x, seconds
