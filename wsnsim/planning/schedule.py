@@ -137,7 +137,8 @@ def solve_throughput(
     instead, among the schedules reaching eta, one maximising
     sum_k min(ratio_k / eta, 2) (the nodes above the bottleneck get surplus
     that the trajectory step can trade; see `spread_schedule`), reaching
-    eta (1 - 1e-6) and solved by TIE_SOLVER: the same whatever `solver`.
+    eta (1 - 1e-6), eta and the schedule by TIE_SOLVER: the same whatever
+    `solver` (the eta returned is `solver`'s).
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -161,18 +162,20 @@ def solve_throughput(
     eta = float(z[n])
     if spread and eta > 0:
         # the tie-break, solved by TIE_SOLVER whatever `solver` (see `spread_schedule`), at
-        # eta less a margin for the chosen solver's tolerance; where that is still too high
-        # for the tie-break solver, at the tie-break solver's own eta
-        try:
-            z, t = _spread_throughput(rho, k_idx, m_idx, eta * (1 - _MARGIN))
-        except PlanningError:
+        # TIE_SOLVER's own eta less a margin: another solver's eta is off by 1e-7, which the
+        # alternation with the trajectory step amplifies to 1e-3 within a few iterations
+        eta_tie = eta
+        if solver != TIE_SOLVER:
             try:
                 eta_tie, _, t = solve_throughput(scenario, rates, TIE_SOLVER)
                 seconds += t
-                z, t = _spread_throughput(rho, k_idx, m_idx, min(eta, eta_tie) * (1 - _MARGIN))
             except PlanningError:
-                t = 0.0  # keep the max-min optimum itself
-        seconds += t
+                pass
+        try:
+            z, t = _spread_throughput(rho, k_idx, m_idx, eta_tie * (1 - _MARGIN))
+            seconds += t
+        except PlanningError:
+            pass  # keep the max-min optimum itself
     x = np.zeros(rho.shape)
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return eta, x, seconds
