@@ -1,6 +1,7 @@
 """Planner robustness over random scenarios; prints markdown for benchmarks/README.md.
 
     python benchmarks/bench_robust.py [--quick] [--count N] [--compare-every N] [--csv PATH]
+                                      [--indices I,J,...]
 
 Draws `--count` scenarios (default 200; `--quick` 20) from one seeded
 generator: K 2-12 SNs uniform in a square of side 800-2000 m (layout seed
@@ -152,6 +153,10 @@ def main() -> None:
     ap.add_argument("--compare-every", type=int, help="compare starts/solvers every N-th")
     ap.add_argument("--seed", type=int, default=7, help="seed of the scenario generator")
     ap.add_argument("--csv", type=Path, help="write one row per scenario here")
+    ap.add_argument(
+        "--indices",
+        help="comma-separated scenario indices: run only those (of the same draws), compared",
+    )
     ap.add_argument("--report", type=Path, help="only print the report of a CSV written before")
     args = ap.parse_args()
     if args.report:
@@ -160,10 +165,15 @@ def main() -> None:
     count = args.count or (20 if args.quick else 200)
     every = args.compare_every or (1 if args.quick else 4)
     rng = np.random.default_rng(args.seed)
+    only = None if args.indices is None else {int(v) for v in args.indices.split(",")}
+    if only:
+        count = max(count, max(only) + 1)
     rows = []
     for i in range(count):
-        overrides = draw(rng)
-        rows.append(run_one(i, overrides, compare=i % every == 0))
+        overrides = draw(rng)  # drawn for every index, so that index i is the same scenario
+        if only is not None and i not in only:
+            continue
+        rows.append(run_one(i, overrides, compare=only is not None or i % every == 0))
         if args.csv:  # after every scenario, so that an interrupted run keeps what it did
             write_csv(rows, args.csv)
         r = rows[-1]
