@@ -155,3 +155,16 @@ def test_channel_does_not_import_scipy_stats() -> None:
     code = "import sys, wsnsim.channel; print('scipy.stats' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("size", [1, 357, (3, 4)])
+def test_rician_draw_is_los_plus_complex_gaussian_scatter(size) -> None:
+    # the definition, drawn the plain way: real part, then imaginary part, of
+    # sqrt(K/(K+1)) + CN(0, 1/(K+1)); the sampler must give these very numbers
+    k = 10.0
+    rng = np.random.default_rng(5)
+    re = rng.standard_normal(size) * np.sqrt(0.5 / (k + 1)) + np.sqrt(k / (k + 1))
+    im = rng.standard_normal(size) * np.sqrt(0.5 / (k + 1))
+    got = RicianFading(k).sample(np.random.default_rng(5), size)
+    assert got.shape == np.shape(re)
+    np.testing.assert_array_equal(got, re * re + im * im)
