@@ -181,18 +181,6 @@ def solve_throughput(
     return eta, x, seconds
 
 
-def _tie_costs(k_idx: np.ndarray, m_idx: np.ndarray) -> np.ndarray:
-    """Tiny costs of awake time, distinct per pair (k, m), for the tie-break LPs.
-
-    Rates that tie (equal slots) leave even those LPs many optima, and then
-    the vertex returned moves with a 1e-7 change of theta; distinct costs
-    make the optimum unique. 1e-5 per unit of x, above HiGHS's 1e-7
-    optimality tolerance, far below the objective's unit (one target); the
-    spread is a Weyl sequence of the pair's indices (the same set-free).
-    """
-    return 1e-5 * (1.0 + np.modf((k_idx * 0.7548776662 + m_idx * 0.5698402910) % 1.0)[0])
-
-
 def _spread_throughput(
     rho: np.ndarray, k_idx: np.ndarray, m_idx: np.ndarray, eta: float
 ) -> tuple[np.ndarray, float]:
@@ -209,7 +197,7 @@ def _spread_throughput(
         (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
     )
     return solve_lp(
-        np.r_[_tie_costs(k_idx, m_idx), -np.ones(k_n)],
+        np.r_[np.zeros(n), -np.ones(k_n)],
         a2,
         np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
         np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
@@ -419,7 +407,7 @@ def _spread_lp(
     )
     b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n), np.full(k_n, 2.0)]
     lower = np.r_[np.zeros(n), np.ones(k_n)]
-    c = np.r_[_tie_costs(k_idx, m_idx), -np.ones(k_n)]
+    c = np.r_[np.zeros(n), -np.ones(k_n)]
     z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(TIE_SOLVER))
     x = np.zeros((k_n, m_n))
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
