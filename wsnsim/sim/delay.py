@@ -219,6 +219,11 @@ class LosslessFifo:
             self.base_bits = 0.0
 
 
+def _edges_s(bins: np.ndarray) -> np.ndarray:
+    """The lower edges of bins `bins` (ints), s: the floats whose leading bits they are."""
+    return np.left_shift(bins.astype(np.int64) + _LOW_KEY, _SHIFT).view(np.float64)
+
+
 class LogHistogram:
     """Counts of positive values (s) in logarithmic bins, with exact count, sum, min, max.
 
@@ -285,14 +290,13 @@ class LogHistogram:
         self._flush()
         rank = max(1, math.ceil(q * self.count))
         i = int(np.searchsorted(np.cumsum(self.counts), rank))
-        lo, hi = self.edges_s()[i : i + 2]
+        lo, hi = _edges_s(np.array([i, i + 1]))
         return min(max(0.5 * (lo + hi), self._min), self._max)
 
     @staticmethod
     def edges_s() -> np.ndarray:
         """Bin edges, s, (bins + 1,)."""
-        keys = np.arange(_LOW_KEY, _LOW_KEY + N_BINS + 1, dtype=np.int64)
-        return np.left_shift(keys, _SHIFT).view(np.float64)
+        return _edges_s(np.arange(N_BINS + 1))
 
     def histogram(self) -> np.ndarray:
         """Counts per bin (all values added so far)."""

@@ -185,7 +185,6 @@ class Node:
             cum = np.cumsum(b.block_bits)
             self.bursts.append(_BurstLoad(b, load, energy, float(b.block_bits.sum()), cum))
         self.blocks_per_mission = sum(b.blocks for b in bursts)
-        self._wakes_s = [p.burst.wake_s for p in self.bursts]
         # one threshold per block of a mission, in block order: one comparison per mission
         self._threshold = (
             np.concatenate([p.burst.threshold for p in self.bursts]) if self.bursts else np.zeros(0)
@@ -265,18 +264,26 @@ class Node:
         horizon = self.next_beacon_s(now) - now
         t_empty = empties_within(self.battery, self.state, self.asleep_power_w, horizon)
         if t_empty < horizon:
-            phase = self._timer = object()
-            self.env.timeout(t_empty).callbacks.append(lambda _: self._on_timer(phase, False))
+            self._set_timer(t_empty, self._death_due)
 
-    def _on_timer(self, phase: object, in_burst: bool) -> None:
-        if phase is not self._timer or not self.alive:
-            return  # stale: set for a phase that has ended
-        self._timer = None
-        if in_burst:
-            self.end_burst(self.env.now)
-            self._sleep_until_beacon()
-        elif not self.awake:
+    def _set_timer(self, delay_s: float, action: Callable[[], None]) -> None:
+        """Run `action` in `delay_s` s, unless the phase it was set in has ended by then."""
+        phase = self._timer = object()
+
+        def fire(_: simpy.Event) -> None:
+            if phase is self._timer and self.alive:  # else stale
+                self._timer = None
+                action()
+
+        self.env.timeout(delay_s).callbacks.append(fire)
+
+    def _death_due(self) -> None:
+        if not self.awake:
             self.expire()
+
+    def _burst_ends(self) -> None:
+        self.end_burst(self.env.now)
+        self._sleep_until_beacon()
 
     def wake_up(self, burst_index: int) -> None:
         """The UAV's beacon for burst `burst_index` (heard only by a live node asleep)."""
@@ -289,8 +296,7 @@ class Node:
         elif ends_in is None:
             self._listening = True
         else:  # the sleep command, if it comes then, is not heard
-            phase = self._timer = object()
-            self.env.timeout(ends_in).callbacks.append(lambda _: self._on_timer(phase, True))
+            self._set_timer(ends_in, self._burst_ends)
 
     def go_to_sleep(self) -> None:
         """The UAV's sleep command at the end of a burst (heard only by a node awaiting it)."""
