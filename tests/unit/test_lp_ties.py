@@ -1,9 +1,10 @@
-"""The design's schedule does not depend on which LP solver found the optimum (issue 11).
+"""The design does not depend on which LP solver `planner.lp_solver` names (issue 11).
 
 (P2) is degenerate: many schedules x reach the optimal theta, and HiGHS
 (simplex, a vertex) and PIQP / Clarabel (interior point, near the centre of
-the optimal face) return different ones. Algorithm 2's trajectory step must
-follow the same x whichever solved (P2).
+the optimal face) return different ones. Algorithm 2's trajectory step
+follows the x it is given into different local optima, so its iterates are
+HiGHS's whatever the choice, and the chosen solver solves (P2) on the result.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import paper_config
+from wsnsim.planning import plan_scheme
 from wsnsim.planning.schedule import solve_schedule, solve_throughput, spread_schedule
 from wsnsim.scenario import build
 
@@ -47,7 +49,7 @@ def _full_spread_optimum(s, rates: np.ndarray, theta_j: float) -> float:
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_spread_schedule_is_the_same_whichever_solver_found_theta(scenario, seed: int) -> None:
+def test_spread_schedule_is_a_spread_optimum_of_p2(scenario, seed: int) -> None:
     s = scenario
     rates = _rates(s, seed)
     found = {lp: solve_schedule(s, rates, lp) for lp in SOLVERS}
@@ -55,11 +57,7 @@ def test_spread_schedule_is_the_same_whichever_solver_found_theta(scenario, seed
     assert thetas.max() / thetas.min() - 1 < 1e-5  # one optimum ...
     # ... reached by different schedules (else this test would show nothing)
     assert max(np.abs(found[lp][1] - found["highs"][1]).max() for lp in SOLVERS) > 1e-3
-    spread = {lp: spread_schedule(s, rates, found[lp][0])[0] for lp in SOLVERS}
-    for lp in SOLVERS:  # the same vertex, moved only by the solvers' 1e-7 in theta
-        np.testing.assert_array_equal(spread[lp] > 1e-7, spread["highs"] > 1e-7)
-        np.testing.assert_allclose(spread[lp], spread["highs"], atol=1e-4)
-    x = spread["highs"]
+    x = spread_schedule(s, rates, thetas.min())[0]
     ratio = (x * rates).sum(axis=1) / s.required_bps_hz
     assert np.all(ratio >= 1 - 1e-6)  # every target still met ...
     assert np.all(s.slot_energy_j * x.sum(axis=1) <= thetas.max() * (1 + 2e-6))  # ... within theta
@@ -71,12 +69,54 @@ def test_spread_schedule_is_the_same_whichever_solver_found_theta(scenario, seed
 
 
 @pytest.mark.parametrize("seed", range(2))
-def test_throughput_spread_is_the_same_whichever_solver(scenario, seed: int) -> None:
+def test_throughput_spread_keeps_the_max_min_optimum(scenario, seed: int) -> None:
     s = scenario
     rates = _rates(s, seed) * 0.02  # targets out of reach: eta < 1, as in the feasibility phase
-    out = {lp: solve_throughput(s, rates, lp, spread=True) for lp in SOLVERS}
-    assert 0 < out["highs"][0] < 1
+    eta, x, _ = solve_throughput(s, rates, spread=True)
+    eta_vertex, x_vertex, _ = solve_throughput(s, rates)
+    assert 0 < eta == eta_vertex < 1
+    ratio = (x * rates).sum(axis=1) / s.required_bps_hz
+    assert np.all(ratio >= eta * (1 - 2e-6))  # every node keeps the bottleneck's eta ...
+    assert np.all(x.sum(axis=0) <= 1 + 1e-9)
+    vertex = (x_vertex * rates).sum(axis=1) / s.required_bps_hz
+    # ... and the surplus beyond it is at least the max-min vertex's
+    assert np.minimum(ratio / eta, 2).sum() >= np.minimum(vertex / eta, 2).sum() - 1e-6
+
+
+# two random scenarios of benchmarks/bench_robust.py (indices 86 and 129) whose designs
+# were 1 % and 7 % apart between LP solvers when every iterate took the chosen solver's x
+RANDOM = {
+    86: {"count": 3, "side_m": 1095.4, "seed": 682913, "T": 40.5, "S": 26.09e6,
+         "eps": 0.00567, "k": 8.73},
+    129: {"count": 6, "side_m": 1325.5, "seed": 139523, "T": 73.0, "S": 24.5e6,
+          "eps": 0.0743, "k": 1.64},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("index", sorted(RANDOM))
+def test_the_design_is_the_same_whichever_lp_solver(index: int) -> None:
+    r = RANDOM[index]
+    plans = {}
     for lp in SOLVERS:
-        assert out[lp][0] == pytest.approx(out["highs"][0], rel=1e-6)
-        np.testing.assert_array_equal(out[lp][1] > 1e-7, out["highs"][1] > 1e-7)
-        np.testing.assert_allclose(out[lp][1], out["highs"][1], atol=1e-4)
+        cfg = paper_config(
+            **{
+                "uav.start_m": [-800.0, 0.0],
+                "uav.end_m": [800.0, 0.0],
+                "sensors.random": {k: r[k] for k in ("count", "side_m", "seed")},
+                "mission.duration_s": r["T"],
+                "sensors.data_bits": r["S"],
+                "link.outage_target": r["eps"],
+                "link.fading.k_factor": r["k"],
+                "planner.initial_trajectory": "best",
+                "planner.lp_solver": lp,
+            }
+        )
+        plans[lp] = plan_scheme(sc := build(cfg), "optimized")
+    ref = plans["highs"]
+    assert ref.feasible
+    for lp in SOLVERS:  # one trajectory; theta and schedule each solver's own (P2) on it
+        p = plans[lp]
+        np.testing.assert_array_equal(p.trajectory_m, ref.trajectory_m)
+        assert p.theta_j == pytest.approx(ref.theta_j, rel=1e-6)
+        assert np.all((p.x * p.rate_bps_hz).sum(axis=1) >= sc.required_bps_hz * (1 - 1e-6))
+        assert np.all(sc.slot_energy_j * p.x.sum(axis=1) <= p.theta_j * (1 + 1e-6))

@@ -25,6 +25,7 @@ from wsnsim.planning.schedule import (
 )
 from wsnsim.planning.trajectory import (
     flight_infeasibility,
+    flyable,
     flyable_start,
     limited,
     sca_step,
@@ -44,6 +45,16 @@ __all__ = [
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
 _STALL = 1e-3  # the feasibility phase's relative progress per iteration below which it stalls
+_SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapolated
+# The LP solver of every iterate of the feasibility phase and Algorithm 2. (P2) is
+# degenerate (many x reach the optimal theta): simplex returns a vertex, interior-point
+# solvers a point near the centre of the optimal face, and the trajectory step follows
+# whichever x it is given into a different local optimum (1 % and more apart on 11 of 146
+# random scenarios); decisions on theta at a solver's 1e-7 tolerance add their own forks.
+# HiGHS (dual simplex) is deterministic and moves only with the data, so every iterate
+# is its; `planner.lp_solver` solves (P2) on the final trajectory: the theta and schedule
+# of the plan. The design's trajectory is then the same whichever solver (issue 11).
+_ITERATE_LP = "highs"
 
 
 @dataclass
@@ -197,7 +208,7 @@ def _feasible_from(
     tol = max(cfg.tolerance, _STALL)
     q, seconds, eta_prev, eta = start_m, 0.0, 0.0, 0.0
     for _ in range(cfg.max_outer_iterations):
-        eta, x, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver, spread=True)
+        eta, x, t = solve_throughput(scenario, scenario.rates(q), _ITERATE_LP, spread=True)
         seconds += t
         # a margin so that (P2) is comfortably feasible on the returned trajectory
         if eta >= 1.0 + 1e-6:
@@ -226,7 +237,7 @@ def _feasible_by_relaxed_targets(
     planner = cfg.model_copy(update={"tolerance": max(cfg.tolerance, _STALL)})
     loose = scenario.config.model_copy(update={"planner": planner})
     q, seconds = start_m, 0.0
-    eta, _, t = solve_throughput(scenario, scenario.rates(q), cfg.lp_solver)
+    eta, _, t = solve_throughput(scenario, scenario.rates(q), _ITERATE_LP)
     seconds += t
     for _ in range(rounds):
         if eta >= 1.0 + 1e-6:
@@ -234,7 +245,7 @@ def _feasible_by_relaxed_targets(
         relaxed = replace(scenario, config=loose, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
         d = optimize(relaxed, start_m=q)
         seconds += d.solver_s
-        eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), cfg.lp_solver)
+        eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), _ITERATE_LP)
         seconds += t
         if eta_new <= eta * (1 + _STALL):
             break
@@ -335,13 +346,13 @@ def optimize(
     q = flyable_start(scenario, start_m, cfg.qcqp_solver)  # uav limits (issue 9)
     seconds = 0.0
     try:
-        theta, x, t = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
+        theta, x, t = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t
     except InfeasibleError:
         if not escape:
             raise
         q, t = find_feasible_trajectory(scenario, q)
-        theta, x, t2 = solve_schedule(scenario, scenario.rates(q), cfg.lp_solver, weights)
+        theta, x, t2 = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
     if progress:
@@ -351,10 +362,9 @@ def optimize(
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
+        rates = scenario.rates(d.trajectory_m)
         try:
-            x_step, t0 = spread_schedule(
-                scenario, scenario.rates(d.trajectory_m), d.theta_j, weights
-            )
+            x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, _ITERATE_LP)
         except PlanningError:
             x_step, t0 = d.x, 0.0
         q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, tol, cfg.trajectory_steps)
@@ -362,20 +372,66 @@ def optimize(
         d.eta_history += etas
         d.eta_outer += [r] * len(etas)
         theta, x, t2 = solve_schedule(
-            scenario, scenario.rates(q_new), cfg.lp_solver, weights, candidates=d.x > 0
+            scenario, scenario.rates(q_new), _ITERATE_LP, weights, candidates=d.x > 0
         )
         d.solver_s += t + t2
+        if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
+            d.theta_history_j.append(d.theta_j)
+            d.converged = True
+            break
         step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j
-        if theta <= d.theta_j:  # keep theta non-increasing even against solver noise
-            d.trajectory_m, d.x, d.theta_j = q_new, x, theta
+        q_old = d.trajectory_m
+        d.trajectory_m, d.x, d.theta_j = q_new, x, theta
+        if tol <= decrease < _SLOW:
+            d.solver_s += _extrapolate(scenario, d, q_old, weights)
+            decrease = (d.theta_history_j[-1] - d.theta_j) / d.theta_history_j[-1]
         d.theta_history_j.append(d.theta_j)
         if progress:
             progress(r, d.theta_j)
         if decrease < tol and step_gain < tol:
             d.converged = True
             break
+    if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
+        rates = scenario.rates(d.trajectory_m)
+        d.theta_j, d.x, t = solve_schedule(
+            scenario, rates, cfg.lp_solver, weights, candidates=d.x > 0
+        )
+        d.solver_s += t
     return d
+
+
+def _extrapolate(
+    scenario: Scenario, d: Design, q_old: np.ndarray, weights: np.ndarray | None
+) -> float:
+    """Line search along the last outer step, in place: d takes q_old + 2^j (q - q_old) with
+    the lowest (P2) theta, j = 1, 2, ... while theta falls and the flight stays flyable.
+
+    Algorithm 2 can creep along a valley: each outer iteration moves the trajectory a
+    little in the same direction, lowering theta by a near-constant 2e-5 (and then runs
+    into `max_outer_iterations`). Each trial costs one (P2); a trial is kept only where
+    its theta is lower, so theta stays non-increasing. Returns seconds in solvers.
+    """
+    cfg = scenario.config.planner
+    budget = cfg.uav_energy_budget_j
+    step, seconds = d.trajectory_m - q_old, 0.0
+    for j in range(1, 11):
+        q = q_old + 2.0**j * step
+        if not flyable(scenario, q) or (
+            budget is not None and uav_energy_j(scenario.config, q) > budget
+        ):
+            break
+        try:
+            theta, x, t = solve_schedule(
+                scenario, scenario.rates(q), _ITERATE_LP, weights, candidates=d.x > 0
+            )
+        except InfeasibleError:
+            break
+        seconds += t
+        if theta >= d.theta_j * (1 - 1e-6):
+            break
+        d.trajectory_m, d.x, d.theta_j = q, x, theta
+    return seconds
 
 
 def theta_floor_j(scenario: Scenario, weights: np.ndarray | None = None) -> float:

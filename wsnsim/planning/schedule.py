@@ -9,19 +9,10 @@ from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
-__all__ = ["TIE_SOLVER", "block_schedule", "solve_schedule", "solve_throughput"]
+__all__ = ["block_schedule", "solve_schedule", "solve_throughput", "spread_schedule"]
 
-# The (P2) optimum is degenerate (many x give the same theta): simplex returns a vertex,
-# interior-point solvers a point near the centre of the optimal face, and Algorithm 2's
-# trajectory step follows whichever x it is given into different local optima. The x it
-# is given therefore comes from tie-break LPs (`spread_schedule`, the spread stage of
-# `solve_throughput`) over solver-independent candidate pairs, always solved by this
-# solver first, whatever `planner.lp_solver` (which solves (P2) itself): the design no
-# longer depends on that choice. HiGHS (dual simplex) is deterministic, and its answer
-# moves only with the data, not with another solver's tolerance.
-TIE_SOLVER = "highs"
-# theta (eta) handed to a tie-break LP is relaxed by this fraction: an interior-point
-# solver's (P2) theta can lie 2e-7 below the exact one, which leaves the LP infeasible
+# theta (eta) of a tie-break LP is relaxed by this fraction, which keeps it feasible
+# against the solver's own tolerances
 _MARGIN = 1e-6
 
 
@@ -136,9 +127,8 @@ def solve_throughput(
     the feasibility phase before Algorithm 2 uses it. `spread`: return
     instead, among the schedules reaching eta, one maximising
     sum_k min(ratio_k / eta, 2) (the nodes above the bottleneck get surplus
-    that the trajectory step can trade; see `spread_schedule`), reaching
-    eta (1 - 1e-6), eta and the schedule by TIE_SOLVER: the same whatever
-    `solver` (the eta returned is `solver`'s).
+    that the trajectory step can trade; see `spread_schedule`) at eta
+    relaxed by 1e-6; the eta returned is the max-min optimum's.
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -161,18 +151,8 @@ def solve_throughput(
     )
     eta = float(z[n])
     if spread and eta > 0:
-        # the tie-break, solved by TIE_SOLVER whatever `solver` (see `spread_schedule`), at
-        # TIE_SOLVER's own eta less a margin: another solver's eta is off by 1e-7, which the
-        # alternation with the trajectory step amplifies to 1e-3 within a few iterations
-        eta_tie = eta
-        if solver != TIE_SOLVER:
-            try:
-                eta_tie, _, t = solve_throughput(scenario, rates, TIE_SOLVER)
-                seconds += t
-            except PlanningError:
-                pass
         try:
-            z, t = _spread_throughput(rho, k_idx, m_idx, eta_tie * (1 - _MARGIN))
+            z, t = _spread_throughput(rho, k_idx, m_idx, eta * (1 - _MARGIN), solver)
             seconds += t
         except PlanningError:
             pass  # keep the max-min optimum itself
@@ -182,7 +162,7 @@ def solve_throughput(
 
 
 def _spread_throughput(
-    rho: np.ndarray, k_idx: np.ndarray, m_idx: np.ndarray, eta: float
+    rho: np.ndarray, k_idx: np.ndarray, m_idx: np.ndarray, eta: float, solver: str
 ) -> tuple[np.ndarray, float]:
     """max sum_k min(ratio_k / eta, 2) s.t. ratio_k >= eta, slot sums <= 1: (z [x, y], s)."""
     k_n, m_n = rho.shape
@@ -201,7 +181,7 @@ def _spread_throughput(
         a2,
         np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
         np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
-        lp_order(TIE_SOLVER),
+        lp_order(solver),
     )[::2]
 
 
@@ -344,24 +324,21 @@ def spread_schedule(
     rates: np.ndarray,
     theta_j: float,
     weights: np.ndarray | None = None,
+    solver: str = "highs",
 ) -> tuple[np.ndarray, float]:
     """The schedule that gives every node the most data within energy theta: (x (K, M), s).
 
     max sum_k min(sum_m x_k[m] R_k[m] / r_k, 2) s.t. w_k E_k sum_m x_k[m] <= theta,
-    sum_k x_k[m] <= 1, x >= 0: an optimum of (P2) at the same theta (each
-    node still meets its target) that spends the energy the nodes below theta
-    leave unused on surplus data. Algorithm 2 takes its trajectory step from
-    this x: the surplus is what the step can trade (moving towards one node
-    at the cost of another's spare throughput); from a vertex solution of
-    (P2), where every node has exactly its target, the step can barely move
-    and Algorithm 2 stops early (HiGHS after 2 to 4 outer iterations).
-
-    The answer depends on the rates and theta only, not on which solver found
-    theta (see TIE_SOLVER): theta is relaxed by 1e-6 for that solver's
-    tolerance, and the LP is solved by TIE_SOLVER over each node's best slots,
-    as many as could carry four times its data (a pair elsewhere carries
-    little at this theta), or over every pair where those cannot meet the
-    targets within theta.
+    sum_k x_k[m] <= 1, x >= 0, at theta the (P2) optimum (J) relaxed by 1e-6:
+    an optimum of (P2) (each node still meets its target) that spends the
+    energy the nodes below theta leave unused on surplus data. Algorithm 2
+    takes its trajectory step from this x: the surplus is what the step can
+    trade (moving towards one node at the cost of another's spare
+    throughput); from a vertex solution of (P2), where every node has exactly
+    its target, the step can barely move and Algorithm 2 stops early (HiGHS
+    after 2 to 4 outer iterations). Only each node's best slots, as many as
+    could carry four times its data, enter (a pair elsewhere carries little
+    at this theta), or every pair where those cannot meet the targets.
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -373,23 +350,17 @@ def spread_schedule(
     keep = np.zeros((k_n, m_n), bool)
     keep[np.arange(k_n)[:, None], order] = np.arange(m_n)[None, :] < count[:, None]
     keep &= rho > 0
-    try:  # the canonical candidate pairs; all of them where (P2) needs others
-        return _spread_lp(rho, weighted_j, theta_j * (1 + _MARGIN), keep)
-    except PlanningError:
-        pass
+    theta_j *= 1 + _MARGIN
     try:
-        return _spread_lp(rho, weighted_j, theta_j * (1 + _MARGIN), rho > 0)
-    except PlanningError:
-        # the chosen solver's theta is below the tie-break solver's by more than the margin
-        theta_tie, _, t = solve_schedule(scenario, rates, TIE_SOLVER, weights)
-        x, s = _spread_lp(rho, weighted_j, max(theta_j, theta_tie) * (1 + _MARGIN), rho > 0)
-        return x, s + t
+        return _spread_lp(rho, weighted_j, theta_j, keep, solver)
+    except PlanningError:  # (P2) needs other pairs at this theta
+        return _spread_lp(rho, weighted_j, theta_j, rho > 0, solver)
 
 
 def _spread_lp(
-    rho: np.ndarray, weighted_j: np.ndarray, theta_j: float, keep: np.ndarray
+    rho: np.ndarray, weighted_j: np.ndarray, theta_j: float, keep: np.ndarray, solver: str
 ) -> tuple[np.ndarray, float]:
-    """The LP of `spread_schedule` over the pairs in `keep`, by TIE_SOLVER: (x (K, M), s)."""
+    """The LP of `spread_schedule` over the pairs in `keep`: (x (K, M), s)."""
     k_n, m_n = rho.shape
     k_idx, m_idx = np.nonzero(keep)
     n = len(k_idx)
@@ -408,7 +379,7 @@ def _spread_lp(
     b_ub = np.r_[np.full(k_n, 1.0 + 1e-9), np.ones(m_n), np.zeros(k_n), np.full(k_n, 2.0)]
     lower = np.r_[np.zeros(n), np.ones(k_n)]
     c = np.r_[np.zeros(n), -np.ones(k_n)]
-    z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(TIE_SOLVER))
+    z, _, seconds = solve_lp(c, a_ub, b_ub, lower, lp_order(solver))
     x = np.zeros((k_n, m_n))
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return x, seconds
