@@ -260,9 +260,11 @@ Scheme = Literal["optimized", "straight", "static", "adaptive"]  # adaptive: wsn
 
 class Planner(_Frozen):
     schemes: tuple[Scheme, ...] = ("optimized", "straight", "static")
-    # (P2) and the feasibility LPs; the others are the fallbacks, in the order highs, piqp,
-    # clarabel (HiGHS's dual simplex is the fastest and never stalls on them; PIQP hits its
-    # iteration limit on the max-min throughput LPs of tight random scenarios)
+    # the solver of (P2) on each scheme's final trajectory: the plan's theta and schedule;
+    # the others are the fallbacks, in the order highs, piqp, clarabel. The iterates of
+    # the optimised design are HiGHS's whatever this says (design._ITERATE_LP), so the
+    # choice does not change the trajectory (issue 11). HiGHS's dual simplex is the
+    # fastest; PIQP hits its iteration limit on the max-min LPs of tight random scenarios
     lp_solver: Literal["piqp", "highs", "clarabel"] = "highs"
     qcqp_solver: Literal["clarabel", "scs"] = "clarabel"
     tolerance: float = Field(1.0e-5, gt=0, lt=1)  # kappa, outer and inner (see design.optimize)

@@ -29,6 +29,7 @@ from wsnsim.planning.trajectory import (
     flyable_start,
     limited,
     sca_step,
+    toward_straight,
     within_limits,
 )
 from wsnsim.scenario import Scenario
@@ -355,6 +356,7 @@ def optimize(
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
+    recent: list[np.ndarray] = []
     if progress:
         progress(0, theta)
     floor_j = theta_floor_j(scenario, weights) * (1 + tol)
@@ -381,10 +383,14 @@ def optimize(
             break
         step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j
-        q_old = d.trajectory_m
+        recent = [*recent[-7:], d.trajectory_m]  # the trajectories before the last 8 steps
         d.trajectory_m, d.x, d.theta_j = q_new, x, theta
-        if tol <= decrease < _SLOW:
-            d.solver_s += _extrapolate(scenario, d, q_old, weights)
+        if tol <= decrease < _SLOW:  # along the last 8 steps, else along the last one
+            for q_old in recent[:1] if len(recent) == 1 else (recent[0], recent[-1]):
+                t_ext, moved = _extrapolate(scenario, d, q_old, weights)
+                d.solver_s += t_ext
+                if moved:
+                    break
             decrease = (d.theta_history_j[-1] - d.theta_j) / d.theta_history_j[-1]
         d.theta_history_j.append(d.theta_j)
         if progress:
@@ -403,23 +409,27 @@ def optimize(
 
 def _extrapolate(
     scenario: Scenario, d: Design, q_old: np.ndarray, weights: np.ndarray | None
-) -> float:
-    """Line search along the last outer step, in place: d takes q_old + 2^j (q - q_old) with
-    the lowest (P2) theta, j = 1, 2, ... while theta falls and the flight stays flyable.
+) -> tuple[float, bool]:
+    """Line search from q_old through the current trajectory q, in place: d takes the
+    flyable q_old + 2^j (q - q_old), j = 1, 2, ..., 10, while its (P2) theta keeps falling.
 
     Algorithm 2 can creep along a valley: each outer iteration moves the trajectory a
-    little in the same direction, lowering theta by a near-constant 2e-5 (and then runs
-    into `max_outer_iterations`). Each trial costs one (P2); a trial is kept only where
-    its theta is lower, so theta stays non-increasing. Returns seconds in solvers.
+    few cm in the same direction (successive steps at cosine 0.99999), lowering theta
+    by a near-constant 2e-5, for thousands of iterations (scenario 139 of
+    benchmarks/bench_robust.py ran into `max_outer_iterations`). Each trial costs one
+    (P2) and is kept only where its theta is lower: theta stays non-increasing. Where
+    V_max binds, the straight extrapolation leaves it at second order, so each trial is
+    pulled towards the straight flight just enough to fly (`toward_straight`).
+    Returns (seconds in solvers, whether d moved).
     """
     cfg = scenario.config.planner
     budget = cfg.uav_energy_budget_j
-    step, seconds = d.trajectory_m - q_old, 0.0
+    step, seconds, moved = d.trajectory_m - q_old, 0.0, False
     for j in range(1, 11):
-        q = q_old + 2.0**j * step
-        if not flyable(scenario, q) or (
-            budget is not None and uav_energy_j(scenario.config, q) > budget
-        ):
+        q = toward_straight(scenario, q_old + 2.0**j * step)  # V_max binds: second order
+        if q is None or not flyable(scenario, q):
+            break
+        if budget is not None and uav_energy_j(scenario.config, q) > budget:
             break
         try:
             theta, x, t = solve_schedule(
@@ -431,7 +441,8 @@ def _extrapolate(
         if theta >= d.theta_j * (1 - 1e-6):
             break
         d.trajectory_m, d.x, d.theta_j = q, x, theta
-    return seconds
+        moved = True
+    return seconds, moved
 
 
 def theta_floor_j(scenario: Scenario, weights: np.ndarray | None = None) -> float:

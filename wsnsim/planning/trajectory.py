@@ -48,6 +48,7 @@ __all__ = [
     "sca_step",
     "taylor_terms",
     "throughput_ratio",
+    "toward_straight",
     "within_limits",
 ]
 
@@ -73,6 +74,34 @@ def flyable(scenario: Scenario, trajectory_m: np.ndarray, rtol: float = 1e-6) ->
     if s.max_accel_step_m is not None:
         ok &= accel_steps_m(trajectory_m).max() <= s.max_accel_step_m * (1 + rtol)
     return bool(ok)
+
+
+def toward_straight(scenario: Scenario, trajectory_m: np.ndarray) -> np.ndarray | None:
+    """`trajectory_m` moved towards the straight flight just far enough to be flyable, (M, 2) m;
+    itself when it is; None when the straight flight has no slack to give.
+
+    The step and acceleration norms are convex in q, so lam q + (1 - lam) q_s keeps a
+    limit L when lam <= m / (m + v), v the excess of q over L and m the slack of the
+    straight flight q_s below it (both as fractions of L): no solver needed.
+    """
+    s = scenario
+    base = s.straight_trajectory()
+    lam = 1.0
+    for limit, norms in ((s.max_step_m, _step_norms_m), (s.max_accel_step_m, accel_steps_m)):
+        if limit is None:
+            continue
+        excess = norms(trajectory_m).max(initial=0.0) / limit - 1.0
+        if excess <= 0:
+            continue
+        slack = 1.0 - norms(base).max(initial=0.0) / limit
+        if slack <= 1e-9:
+            return None
+        lam = min(lam, slack / (slack + excess))
+    return trajectory_m if lam == 1.0 else lam * trajectory_m + (1.0 - lam) * base
+
+
+def _step_norms_m(trajectory_m: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.diff(trajectory_m, axis=0), axis=1)
 
 
 def flight_constraints(scenario: Scenario, q: cp.Variable) -> list[cp.Constraint]:
