@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.conftest import paper_config
 from wsnsim.planning import plan_scheme
-from wsnsim.planning.trajectory import accel_steps_m, flyable, flyable_projection
+from wsnsim.planning.trajectory import (
+    accel_steps_m,
+    flyable,
+    flyable_projection,
+    toward_straight,
+)
 from wsnsim.scenario import build
 
 SMALL = {  # 2 SNs, 40 s: a few seconds per design
@@ -101,3 +108,39 @@ def test_feasibility_phase_respects_the_limit():
     assert not plan_scheme(s, "straight").feasible
     plan = plan_scheme(s, "optimized")
     assert plan.feasible and flyable(s, plan.trajectory_m)
+
+
+@settings(max_examples=40, deadline=None)
+@given(scale_m=st.floats(0.1, 200.0), seed=st.integers(0, 2**16))
+def test_toward_straight_blends_by_the_convexity_bound(scale_m, seed):
+    s = _small()
+    base = s.straight_trajectory()  # constant speed, 800 m in 40 s: 40 % of V_max
+    noise = np.random.default_rng(seed).normal(0.0, scale_m, base.shape)
+    noise[[0, -1]] = 0.0  # q_0 and q_F stay
+    q = base + noise
+    out = toward_straight(s, q)
+    assert flyable(s, out)
+    step = lambda z: np.linalg.norm(np.diff(z, axis=0), axis=1).max() / s.max_step_m  # noqa: E731
+    if step(q) <= 1.0:
+        assert out is q
+        return
+    # lam q + (1 - lam) base with lam = slack / (slack + excess), by hand
+    excess, slack = step(q) - 1.0, 1.0 - step(base)
+    lam = slack / (slack + excess)
+    np.testing.assert_allclose(out, lam * q + (1 - lam) * base, rtol=0, atol=1e-9)
+    assert step(out) <= 1.0 + 1e-12
+
+
+def test_toward_straight_needs_slack():
+    # 400 m in 8 s at V_max 50 m/s: the straight flight has no slack to give
+    s = _small(
+        **{"mission.duration_s": 8.5, "uav.start_m": [-200.0, 0.0], "uav.end_m": [200.0, 0.0]}
+    )
+    q = s.straight_trajectory()
+    q[1:-1, 1] += 1.0
+    assert toward_straight(s, q) is None
+    # with an acceleration limit the straight flight ramps at a_max: no slack there either
+    s = _small(**{"uav.max_accel_mps2": 3.0})
+    q = s.straight_trajectory()
+    q[5, 1] += 5.0
+    assert not flyable(s, q) and toward_straight(s, q) is None

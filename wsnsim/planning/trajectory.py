@@ -77,12 +77,14 @@ def flyable(scenario: Scenario, trajectory_m: np.ndarray, rtol: float = 1e-6) ->
 
 
 def toward_straight(scenario: Scenario, trajectory_m: np.ndarray) -> np.ndarray | None:
-    """`trajectory_m` moved towards the straight flight just far enough to be flyable, (M, 2) m;
-    itself when it is; None when the straight flight has no slack to give.
+    """`trajectory_m` moved towards the straight flight q_s until it is flyable, (M, 2) m;
+    itself when it is; None when q_s has no slack to give.
 
     The step and acceleration norms are convex in q, so lam q + (1 - lam) q_s keeps a
-    limit L when lam <= m / (m + v), v the excess of q over L and m the slack of the
-    straight flight q_s below it (both as fractions of L): no solver needed.
+    limit L for lam = m / (m + v), v the excess of q over L and m the slack of q_s below
+    it (both as fractions of L): no solver needed, and a pull of v / (m + v), small for
+    the small excess of an extrapolated step. (With an acceleration limit q_s ramps at
+    a_max: no slack where q exceeds that limit.)
     """
     s = scenario
     base = s.straight_trajectory()
