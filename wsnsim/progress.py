@@ -35,6 +35,10 @@ __all__ = [
 ]
 
 _state = {"verbosity": 1}
+# signals the handler of `terminate_like_interrupt` received, until its block is left:
+# `Progress.set` raises them again (main thread), since a signal that lands in a finaliser
+# (a generator closed by the garbage collector, a __del__) only prints "Exception ignored"
+_received: list[int] = []
 
 
 def set_verbosity(level: int) -> None:
@@ -107,6 +111,8 @@ class Progress:
 
     def set(self, done: float, total: float | None = None, note: str | None = None) -> None:
         """Absolute progress; optionally a new total and a short note (e.g. `theta=0.61 J`)."""
+        if _received and threading.current_thread() is threading.main_thread():
+            raise Terminated(_received[0])
         self.done = done
         if total is not None:
             self.total = total
@@ -212,16 +218,16 @@ def terminate_like_interrupt() -> Iterator[None]:
     short). Signals set to anything but the default (e.g. SIGHUP under nohup) are left alone.
     A signal that lands inside native code calling back into Python may see its exception
     replaced (matplotlib's Agg renderer turns it into ``ValueError: Invalid bounding box``):
-    whatever then leaves the block is re-raised as the `Terminated` it stands for.
+    whatever then leaves the block is re-raised as the `Terminated` it stands for. One
+    that lands in a finaliser is swallowed there: the next `Progress` update raises it.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    received: list[int] = []
 
     def handler(signum: int, frame: object) -> None:
         signal.signal(signum, signal.SIG_IGN)
-        received.append(signum)
+        _received.append(signum)
         raise Terminated(signum)
 
     previous = {}
@@ -233,9 +239,11 @@ def terminate_like_interrupt() -> Iterator[None]:
     except Terminated:
         raise
     except BaseException as err:
-        if received:
-            raise Terminated(received[0]) from err
+        if _received:
+            raise Terminated(_received[0]) from err
         raise
     finally:
         for signum, old in previous.items():
             signal.signal(signum, old)
+        if previous:
+            _received.clear()

@@ -263,3 +263,26 @@ def test_sigterm_replaced_by_native_code_is_still_a_sigterm() -> None:
     with pytest.raises(ValueError), terminate_like_interrupt():  # no signal: errors stay
         raise ValueError("Invalid bounding box")
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_sigterm_swallowed_by_a_finaliser_is_raised_at_the_next_progress_update() -> None:
+    # a signal whose handler runs inside __del__ (or a generator closed by the garbage
+    # collector) only prints "Exception ignored": the run went on, deaf to further SIGTERMs
+    import os
+
+    from wsnsim.progress import Progress, Terminated, terminate_like_interrupt
+
+    class Finaliser:
+        def __del__(self) -> None:
+            os.kill(os.getpid(), signal.SIGTERM)  # the handler runs before the next bytecode
+            for _ in range(1000):
+                pass
+
+    bar = Progress("test", total=3)
+    with pytest.raises(Terminated) as caught, terminate_like_interrupt():
+        Finaliser()  # collected at once: its Terminated is swallowed
+        bar.update()
+    assert caught.value.signum == signal.SIGTERM
+    bar.update()  # the block is left: nothing pending
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
