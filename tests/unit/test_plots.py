@@ -84,3 +84,25 @@ def test_plots_write_png(straight, tmp_path: Path) -> None:
         plot_energy_by_state(rounds, tmp_path / "e.png"),
     ):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_delay_legend_says_whose_backlog_grows(straight) -> None:
+    from wsnsim.plots_delay import delay_figure
+    from wsnsim.sim.engine import _backlog_growth_bits
+
+    config = load_config(
+        PAPER, ["mission.duration_s=40", "simulation.missions=30", "simulation.delay=true"]
+    )
+    result = simulate(config, [straight])
+    growth = _backlog_growth_bits(result.delay)
+    d = result.delay
+    unstable = d.loc[~d["queue_stable"].eq(True), "backlog_growth_bits"]
+    assert growth == {"straight": max(0.0, unstable.max()) if len(unstable) else 0.0}
+    fig = delay_figure(result.delay_histograms, growth)
+    (label,) = [t.get_text() for t in fig.get_axes()[0].get_legend().get_texts()]
+    assert growth["straight"] > 0  # the paper design delivers S less its outages: queues grow
+    assert label == f"straight (backlog +{growth['straight'] / 1e3:.3g} kbit/mission)"
+    assert "longer-lived schemes show longer delays" in fig.get_axes()[0].get_title()
+    fig = delay_figure(result.delay_histograms, {"straight": 0.0})
+    assert fig.get_axes()[0].get_legend().get_texts()[0].get_text() == "straight (stable)"
+    assert fig.get_axes()[0].get_title() == ""

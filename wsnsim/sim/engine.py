@@ -365,6 +365,16 @@ def _run(
     )
 
 
+def _backlog_growth_bits(delay: pd.DataFrame | None) -> dict[str, float] | None:
+    """scheme -> max over nodes of the mean backlog growth per mission, bit, 0 where every
+    node's queue is stable (delay.csv's `queue_stable`)."""
+    if delay is None or not {"backlog_growth_bits", "queue_stable"} <= set(delay.columns):
+        return None
+    stable = delay["queue_stable"].eq(True)  # unknown (too few rounds) counts as growing
+    growth = delay["backlog_growth_bits"].where(~stable, 0.0).fillna(0.0).clip(lower=0.0)
+    return {str(k): float(v) for k, v in growth.groupby(delay["scheme"]).max().items()}
+
+
 def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
     """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, alive.png,
     energy_by_state.png and (with delays tracked) delay.png.
@@ -390,7 +400,9 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
         writers["replans.csv"] = lambda p: result.replans.to_csv(p, index=False)
     if result.delay_histograms and any(h is not None for h in result.delay_histograms.values()):
         writers["delay.png"] = lambda p: plot_delay(
-            {s: h for s, h in result.delay_histograms.items() if h is not None}, p
+            {s: h for s, h in result.delay_histograms.items() if h is not None},
+            p,
+            _backlog_growth_bits(result.delay),
         )
     written = []
     for name, write in writers.items():
