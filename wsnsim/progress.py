@@ -219,7 +219,9 @@ def terminate_like_interrupt() -> Iterator[None]:
     A signal that lands inside native code calling back into Python may see its exception
     replaced (matplotlib's Agg renderer turns it into ``ValueError: Invalid bounding box``):
     whatever then leaves the block is re-raised as the `Terminated` it stands for. One
-    that lands in a finaliser is swallowed there: the next `Progress` update raises it.
+    that lands in a finaliser (a weakref callback, a __del__) is swallowed there: it is
+    not printed ("Exception ignored ... Traceback"), and the next `Progress` update
+    raises it.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -234,6 +236,14 @@ def terminate_like_interrupt() -> Iterator[None]:
     for signum in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if signum is not None and signal.getsignal(signum) is signal.SIG_DFL:
             previous[signum] = signal.signal(signum, handler)
+    hook = sys.unraisablehook
+
+    def quiet(unraisable: Any) -> None:
+        if not isinstance(unraisable.exc_value, Terminated):
+            hook(unraisable)  # a swallowed Terminated is raised again, not printed
+
+    if previous:
+        sys.unraisablehook = quiet
     try:
         yield
     except Terminated:
@@ -246,4 +256,5 @@ def terminate_like_interrupt() -> Iterator[None]:
         for signum, old in previous.items():
             signal.signal(signum, old)
         if previous:
+            sys.unraisablehook = hook
             _received.clear()

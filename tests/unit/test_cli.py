@@ -265,10 +265,12 @@ def test_sigterm_replaced_by_native_code_is_still_a_sigterm() -> None:
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+# the swallowed exception must not reach the unraisable hook (pytest's turns it into this
+# warning; Python's prints "Exception ignored in ... Traceback" on stderr)
+@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")
 def test_sigterm_swallowed_by_a_finaliser_is_raised_at_the_next_progress_update() -> None:
-    # a signal whose handler runs inside __del__ (or a generator closed by the garbage
-    # collector) only prints "Exception ignored": the run went on, deaf to further SIGTERMs
+    # a signal whose handler runs inside a weakref callback or a __del__ (seen in CI:
+    # WeakSet._remove) is swallowed there: the run went on, deaf to further SIGTERMs
     import os
 
     from wsnsim.progress import Progress, Terminated, terminate_like_interrupt
