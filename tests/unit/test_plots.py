@@ -94,7 +94,7 @@ def test_delay_legend_says_whose_backlog_grows(straight) -> None:
         PAPER, ["mission.duration_s=40", "simulation.missions=30", "simulation.delay=true"]
     )
     result = simulate(config, [straight])
-    growth = _backlog_growth_bits(result.delay)
+    growth = _backlog_growth_bits(result.summary)
     d = result.delay
     unstable = d.loc[~d["queue_stable"].eq(True), "backlog_growth_bits"]
     assert growth == {"straight": max(0.0, unstable.max()) if len(unstable) else 0.0}

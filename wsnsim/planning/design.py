@@ -356,6 +356,7 @@ def optimize(
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t + t2
     d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
+    rates = scenario.rates(q)  # along d.trajectory_m
     recent: list[np.ndarray] = []
     if progress:
         progress(0, theta)
@@ -364,7 +365,6 @@ def optimize(
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
-        rates = scenario.rates(d.trajectory_m)
         try:
             x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, _ITERATE_LP)
         except PlanningError:
@@ -373,9 +373,8 @@ def optimize(
         t += t0
         d.eta_history += etas
         d.eta_outer += [r] * len(etas)
-        theta, x, t2 = solve_schedule(
-            scenario, scenario.rates(q_new), _ITERATE_LP, weights, candidates=d.x > 0
-        )
+        rates_new = scenario.rates(q_new)
+        theta, x, t2 = solve_schedule(scenario, rates_new, _ITERATE_LP, weights, candidates=d.x > 0)
         d.solver_s += t + t2
         if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
             d.theta_history_j.append(d.theta_j)
@@ -384,12 +383,14 @@ def optimize(
         step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j
         recent = [*recent[-7:], d.trajectory_m]  # the trajectories before the last 8 steps
-        d.trajectory_m, d.x, d.theta_j = q_new, x, theta
+        d.trajectory_m, d.x, d.theta_j, rates = q_new, x, theta, rates_new
         if tol <= decrease < _SLOW:  # along the last 8 steps, else along the last one
-            for q_old in recent[:1] if len(recent) == 1 else (recent[0], recent[-1]):
+            anchors = (recent[0], recent[-1]) if len(recent) > 1 else (recent[0],)
+            for q_old in anchors:
                 t_ext, moved = _extrapolate(scenario, d, q_old, weights)
                 d.solver_s += t_ext
                 if moved:
+                    rates = scenario.rates(d.trajectory_m)
                     break
             decrease = (d.theta_history_j[-1] - d.theta_j) / d.theta_history_j[-1]
         d.theta_history_j.append(d.theta_j)
@@ -399,7 +400,6 @@ def optimize(
             d.converged = True
             break
     if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
-        rates = scenario.rates(d.trajectory_m)
         d.theta_j, d.x, t = solve_schedule(
             scenario, rates, cfg.lp_solver, weights, candidates=d.x > 0
         )

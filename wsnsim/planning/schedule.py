@@ -151,38 +151,28 @@ def solve_throughput(
     )
     eta = float(z[n])
     if spread and eta > 0:
+        # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
+        a2 = _matrix(
+            (2 * k_n + m_n, n + k_n),
+            (k_idx, cols, -rho[k_idx, m_idx] / (eta * (1 - _MARGIN))),
+            (nodes, n + nodes, np.ones(k_n)),
+            (k_n + m_idx, cols, np.ones(n)),
+            (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
+        )
         try:
-            z, t = _spread_throughput(rho, k_idx, m_idx, eta * (1 - _MARGIN), solver)
+            z, _, t = solve_lp(
+                np.r_[np.zeros(n), -np.ones(k_n)],
+                a2,
+                np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
+                np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
+                lp_order(solver),
+            )
             seconds += t
         except PlanningError:
             pass  # keep the max-min optimum itself
     x = np.zeros(rho.shape)
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return eta, x, seconds
-
-
-def _spread_throughput(
-    rho: np.ndarray, k_idx: np.ndarray, m_idx: np.ndarray, eta: float, solver: str
-) -> tuple[np.ndarray, float]:
-    """max sum_k min(ratio_k / eta, 2) s.t. ratio_k >= eta, slot sums <= 1: (z [x, y], s)."""
-    k_n, m_n = rho.shape
-    n = len(k_idx)
-    cols, nodes = np.arange(n), np.arange(k_n)
-    # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
-    a2 = _matrix(
-        (2 * k_n + m_n, n + k_n),
-        (k_idx, cols, -rho[k_idx, m_idx] / eta),
-        (nodes, n + nodes, np.ones(k_n)),
-        (k_n + m_idx, cols, np.ones(n)),
-        (k_n + m_n + nodes, n + nodes, np.ones(k_n)),
-    )
-    return solve_lp(
-        np.r_[np.zeros(n), -np.ones(k_n)],
-        a2,
-        np.r_[np.zeros(k_n), np.ones(m_n), np.full(k_n, 2.0)],
-        np.r_[np.zeros(n), np.full(k_n, 1.0 - 1e-9)],
-        lp_order(solver),
-    )[::2]
 
 
 def block_schedule(

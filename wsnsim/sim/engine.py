@@ -365,14 +365,12 @@ def _run(
     )
 
 
-def _backlog_growth_bits(delay: pd.DataFrame | None) -> dict[str, float] | None:
-    """scheme -> max over nodes of the mean backlog growth per mission, bit, 0 where every
-    node's queue is stable (delay.csv's `queue_stable`)."""
-    if delay is None or not {"backlog_growth_bits", "queue_stable"} <= set(delay.columns):
-        return None
-    stable = delay["queue_stable"].eq(True)  # unknown (too few rounds) counts as growing
-    growth = delay["backlog_growth_bits"].where(~stable, 0.0).fillna(0.0).clip(lower=0.0)
-    return {str(k): float(v) for k, v in growth.groupby(delay["scheme"]).max().items()}
+def _backlog_growth_bits(summary: pd.DataFrame) -> dict[str, float]:
+    """scheme -> its fastest-growing node's backlog growth per mission, bit (summary.csv's
+    `backlog_growth_max_bits`), 0 where every queue is stable (`queues_stable`)."""
+    growing = ~summary["queues_stable"].eq(True)
+    growth = summary["backlog_growth_max_bits"].where(growing, 0.0).fillna(0.0).clip(lower=0.0)
+    return dict(zip(summary["scheme"].astype(str), growth.astype(float), strict=True))
 
 
 def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
@@ -402,7 +400,7 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
         writers["delay.png"] = lambda p: plot_delay(
             {s: h for s, h in result.delay_histograms.items() if h is not None},
             p,
-            _backlog_growth_bits(result.delay),
+            _backlog_growth_bits(result.summary),
         )
     written = []
     for name, write in writers.items():
