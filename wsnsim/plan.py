@@ -136,7 +136,11 @@ def save_plan(plan: Plan, path: str | Path) -> Path:
     return path
 
 
-_MAX_MEMBER_BYTES = 512 << 20  # one array of a plan file (K M <= 2e6 float64: 16 MB)
+# Refused before anything is read. A schedule array of 1,000 nodes and 4,000 slots is 32 MB;
+# a history holds one float per iteration, and a million iterations is days of solving.
+_MAX_PLAN_BYTES = 512 << 20  # all members of a plan file together, expanded
+_MAX_HISTORY_BYTES = 8 << 20  # each of theta_history_j, eta_history, eta_outer
+_HISTORIES = ("theta_history_j", "eta_history", "eta_outer")
 _META_FIELDS = {f.name for f in fields(Plan)} - {*_ARRAYS, "config"}
 
 
@@ -154,9 +158,12 @@ def _check_members(path: Path) -> None:
             if set(infos) != want:
                 odd = sorted(set(infos) ^ want)[0]
                 raise _refuse(path, f"unexpected or missing member {odd[:40]!r}")
+            total = sum(i.file_size for i in infos.values())
+            if total > _MAX_PLAN_BYTES:
+                raise _refuse(path, f"its arrays expand to {total:.3g} bytes")
             for name, info in infos.items():
-                if info.file_size > _MAX_MEMBER_BYTES:
-                    raise _refuse(path, f"{name} is {info.file_size:.3g} bytes")
+                if name.removesuffix(".npy") in _HISTORIES and info.file_size > _MAX_HISTORY_BYTES:
+                    raise _refuse(path, f"{name} expands to {info.file_size:.3g} bytes")
                 with zf.open(info) as fh:
                     version = np.lib.format.read_magic(fh)
                     read = (

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -35,7 +36,7 @@ __all__ = [
     "schedule_figure",
 ]
 
-SCHEME_STYLE: dict[str, dict[str, object]] = {  # as in the public reproduction of the paper
+SCHEME_STYLE: dict[str, dict[str, Any]] = {  # as in the public reproduction of the paper
     "static": dict(color="k", marker="+"),
     "straight": dict(color="tab:blue", marker="o", mfc="none"),
     "optimized": dict(color="tab:red", marker="x"),
@@ -62,7 +63,7 @@ def node_label(k: int) -> str:
     return f"node {k}"
 
 
-def _color(scheme: object) -> dict[str, object]:
+def _color(scheme: object) -> dict[str, Any]:
     style = SCHEME_STYLE.get(str(scheme))
     return {"color": style["color"]} if style else {}
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 from matplotlib.axes import Axes
@@ -74,7 +75,9 @@ def _lines(ax: Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = T
     """One line per (series, scheme): the mean over replicates of `y`, feasible cells only;
     markers alone when not `joined` (categories on the x axis)."""
     data = data.assign(_x=xs, _series=_series(data))
-    line = dict(ls="-", lw=1.3, zorder=3) if joined else dict(ls="none", ms=9, mew=2, zorder=3)
+    line: dict[str, Any] = (
+        dict(ls="-", lw=1.3, zorder=3) if joined else dict(ls="none", ms=9, mew=2, zorder=3)
+    )
     for (series, scheme), g in data.groupby(["_series", "scheme"], sort=False):
         g = g[g["feasible"].astype(bool)].astype({y: float}).groupby("_x", sort=True)[y].mean()
         label = f"{scheme}, {series}" if series else scheme
