@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
@@ -72,20 +73,44 @@ def _color(scheme: object) -> dict[str, Any]:
 def plot_trajectories(
     plans: Sequence[Plan], path: Path, labels: Sequence[str] | None = None
 ) -> Path:
-    """UAV ground tracks of feasible plans with the SNs, start and end (the paper's Fig. 1(a))."""
+    """UAV ground tracks of feasible plans with the SNs, start and end (the paper's Fig. 1(a));
+    infeasible schemes are named under the title, not drawn."""
+    names = list(labels or [p.scheme for p in plans])
     tracks = pd.concat(
         [
             pd.DataFrame({"label": label, "x_m": p.trajectory_m[:, 0], "y_m": p.trajectory_m[:, 1]})
-            for p, label in zip(plans, labels or [p.scheme for p in plans], strict=True)
+            for p, label in zip(plans, names, strict=True)
             if p.feasible
         ]
         or [pd.DataFrame(columns=["label", "x_m", "y_m"])],
         ignore_index=True,
     )
     cfg = plans[0].config
+    title = f"UAV trajectories (T = {cfg.mission.duration_s:g} s)"
+    failed = [label for p, label in zip(plans, names, strict=True) if not p.feasible]
+    if failed:
+        title += f"\ninfeasible, not drawn: {', '.join(failed)}"
     return plot_trajectory_overlay(
-        tracks, cfg.sensor_positions_m(), cfg.uav.start_m, cfg.uav.end_m, path, "UAV trajectory"
+        tracks, cfg.sensor_positions_m(), cfg.uav.start_m, cfg.uav.end_m, path, title
     )
+
+
+def _direction_arrows(ax: Axes, xy: np.ndarray, color: object) -> None:
+    """Arrowheads at a third and two thirds of a track's length, pointing along the flight."""
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(seg)])
+    for share in (1 / 3, 2 / 3):
+        i = min(int(np.searchsorted(along, share * along[-1])), len(xy) - 1)
+        j = max(i - 1, 0)
+        while j > 0 and np.allclose(xy[j], xy[i]):  # a hover: look further back
+            j -= 1
+        if not np.allclose(xy[j], xy[i]):
+            ax.annotate(
+                "",
+                xy=tuple(xy[i]),
+                xytext=tuple(xy[j]),
+                arrowprops=dict(arrowstyle="-|>", color=color, lw=0, mutation_scale=14),
+            )
 
 
 def plot_trajectory_overlay(
@@ -96,17 +121,23 @@ def plot_trajectory_overlay(
     path: Path,
     title: str = "UAV trajectories",
 ) -> Path:
-    """UAV ground tracks of several cells with the SNs (Fig. 1(a) for several T).
+    """UAV ground tracks of several cells with the SNs (Fig. 1(a) for several T), arrowheads
+    along each track giving the direction of flight.
 
     Columns: label (one track per label, in order), x_m, y_m (m).
     """
-    fig = new_figure((6, 5))
+    fig = new_figure((7.8, 5 + 0.2 * title.count("\n")))
     ax = fig.add_subplot()
+    drawn: dict[bytes, str] = {}  # track -> the label drawn first with it
     for label, g in data.groupby("label", sort=False):
-        if np.ptp(g[["x_m", "y_m"]].to_numpy(), axis=0).max() < 1e-9:  # a hovering collector
-            ax.plot(g["x_m"].iloc[0], g["y_m"].iloc[0], "s", ms=8, label=label, **_color(label))
+        xy = g[["x_m", "y_m"]].to_numpy(dtype=float)
+        same = drawn.setdefault(xy.tobytes(), str(label))
+        ls, name = ("-", label) if same == label else ("--", f"{label}\n(same as {same})")
+        if np.ptp(xy, axis=0).max() < 1e-9:  # a hovering collector
+            ax.plot(xy[0, 0], xy[0, 1], "s", ms=8, label=name, **_color(label))
         else:
-            ax.plot(g["x_m"], g["y_m"], "-", lw=1.5, label=label, **_color(label))
+            (line,) = ax.plot(xy[:, 0], xy[:, 1], ls=ls, lw=1.5, label=name, **_color(label))
+            _direction_arrows(ax, xy, line.get_color())
     ax.plot(nodes_m[:, 0], nodes_m[:, 1], "k^", ms=9, label="SNs")
     for k, (x, y) in enumerate(nodes_m):
         ax.annotate(node_label(k), (x, y), textcoords="offset points", xytext=(6, 6))
@@ -115,8 +146,9 @@ def plot_trajectory_overlay(
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    _margins_in(fig, left=0.8, right=0.15, top=0.35, bottom=0.55)
+    # outside the axes: inside, "best" still covers the nodes' labels
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    _margins_in(fig, left=0.8, right=1.95, top=0.35 + 0.2 * title.count("\n"), bottom=0.55)
     return save_figure(fig, path)
 
 
@@ -190,12 +222,18 @@ def alive_figure(rounds: pd.DataFrame) -> Figure:
     fig = new_figure((6.5, 4.2))
     ax = fig.add_subplot()
     k = rounds["node"].nunique() if not rounds.empty else 0
+    drawn: dict[tuple, str] = {}  # curve -> the scheme drawn first with it
     for scheme, df in rounds.groupby("scheme", sort=False):
         alive = df.groupby("round")["alive"].sum()
         x = np.concatenate([[0], alive.index.to_numpy()])
         y = np.concatenate([[k], alive.to_numpy()])
         style = SCHEME_STYLE.get(str(scheme), {})
-        ax.step(x, y, where="post", label=str(scheme), lw=1.5, color=style.get("color"))
+        key = (tuple(x), tuple(y))
+        # a scheme whose curve another already draws would hide it, or be hidden: dashed
+        # over it and named as the same
+        same = drawn.setdefault(key, str(scheme))
+        label, ls = (str(scheme), "-") if same == scheme else (f"{scheme} (same as {same})", "--")
+        ax.step(x, y, where="post", label=label, lw=1.5, ls=ls, color=style.get("color"))
         # the end of each round in which nodes died, and the last round
         change = np.flatnonzero(np.diff(y) != 0) + 1
         marks = np.unique(np.concatenate([change, [len(x) - 1]]))
@@ -248,6 +286,11 @@ def energy_by_state_figure(rounds: pd.DataFrame) -> Figure:
         ax.set(xlabel="node", title=str(scheme))
         ax.set_xticks(mean.index)
         ax.grid(alpha=0.3, axis="y")
+    fig.suptitle("Energy per node and mission by radio state (mean over whole missions)")
+    if len(states) == 1:  # a one-entry legend would take a column: the label names the state
+        axes[0].set_ylabel(f"{_state_label(states[0]).upper()} energy per node and mission (J)")
+        fig.tight_layout()
+        return fig
     axes[0].set_ylabel("energy per node and mission (J)")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.tight_layout(rect=(0, 0, 1 - 1.3 / fig.get_figwidth(), 1))

@@ -43,7 +43,9 @@ def test_schedule_panels_name_the_node_and_the_awake_share(straight) -> None:
 
 def test_energy_legend_lists_only_states_that_draw_energy(straight) -> None:
     paper = energy_by_state_figure(_rounds(straight, "simulation.missions=2"))
-    assert [t.get_text() for t in paper.legends[0].get_texts()] == ["tx"]  # paper radio
+    assert not paper.legends  # paper radio: TX only, named by the axis, no legend column
+    assert paper.get_axes()[0].get_ylabel().startswith("TX energy per node and mission")
+    assert "by radio state" in paper._suptitle.get_text()
     radio = {  # a custom radio drawing TX and sleep power only
         "profile": "custom",
         "pa_efficiency": 1.0,
@@ -106,3 +108,34 @@ def test_delay_legend_says_whose_backlog_grows(straight) -> None:
     fig = delay_figure(result.delay_histograms, {"straight": 0.0})
     assert fig.get_axes()[0].get_legend().get_texts()[0].get_text() == "straight (stable)"
     assert fig.get_axes()[0].get_title() == ""
+
+
+def test_alive_names_a_scheme_whose_curve_another_already_draws(straight) -> None:
+    rounds = _rounds(straight, "simulation.missions=3")
+    twin = rounds.assign(scheme="adaptive")
+    ax = alive_figure(pd.concat([rounds, twin], ignore_index=True)).get_axes()[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["straight", "adaptive (same as straight)"]
+    steps = [line for line in ax.get_lines() if line.get_label() in labels]
+    assert [line.get_linestyle() for line in steps] == ["-", "--"]
+
+
+def test_trajectories_show_direction_duration_and_what_was_not_drawn(
+    straight, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from dataclasses import replace
+
+    from matplotlib.text import Annotation
+
+    import wsnsim.plots as plots
+
+    drawn = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: drawn.append(fig))
+    failed = replace(straight, scheme="static", feasible=False, reason="test")
+    plots.plot_trajectories([straight, failed], tmp_path / "t.png")
+    ax = drawn[0].get_axes()[0]
+    assert ax.get_title() == "UAV trajectories (T = 40 s)\ninfeasible, not drawn: static"
+    arrows = [a for a in ax.texts if isinstance(a, Annotation) and a.arrow_patch is not None]
+    assert len(arrows) == 2  # along the one feasible track
+    (tail, head) = (np.array(arrows[0].xyann), np.array(arrows[0].xy))
+    assert head[0] > tail[0]  # straight flight goes from x = -800 to x = +800
