@@ -16,6 +16,7 @@ from matplotlib.axes import Axes
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
+from wsnsim.stats import replicate_statistics
 
 __all__ = ["axis_label", "legend_label", "plot_front", "plot_lifetime", "plot_theta"]
 
@@ -73,15 +74,43 @@ def _series(data: pd.DataFrame) -> pd.Series:
 
 def _lines(ax: Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = True) -> None:
     """One line per (series, scheme): the mean over replicates of `y`, feasible cells only;
-    markers alone when not `joined` (categories on the x axis)."""
+    markers alone when not `joined` (categories on the x axis). Where cells have several
+    replicates, their 95 % interval is shaded (or drawn as error bars); a ring marks a mean
+    over fewer feasible replicates than were run. The legend says both."""
     data = data.assign(_x=xs, _series=_series(data))
     line: dict[str, Any] = (
         dict(ls="-", lw=1.3, zorder=3) if joined else dict(ls="none", ms=9, mew=2, zorder=3)
     )
+    replicates, partial = 1, False
     for (series, scheme), g in data.groupby(["_series", "scheme"], sort=False):
-        g = g[g["feasible"].astype(bool)].astype({y: float}).groupby("_x", sort=True)[y].mean()
+        st = replicate_statistics(g, ["_x"], metrics=[y]).sort_values("_x")
+        st = st[st["n_feasible"] > 0]
+        x, mean = st["_x"].to_numpy(), st[f"{y}_mean"].to_numpy()
         label = f"{scheme}, {series}" if series else scheme
-        ax.plot(g.index, g.to_numpy(), label=label, **line, **SCHEME_STYLE.get(scheme, {}))
+        (drawn,) = ax.plot(x, mean, label=label, **line, **SCHEME_STYLE.get(scheme, {}))
+        replicates = max(replicates, int(st["n"].max()) if len(st) else 1)
+        low, high = st[f"{y}_ci_low"].to_numpy(), st[f"{y}_ci_high"].to_numpy()
+        if joined:
+            ax.fill_between(x, low, high, color=drawn.get_color(), alpha=0.15, lw=0, zorder=2)
+        else:
+            ax.errorbar(x, mean, yerr=[mean - low, high - mean], fmt="none",
+                        ecolor=drawn.get_color(), capsize=3, zorder=2)  # fmt: skip
+        fewer = (st["n_feasible"] < st["n"]).to_numpy()
+        if fewer.any():
+            partial = True
+            ax.plot(x[fewer], mean[fewer], ls="none", marker="o", ms=13, mfc="none", mew=1.2,
+                    color=drawn.get_color(), zorder=4)  # fmt: skip
+    if replicates > 1:
+        ax.fill_between([], [], [], color="0.5", alpha=0.3, lw=0,
+                        label=f"mean of {replicates} replicates, 95 % interval")  # fmt: skip
+    if partial:
+        ax.plot([], [], ls="none", marker="o", ms=13, mfc="none", mew=1.2, color="0.3",
+                label="ringed: infeasible replicates left out")  # fmt: skip
+
+
+def _legend_beside(ax: Axes) -> None:
+    """The legend right of the axes: inside, it covers lines and intervals."""
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
 
 
 def plot_theta(
@@ -93,7 +122,7 @@ def plot_theta(
     Columns: `x`, scheme, feasible, theta_j, lower_bound_j, optionally series
     (a label for the other swept keys: one line per series and scheme).
     """
-    fig = new_figure((6, 4.5))
+    fig = new_figure((8.2, 4.5))
     ax = fig.add_subplot()
     xs = _x_axis(ax, data, x, log_x, reverse_x)
     # the bound under the schemes: wide, pale and dashed, so the optimised line (which
@@ -107,7 +136,7 @@ def plot_theta(
     ax.set(ylabel="min-max energy consumption θ (J)", title=title or "")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper left")
+    _legend_beside(ax)
     fig.tight_layout()
     return save_figure(fig, path)
 

@@ -139,3 +139,31 @@ def test_trajectories_show_direction_duration_and_what_was_not_drawn(
     assert len(arrows) == 2  # along the one feasible track
     (tail, head) = (np.array(arrows[0].xyann), np.array(arrows[0].xy))
     assert head[0] > tail[0]  # straight flight goes from x = -800 to x = +800
+
+
+def test_sweep_figure_draws_intervals_and_rings_a_mean_without_infeasible_replicates(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import wsnsim.plots_sweep as plots_sweep
+
+    drawn = []
+    monkeypatch.setattr(plots_sweep, "save_figure", lambda fig, path: drawn.append(fig))
+    table = pd.DataFrame(
+        {
+            "mission.duration_s": [60.0] * 3 + [80.0] * 3,
+            "scheme": "straight",
+            "replicate": [0, 1, 2] * 2,
+            "feasible": [True, True, False, True, True, True],
+            "theta_j": [1.0, 3.0, np.nan, 2.0, 4.0, 6.0],
+            "lower_bound_j": 0.5,
+        }
+    )
+    plots_sweep.plot_theta(table, "mission.duration_s", tmp_path / "t.png")
+    ax = drawn[0].get_axes()[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "mean of 3 replicates, 95 % interval" in labels
+    assert any(label.startswith("ringed") for label in labels)
+    rings = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and ln.get_markersize() == 13]
+    assert [list(r.get_xdata()) for r in rings if len(r.get_xdata())] == [[60.0]]
+    line = next(ln for ln in ax.get_lines() if ln.get_label() == "straight")
+    assert list(line.get_ydata()) == [2.0, 4.0]  # means over the feasible replicates
