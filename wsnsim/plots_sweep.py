@@ -108,9 +108,9 @@ def _lines(ax: Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = T
                 label="ringed: infeasible replicates left out")  # fmt: skip
 
 
-def _legend_beside(ax: Axes) -> None:
-    """The legend right of the axes: inside, it covers lines and intervals."""
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+def _legend_beside(ax: Axes, offset: float = 1.02) -> None:
+    """The legend right of the axes (`offset` in axes widths): inside, it covers lines."""
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(offset, 1.0), borderaxespad=0.0)
 
 
 def plot_theta(
@@ -148,26 +148,53 @@ def plot_lifetime(
 ) -> Path:  # fmt: skip
     """Network lifetime (first node dead) per scheme against swept key `x`, one panel a metric.
 
-    Columns: `x`, scheme, feasible, each metric's column, optionally series.
+    With one mission period for every row (a `period_s` column with one value, `x` another
+    key), days are missions rescaled: one panel in missions, days on its right axis.
+    Columns: `x`, scheme, feasible, each metric's column, optionally series and period_s.
     """
     metrics = [(c, unit) for c, unit in metrics if c in data]
-    fig = new_figure((5.5 * len(metrics), 4.2))
+    period_s = _fixed_period_s(data, x)
+    if period_s is not None and any(unit == "missions" for _, unit in metrics):
+        metrics = [(c, unit) for c, unit in metrics if unit == "missions"]
+    fig = new_figure((5.5 * len(metrics) + 2.4, 4.2))
     axes = fig.subplots(1, len(metrics), squeeze=False)
     for ax, (column, unit) in zip(axes[0], metrics, strict=True):
         xs = _x_axis(ax, data, x, log_x, reverse_x)
         _lines(ax, data, xs, column, joined=_numeric(data[x]))
         ax.set(ylabel=f"lifetime, first node dead ({unit})")
-        ax.set_yscale("log")
-        # plain numbers at 1, 2, 5 x 10^n rather than 3 x 10^0 at every minor tick
-        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
+        _lifetime_scale(ax, pd.to_numeric(data[column], errors="coerce"))
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
+        if period_s is not None and unit == "missions":
+            days = period_s / 86400.0
+            scale = (lambda m, f=days: m * f, lambda d, f=days: d / f)
+            right = ax.secondary_yaxis("right", functions=scale)
+            right.set_ylabel(f"days (one mission every {period_s / 3600:g} h)")
+    _legend_beside(axes[0][-1], offset=1.17 if period_s is not None else 1.02)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def _fixed_period_s(data: pd.DataFrame, x: str) -> float | None:
+    """The one mission period of every row, unless the period is what is swept."""
+    if x == "simulation.period_s" or "period_s" not in data:
+        return None
+    periods = pd.to_numeric(data["period_s"], errors="coerce").dropna().unique()
+    return float(periods[0]) if len(periods) == 1 else None
+
+
+def _lifetime_scale(ax: Axes, values: pd.Series) -> None:
+    """Log scale where lifetimes span a decade or more, with plain numbers at 1, 2, 5 x 10^n;
+    linear below that (a log axis over less than a decade may show one tick label)."""
+    positive = values[values > 0]
+    if positive.empty or positive.max() < 10 * positive.min():
+        ax.set_ylim(bottom=0)
+        return
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path:

@@ -167,3 +167,32 @@ def test_sweep_figure_draws_intervals_and_rings_a_mean_without_infeasible_replic
     assert [list(r.get_xdata()) for r in rings if len(r.get_xdata())] == [[60.0]]
     line = next(ln for ln in ax.get_lines() if ln.get_label() == "straight")
     assert list(line.get_ydata()) == [2.0, 4.0]  # means over the feasible replicates
+
+
+def test_lifetime_with_one_period_is_one_panel_with_days_on_the_right(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import wsnsim.plots_sweep as plots_sweep
+
+    drawn = []
+    monkeypatch.setattr(plots_sweep, "save_figure", lambda fig, path: drawn.append(fig))
+    table = pd.DataFrame(
+        {
+            "battery.kind": ["linear", "kibam"],
+            "scheme": "optimized",
+            "feasible": True,
+            "fnd_round": [1560, 1340],
+            "fnd_days": [65.0, 55.8],
+            "period_s": 3600.0,
+        }
+    )
+    plots_sweep.plot_lifetime(table, "battery.kind", tmp_path / "l.png")
+    (ax,) = drawn[0].get_axes()
+    (right,) = ax.child_axes  # the secondary axis
+    assert ax.get_yscale() == "linear"  # 1340 to 1560 spans less than a decade
+    assert right.get_ylabel() == "days (one mission every 1 h)"
+    assert right.get_ylim() == pytest.approx(tuple(v / 24 for v in ax.get_ylim()))
+    plots_sweep.plot_lifetime(
+        table.assign(period_s=[3600.0, 600.0]), "battery.kind", tmp_path / "l"
+    )
+    assert len(drawn[1].get_axes()) == 2  # periods differ: missions and days both shown
