@@ -72,6 +72,17 @@ def _series(data: pd.DataFrame) -> pd.Series:
     return data["series"] if "series" in data else pd.Series("", index=data.index)
 
 
+def _series_style(i: int, joined: bool) -> dict[str, Any]:
+    """The i-th series' line style and marker fill: the scheme gives the colour and marker,
+    the series (the other swept keys) the dashes, so no two lines look alike."""
+    if i == 0:
+        return {}
+    style: dict[str, Any] = {"mfc": "white"} if i % 2 else {}
+    if joined:
+        style["ls"] = ("--", ":", "-.")[(i - 1) % 3]
+    return style
+
+
 def _lines(ax: Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = True) -> None:
     """One line per (series, scheme): the mean over replicates of `y`, feasible cells only;
     markers alone when not `joined` (categories on the x axis). Where cells have several
@@ -82,12 +93,16 @@ def _lines(ax: Axes, data: pd.DataFrame, xs: pd.Series, y: str, joined: bool = T
         dict(ls="-", lw=1.3, zorder=3) if joined else dict(ls="none", ms=9, mew=2, zorder=3)
     )
     replicates, partial = 1, False
+    order = list(dict.fromkeys(data["_series"]))
     for (series, scheme), g in data.groupby(["_series", "scheme"], sort=False):
         st = replicate_statistics(g, ["_x"], metrics=[y]).sort_values("_x")
         st = st[st["n_feasible"] > 0]
         x, mean = st["_x"].to_numpy(), st[f"{y}_mean"].to_numpy()
         label = f"{scheme}, {series}" if series else scheme
-        (drawn,) = ax.plot(x, mean, label=label, **line, **SCHEME_STYLE.get(scheme, {}))
+        style = SCHEME_STYLE.get(str(scheme).split(" ")[0], {}) | _series_style(
+            order.index(series), joined
+        )
+        (drawn,) = ax.plot(x, mean, label=label, **(line | style))
         replicates = max(replicates, int(st["n"].max()) if len(st) else 1)
         low, high = st[f"{y}_ci_low"].to_numpy(), st[f"{y}_ci_high"].to_numpy()
         if joined:
@@ -122,6 +137,7 @@ def plot_theta(
     Columns: `x`, scheme, feasible, theta_j, lower_bound_j, optionally series
     (a label for the other swept keys: one line per series and scheme).
     """
+    data = _within_own_budget(data, x)
     fig = new_figure((8.2, 4.5))
     ax = fig.add_subplot()
     xs = _x_axis(ax, data, x, log_x, reverse_x)
@@ -139,6 +155,22 @@ def plot_theta(
     _legend_beside(ax)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+BUDGET_KEY = "planner.uav_energy_budget_j"
+
+
+def _within_own_budget(data: pd.DataFrame, x: str) -> pd.DataFrame:
+    """Against the UAV energy budget, only the optimised design is constrained: a baseline
+    is drawn only at budgets that cover its own UAV energy (its label says it is not
+    budgeted)."""
+    if x != BUDGET_KEY or "uav_energy_j" not in data:
+        return data
+    free = data["scheme"] != "optimized"
+    budget = pd.to_numeric(data[x], errors="coerce")
+    keep = ~free | (budget >= pd.to_numeric(data["uav_energy_j"], errors="coerce"))
+    scheme = data["scheme"].where(~free, data["scheme"] + " (not budgeted)")
+    return data.assign(scheme=scheme)[keep]
 
 
 def plot_lifetime(
@@ -206,7 +238,7 @@ def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path
     """
     data = data.assign(_series=_series(data))
     data = data[data["feasible"].astype(bool)].astype({"theta_j": float, "uav_energy_j": float})
-    fig = new_figure((6.4, 4.6))
+    fig = new_figure((9.0, 4.6))
     ax = fig.add_subplot()
     colors = [f"C{i}" for i in range(10)]
     for i, (series, g) in enumerate(data.groupby("_series", sort=False)):
@@ -226,5 +258,6 @@ def plot_front(data: pd.DataFrame, path: Path, title: str | None = None) -> Path
            ylabel="min-max SN energy θ (J)", title=title or "")  # fmt: skip
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    _legend_beside(ax)
+    fig.tight_layout()
     return save_figure(fig, path)

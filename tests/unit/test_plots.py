@@ -196,3 +196,35 @@ def test_lifetime_with_one_period_is_one_panel_with_days_on_the_right(
         table.assign(period_s=[3600.0, 600.0]), "battery.kind", tmp_path / "l"
     )
     assert len(drawn[1].get_axes()) == 2  # periods differ: missions and days both shown
+
+
+def test_theta_against_budget_styles_each_series_and_draws_baselines_at_their_own_energy(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import wsnsim.plots_sweep as plots_sweep
+
+    drawn = []
+    monkeypatch.setattr(plots_sweep, "save_figure", lambda fig, path: drawn.append(fig))
+    budgets = [15e3, 20e3, 30e3]
+    rows = [
+        {
+            "planner.uav_energy_budget_j": b,
+            "scheme": scheme,
+            "series": series,
+            "feasible": True,
+            "theta_j": theta,
+            "lower_bound_j": 0.18,
+            "uav_energy_j": energy,
+        }
+        for series in ("T = 100 s", "T = 60 s")
+        for b in budgets
+        for scheme, theta, energy in (("optimized", 0.5 - b / 1e5, b), ("straight", 0.66, 18e3))
+    ]
+    plots_sweep.plot_theta(pd.DataFrame(rows), "planner.uav_energy_budget_j", tmp_path / "t.png")
+    ax = drawn[0].get_axes()[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    straight = lines["straight (not budgeted), T = 100 s"]
+    assert list(straight.get_xdata()) == [20.0, 30.0]  # kJ: not at 15 kJ, below its own 18
+    styles = {(ln.get_color(), ln.get_linestyle(), ln.get_markerfacecolor()) for ln in lines.values()
+              if not ln.get_label().startswith("lower bound")}  # fmt: skip
+    assert len(styles) == 4  # two schemes x two mission durations, no two alike
