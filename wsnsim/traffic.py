@@ -25,12 +25,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.special import ndtri, pdtr
 
-from wsnsim.config import Config
-
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # for the annotations only: the config's own checks use this module
+    from wsnsim.config import Config
     from wsnsim.scenario import Scenario
 
-__all__ = ["design_bits", "per_period_bits", "poisson_quantile"]
+__all__ = ["design_bits", "per_period_bits", "poisson_quantile", "target_bits"]
 
 
 def poisson_quantile(q: float, mean: float) -> int:
@@ -58,17 +57,20 @@ def design_bits(config: Config, scenario: Scenario) -> np.ndarray:
     `scenario` gives the largest bits a block can carry per node (its overhead rate).
     Without ARQ no margin applies: an outage loses its bits whatever is planned.
     """
+    return target_bits(config, scenario.overhead_rates())
+
+
+def target_bits(config: Config, peak_rate_bps_hz: np.ndarray) -> np.ndarray:
+    """`design_bits` from each node's overhead rate R_k(d = H) (bps/Hz, (K,)), bits, (K,)."""
     base = per_period_bits(config)
     t, eps = config.traffic, config.link.outage_target
     if not config.simulation.arq or t.arq_margin == "none":
         return base
     if t.arq_margin == "mean":
         return base / (1.0 - eps)
+    mission = config.mission
     block_max = (
-        scenario.bandwidth_hz
-        * scenario.slot_s
-        / scenario.blocks_per_slot
-        * scenario.overhead_rates()
+        config.link.bandwidth_hz * mission.slot_s / mission.blocks_per_slot * peak_rate_bps_hz
     )
     a = float(ndtri(t.arq_quantile)) * np.sqrt(eps * (1.0 - eps) * block_max)
     root = (a + np.sqrt(a * a + 4.0 * (1.0 - eps) * base)) / (2.0 * (1.0 - eps))

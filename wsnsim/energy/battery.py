@@ -35,6 +35,8 @@ from typing import Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
+from wsnsim import defaults
+
 __all__ = [
     "DEFAULT_CAPACITY_J",
     "MONTH_S",
@@ -48,7 +50,7 @@ __all__ = [
     "reported_energy_j",
 ]
 
-DEFAULT_CAPACITY_J = 18720.0
+DEFAULT_CAPACITY_J = defaults.BATTERY_CAPACITY_J
 """Castalia's default node energy, "two AA batteries" (boulis/Castalia,
 src/node/resourceManager/ResourceManager.ned, ``initialEnergy = 18720`` J)."""
 
@@ -267,8 +269,8 @@ class PeukertBattery:
     """
 
     capacity_j: float = DEFAULT_CAPACITY_J
-    exponent: float = 1.2
-    rated_power_w: float = 0.006
+    exponent: float = defaults.PEUKERT_EXPONENT
+    rated_power_w: float = defaults.PEUKERT_RATED_POWER_W
     initial_soc: float = 1.0
     self_discharge_per_month: float = SELF_DISCHARGE_PER_MONTH["alkaline"]
 
@@ -377,8 +379,8 @@ class KiBaM:
     """
 
     capacity_j: float = DEFAULT_CAPACITY_J
-    c: float = 0.625
-    k_per_s: float = 4.5e-5
+    c: float = defaults.KIBAM_C
+    k_per_s: float = defaults.KIBAM_K_PER_S
     initial_soc: float = 1.0
     self_discharge_per_month: float = SELF_DISCHARGE_PER_MONTH["li_ion"]
 

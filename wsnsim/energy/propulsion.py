@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from wsnsim.defaults import ROTARY_WING
+
 if TYPE_CHECKING:
     from wsnsim.config import Config
 
@@ -66,48 +68,48 @@ class RotaryWing:
              + (1/2) d0 rho s A V^3,
 
     blade profile, induced and parasite power. The defaults are the paper's
-    simulation values (SI units); with them ``P0 = 79.86`` W, ``Pi = 88.63`` W and
-    the hover power ``P(0) = P0 + Pi = 168.48`` W. The power is least, about
+    simulation values (SI units, `wsnsim.defaults.ROTARY_WING`); with them
+    ``P0 = 79.86`` W, ``Pi = 88.63`` W and the hover power ``P(0) = P0 + Pi = 168.48`` W. The power is least, about
     126.0 W, near 10.2 m/s. The mass is ``W / g0`` (2.039 kg for W = 20 N).
 
     Parameters
     ----------
     profile_drag_coeff : float
-        Blade profile drag coefficient delta (-). Default 0.012.
+        Blade profile drag coefficient delta (-).
     air_density_kgpm3 : float
-        Air density rho (kg/m^3). Default 1.225.
+        Air density rho (kg/m^3).
     rotor_solidity : float
-        Rotor solidity s, blade area over disc area (-). Default 0.05.
+        Rotor solidity s, blade area over disc area (-).
     rotor_disc_area_m2 : float
-        Rotor disc area A (m^2). Default 0.503.
+        Rotor disc area A (m^2).
     blade_angular_velocity_radps : float
-        Blade angular velocity Omega (rad/s). Default 300.
+        Blade angular velocity Omega (rad/s).
     rotor_radius_m : float
-        Rotor radius R (m). Default 0.4.
+        Rotor radius R (m).
     tip_speed_mps : float
-        Blade tip speed U_tip (m/s); the paper's 120 equals Omega R. Default 120.
+        Blade tip speed U_tip (m/s); the paper's 120 equals Omega R.
     induced_power_correction : float
-        Incremental correction factor k of the induced power (-). Default 0.1.
+        Incremental correction factor k of the induced power (-).
     weight_n : float
-        Aircraft weight W (N). Default 20.
+        Aircraft weight W (N).
     hover_induced_velocity_mps : float
         Mean rotor induced velocity in hover v0 (m/s); the paper's 4.03 equals
-        sqrt(W / (2 rho A)). Default 4.03.
+        sqrt(W / (2 rho A)).
     fuselage_drag_ratio : float
-        Fuselage drag ratio d0 (-). Default 0.6.
+        Fuselage drag ratio d0 (-).
     """
 
-    profile_drag_coeff: float = 0.012
-    air_density_kgpm3: float = 1.225
-    rotor_solidity: float = 0.05
-    rotor_disc_area_m2: float = 0.503
-    blade_angular_velocity_radps: float = 300.0
-    rotor_radius_m: float = 0.4
-    tip_speed_mps: float = 120.0
-    induced_power_correction: float = 0.1
-    weight_n: float = 20.0
-    hover_induced_velocity_mps: float = 4.03
-    fuselage_drag_ratio: float = 0.6
+    profile_drag_coeff: float = ROTARY_WING["profile_drag_coeff"]
+    air_density_kgpm3: float = ROTARY_WING["air_density_kgpm3"]
+    rotor_solidity: float = ROTARY_WING["rotor_solidity"]
+    rotor_disc_area_m2: float = ROTARY_WING["rotor_disc_area_m2"]
+    blade_angular_velocity_radps: float = ROTARY_WING["blade_angular_velocity_radps"]
+    rotor_radius_m: float = ROTARY_WING["rotor_radius_m"]
+    tip_speed_mps: float = ROTARY_WING["tip_speed_mps"]
+    induced_power_correction: float = ROTARY_WING["induced_power_correction"]
+    weight_n: float = ROTARY_WING["weight_n"]
+    hover_induced_velocity_mps: float = ROTARY_WING["hover_induced_velocity_mps"]
+    fuselage_drag_ratio: float = ROTARY_WING["fuselage_drag_ratio"]
 
     @property
     def _rho_s_a(self) -> float:

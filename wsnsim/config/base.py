@@ -1,0 +1,119 @@
+"""What every config section shares: the error type, the resource limits and the frozen base
+model that checks every numeric field."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Annotated, Any, Literal, get_args, get_origin
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, model_validator
+from pydantic_core import PydanticCustomError
+
+
+class ConfigError(ValueError):
+    """A bad config value or key; the message is one line naming the key."""
+
+
+# --------------------------------------------------------------------------- limits
+# Checked at validation, before anything is allocated; each error names the key and the limit.
+MAX_MAGNITUDE = 1.0e15  # |value| of any float key (1e308 overflows squares and sums)
+MAX_DB = 400.0  # |value| of any *_db / *_dbm key
+MAX_NODES = 1_000  # sensors
+MAX_SLOTS = 100_000  # mission.duration_s / mission.slot_s
+MAX_BLOCKS_PER_SLOT = 100_000
+MAX_NODE_SLOTS = 2_000_000  # K M: the planner's arrays
+MAX_SLOT_BLOCKS = 10_000_000  # M L: fading draws per mission
+MAX_PERIOD_SLOTS = 1.0e9  # simulation.period_s / mission.slot_s (timing resolution)
+MAX_NODE_MISSIONS = 5_000_000  # K x missions: rows of the rounds table
+MAX_SWEEP_CELLS = 100_000  # axes combinations x replicates
+MAX_AXIS_VALUES = 10_000  # values of one sweep axis (list or Range num)
+MAX_ITERATIONS = 1_000_000  # planner iteration caps
+
+
+def _numeric(annotation: Any) -> bool:
+    """Whether a field annotation takes numbers (float or int, possibly in a tuple or union)."""
+    if annotation is bool:
+        return False
+    if annotation in (float, int):
+        return True
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return False
+    if get_origin(annotation) is Literal:
+        return False
+    return any(_numeric(a) for a in get_args(annotation) if a is not Ellipsis and a is not Any)
+
+
+def _has_bool(value: Any) -> bool:
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, list | tuple) and any(_has_bool(v) for v in value)
+
+
+def _floats(value: Any) -> Iterable[float]:
+    if isinstance(value, float):
+        yield value
+    elif isinstance(value, tuple):
+        for v in value:
+            yield from _floats(v)
+
+
+class _Frozen(BaseModel):
+    """Base of every config section: frozen, unknown keys rejected, and for every numeric
+    field (also those added later): no NaN or infinity, no booleans, magnitude bounded,
+    and no YAML `!!set` anywhere (a set has no order, and its order would follow hashing)."""
+
+    # defer_build: a section's validator is built when first used (most are only ever
+    # validated inside Config), not at import: a config error answers faster
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, defer_build=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_booleans(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            for name, field in cls.model_fields.items():
+                value = data.get(name)
+                if isinstance(value, set | frozenset):
+                    raise PydanticCustomError(
+                        "set_value",
+                        "must be a list, not a set: a set has no order (got !!set {got})",
+                        {"key": name, "got": "{" + ", ".join(sorted(map(str, value)))[:40] + "}"},
+                    )
+                if name in data and _numeric(field.annotation) and _has_bool(data[name]):
+                    raise PydanticCustomError(
+                        "bool_number",
+                        "must be a number, not a boolean (got {got})",
+                        {"key": name, "got": repr(data[name])[:40]},
+                    )
+        return data
+
+    @model_validator(mode="after")
+    def _bounded(self) -> Any:
+        for name in type(self).model_fields:
+            limit = MAX_DB if name.endswith(("_db", "_dbm")) else MAX_MAGNITUDE
+            for x in _floats(getattr(self, name)):
+                if abs(x) > limit:
+                    raise PydanticCustomError(
+                        "too_large",
+                        "must be at most {limit} in magnitude (got {got})",
+                        {"key": name, "limit": f"{limit:g}", "got": f"{x:g}"},
+                    )
+        return self
+
+
+Point = tuple[float, float]
+PerNode = float | tuple[float, ...]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+
+def _tag(key: str, choices: tuple[str, ...]) -> Any:
+    """Discriminator on `key`, which defaults to the first choice when left out."""
+
+    def tag(v: Any) -> str:
+        return v.get(key, choices[0]) if isinstance(v, dict) else getattr(v, key, choices[0])
+
+    return Discriminator(
+        tag,
+        custom_error_type="invalid_tag",
+        custom_error_message=f"{key} must be one of {', '.join(choices)}",
+    )

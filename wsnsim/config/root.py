@@ -1,0 +1,226 @@
+"""The whole scenario, `Config`, and the checks across its sections.
+
+Two checks need physics: a datasheet radio must run the link, and a run bounded only by
+deaths must end. They use `wsnsim.channel`, `wsnsim.energy.radios` and `wsnsim.traffic`,
+none of which imports the config at run time, so there is no import circle.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Literal
+
+from pydantic import Field, model_validator
+
+from wsnsim.config.base import (
+    MAX_NODE_MISSIONS,
+    MAX_NODE_SLOTS,
+    MAX_PERIOD_SLOTS,
+    MAX_SLOT_BLOCKS,
+    _Frozen,
+)
+from wsnsim.config.sections import Link, Mission, Planner, Sensors, Uav
+from wsnsim.config.simulation import (
+    Battery,
+    BatteryLinear,
+    FixedTraffic,
+    Radio,
+    Simulation,
+    Traffic,
+)
+from wsnsim.config.sweep import Sweep
+
+if TYPE_CHECKING:  # numpy is imported where used: a config error needs none
+    import numpy as np
+
+
+class Config(_Frozen):
+    """A whole scenario. Sections beyond the paper's are optional with defaults."""
+
+    seed: int = Field(
+        2018, ge=0, description="scenario seed (numpy SeedSequence entropy) of layouts and draws"
+    )
+    sensors: Sensors = Field(description="the sensor nodes")
+    uav: Uav = Field(default_factory=lambda: Uav(), description="the UAV")
+    mission: Mission = Field(default_factory=lambda: Mission(), description="one mission's time")
+    link: Link = Field(default_factory=lambda: Link(), description="the ground-to-UAV link")
+    planner: Planner = Field(default_factory=lambda: Planner(), description="the designs")
+    sweep: Sweep | None = Field(None, description="a grid of overrides for `wsnsim sweep`")
+    radio: Radio = Field(default_factory=lambda: Radio(), description="the SN radio's powers")
+    battery: Battery = Field(
+        default_factory=lambda: BatteryLinear(), description="the SN battery, by kind"
+    )
+    traffic: Traffic = Field(
+        default_factory=lambda: FixedTraffic(), description="the SN traffic, by model"
+    )
+    simulation: Simulation = Field(
+        default_factory=lambda: Simulation(), description="how missions run and when they stop"
+    )
+
+    @model_validator(mode="after")
+    def _timing(self) -> Config:
+        wakeup_s = self.radio.values()["wakeup_s"]
+        if wakeup_s >= self.mission.slot_s:
+            raise ValueError("radio.wakeup_s must be shorter than mission.slot_s")
+        if self.simulation.period_s < self.mission.duration_s + wakeup_s:
+            raise ValueError(
+                "simulation.period_s must be >= mission.duration_s + radio.wakeup_s "
+                "(missions may not overlap)"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _radio_runs_link(self) -> Config:
+        sheet = self.radio.datasheet()
+        if sheet is None:
+            return self
+        from wsnsim.energy.radios import link_problem
+
+        power = self.per_node("tx_power_w")
+        problem = link_problem(sheet, power, self.link.bandwidth_hz, self.peak_rates_bps_hz())
+        if problem is not None:
+            raise ValueError(f"{problem[0]}: {problem[1]} (radio.profile: {sheet.name})")
+        return self
+
+    @model_validator(mode="after")
+    def _resources(self) -> Config:
+        k, m = self.sensors.count, self.mission.slots
+        limits = (
+            (k * m, MAX_NODE_SLOTS, "sensors x mission slots"),
+            (m * self.mission.blocks_per_slot, MAX_SLOT_BLOCKS, "mission slots x blocks_per_slot"),
+            (self.simulation.period_s / self.mission.slot_s, MAX_PERIOD_SLOTS,
+             "simulation.period_s / mission.slot_s"),
+        )  # fmt: skip
+        for value, limit, what in limits:
+            if value > limit:
+                raise ValueError(f"{what} is {value:.3g}; at most {limit:.3g}")
+        sim = self.simulation
+        missions = [
+            n
+            for n in (sim.missions, sim.duration_s and math.ceil(sim.duration_s / sim.period_s))
+            if n
+        ]
+        if missions and k * min(missions) > MAX_NODE_MISSIONS:
+            raise ValueError(
+                f"simulation: {min(missions)} missions x {k} sensors is {k * min(missions):.3g} "
+                f"node-rounds; at most {MAX_NODE_MISSIONS:.3g} (simulation.missions, duration_s)"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _battery_per_node(self) -> Config:
+        n = self.sensors.count
+        for key in ("capacity_j", "initial_soc"):
+            v = getattr(self.battery, key)
+            if isinstance(v, tuple) and len(v) != n:
+                raise ValueError(f"battery.{key} has {len(v)} values for {n} nodes")
+        return self
+
+    @model_validator(mode="after")
+    def _ends(self) -> Config:
+        """A run bounded only by deaths must end within MAX_NODE_MISSIONS node-rounds."""
+        sim = self.simulation
+        if sim.until is None or sim.missions is not None or sim.duration_s is not None:
+            return self
+        missions = self.missions_to_deaths()
+        k = self.sensors.count
+        if missions * k > MAX_NODE_MISSIONS:
+            raise ValueError(
+                f"simulation.until: {sim.until} can take up to {missions:.3g} missions (battery "
+                "capacity over the least energy a node can spend per mission), more than "
+                f"{MAX_NODE_MISSIONS // k} for {k} nodes: bound the run with simulation.missions "
+                "or simulation.duration_s"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _reachable(self) -> Config:
+        uav, mission = self.uav, self.mission
+        reach = uav.max_speed_mps * (mission.duration_s - mission.slot_s)
+        distance = math.dist(uav.start_m, uav.end_m)
+        if distance > reach * (1 + 1e-12):
+            raise ValueError(
+                f"uav.end_m is out of reach: |end_m - start_m| is {distance:.6g} m against "
+                f"{reach:.6g} m = uav.max_speed_mps * (mission.duration_s - mission.slot_s); "
+                f"mission.duration_s: {self.least_duration_s():.6g} (s) would do"
+            )
+        return self
+
+    def least_duration_s(self) -> float:
+        """The least whole-slot mission time T (s) in which q_0 -> q_F can be flown at V_max."""
+        uav, slot_s = self.uav, self.mission.slot_s
+        distance = math.dist(uav.start_m, uav.end_m)
+        steps = max(1, math.ceil(distance / (uav.max_speed_mps * slot_s)))
+        while distance > uav.max_speed_mps * steps * slot_s * (1 + 1e-12):
+            steps += 1  # rounding of the division above
+        return (steps + 1) * slot_s
+
+    def peak_rates_bps_hz(self) -> np.ndarray:
+        """R_k(d = H): the best rate (4) each node can have, from straight below, bps/Hz, (K,)."""
+        import numpy as np
+
+        from wsnsim.channel import db_to_linear, dbm_to_w, fading_law, rate_bps_hz
+
+        link = self.link
+        return rate_bps_hz(
+            np.zeros(2),
+            np.zeros(2),
+            tx_power_w=self.per_node("tx_power_w"),
+            altitude_m=self.uav.altitude_m,
+            ref_gain=float(db_to_linear(link.ref_gain_db)),
+            exponent=link.pathloss_exponent,
+            noise_w=float(dbm_to_w(link.noise_dbm)),
+            snr_gap=float(db_to_linear(link.snr_gap_db)),
+            outage_quantile=float(fading_law(link.fading).ppf(link.outage_target)),
+        )
+
+    def missions_to_deaths(self) -> float:
+        """Upper bound on the missions until `simulation.until` deaths (inf when none is
+        certain): each node spends at least P_k S_k / (B R_k(d=H)) radiated per mission, plus
+        its sleep power between missions. Nominal capacity (no rate-capacity gain)."""
+        import numpy as np
+
+        from wsnsim.traffic import target_bits
+
+        peak = self.peak_rates_bps_hz()
+        traffic = self.traffic
+        if traffic.model == "fixed":
+            data = target_bits(self, peak)
+        else:
+            data = np.full(
+                self.sensors.count, traffic.rate_hz * traffic.packet_bits * self.simulation.period_s
+            )
+            if traffic.buffer_bits:
+                data = np.minimum(data, traffic.buffer_bits)
+        power = self.per_node("tx_power_w")
+        per_mission = power * data / (self.link.bandwidth_hz * peak)
+        idle = self.simulation.period_s - self.mission.duration_s
+        per_mission = per_mission + self.radio.values()["sleep_power_w"] * idle
+        battery = self.battery
+        with np.errstate(divide="ignore"):
+            missions = np.sort(
+                np.asarray(battery.capacity_j) * np.asarray(battery.initial_soc) / per_mission
+            )
+        k = len(missions)
+        needed = {"first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
+        return float(missions[needed.get(self.simulation.until or "all_dead", k) - 1])
+
+    def sensor_positions_m(self) -> np.ndarray:
+        """SN ground positions w_k, shape (K, 2), m. Random layouts are drawn here."""
+        import numpy as np
+
+        s = self.sensors
+        if s.positions_m is not None:
+            return np.asarray(s.positions_m, dtype=float)
+        assert s.random is not None  # one of the two, checked at validation
+        seed = s.random.seed if s.random.seed is not None else self.seed
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0,)))
+        return rng.uniform(-s.random.side_m / 2, s.random.side_m / 2, (s.random.count, 2))
+
+    def per_node(self, key: Literal["data_bits", "tx_power_w"]) -> np.ndarray:
+        """A per-node sensor value broadcast to shape (K,)."""
+        import numpy as np
+
+        return np.broadcast_to(
+            np.asarray(getattr(self.sensors, key), float), self.sensors.count
+        ).copy()

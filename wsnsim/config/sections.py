@@ -1,0 +1,270 @@
+"""The paper's sections: sensors, uav, mission, link and planner (SI units in the key names)."""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
+
+from wsnsim.config.base import MAX_BLOCKS_PER_SLOT, MAX_ITERATIONS, MAX_NODES, MAX_SLOTS
+from wsnsim.config.base import PerNode, Point, _Frozen
+from wsnsim.defaults import ROTARY_WING
+
+
+# --------------------------------------------------------------------------- sensors
+class RandomLayout(_Frozen):
+    """SNs drawn uniformly in a square centred on the origin."""
+
+    count: PositiveInt = Field(le=MAX_NODES, description="number of sensor nodes K")
+    side_m: PositiveFloat = Field(1600.0, description="side of the square, m")
+    seed: int | None = Field(
+        None, ge=0, description="layout seed; null: spawned from the scenario seed"
+    )
+
+
+class Sensors(_Frozen):
+    """The sensor nodes (SNs): exactly one of `positions_m` and `random`."""
+
+    positions_m: tuple[Point, ...] | None = Field(
+        None, description="ground position w_k of each node, [[x, y], ...] in m"
+    )
+    random: RandomLayout | None = Field(None, description="a random layout instead of positions_m")
+    data_bits: PerNode = Field(
+        10.0e6,
+        description="S_k: bits each node sends per mission, one value or one per node, > 0",
+    )
+    tx_power_w: PerNode = Field(
+        0.1, description="P_k: radiated transmit power, W, one value or one per node, > 0"
+    )
+
+    @model_validator(mode="after")
+    def _one_layout(self) -> Sensors:
+        if (self.positions_m is None) == (self.random is None):
+            raise ValueError("give exactly one of sensors.positions_m or sensors.random")
+        if self.positions_m is not None and len(self.positions_m) == 0:
+            raise ValueError("sensors.positions_m needs at least one node")
+        if self.positions_m is not None and len(self.positions_m) > MAX_NODES:
+            raise ValueError(
+                f"sensors.positions_m has {len(self.positions_m)} nodes; at most {MAX_NODES}"
+            )
+        n = self.count
+        for key in ("data_bits", "tx_power_w"):
+            v = getattr(self, key)
+            vals = v if isinstance(v, tuple) else (v,)
+            if isinstance(v, tuple) and len(v) != n:
+                raise ValueError(f"sensors.{key} has {len(v)} values for {n} nodes")
+            if any(not (x > 0 and math.isfinite(x)) for x in vals):
+                raise ValueError(f"sensors.{key} must be positive and finite")
+        return self
+
+    @property
+    def count(self) -> int:
+        """Number of sensor nodes K."""
+        if self.positions_m is not None:
+            return len(self.positions_m)
+        assert self.random is not None  # one of the two, checked at validation
+        return self.random.count
+
+
+# --------------------------------------------------------------------------- uav
+def _rotor(name: str, description: str, minimum: Literal["gt", "ge"] = "gt") -> Any:
+    """Rotary-wing parameter `name`, its default from `wsnsim.defaults.ROTARY_WING`."""
+    return Field(ROTARY_WING[name], description=description, **{minimum: 0})
+
+
+class Propulsion(_Frozen):
+    """Rotary-wing power model of Zeng, Xu and Zhang (IEEE TWC 2019), Table I values
+    (`wsnsim.energy.RotaryWing`)."""
+
+    profile_drag_coeff: float = _rotor("profile_drag_coeff", "delta: blade profile drag coefficient")
+    air_density_kgpm3: float = _rotor("air_density_kgpm3", "rho: air density, kg/m^3")
+    rotor_solidity: float = _rotor("rotor_solidity", "s: rotor solidity, blade area over disc area")
+    rotor_disc_area_m2: float = _rotor("rotor_disc_area_m2", "A: rotor disc area, m^2")
+    blade_angular_velocity_radps: float = _rotor("blade_angular_velocity_radps", "Omega: blade angular velocity, rad/s")
+    rotor_radius_m: float = _rotor("rotor_radius_m", "R: rotor radius, m")
+    tip_speed_mps: float = _rotor("tip_speed_mps", "U_tip: blade tip speed, m/s (the paper's equals Omega R)")
+    induced_power_correction: float = _rotor(
+        "induced_power_correction", "k: incremental correction factor of the induced power", "ge"
+    )
+    weight_n: float = _rotor("weight_n", "W: aircraft weight, N (its mass is W / 9.80665 m/s^2)")
+    hover_induced_velocity_mps: float = _rotor(
+        "hover_induced_velocity_mps", "v0: mean rotor induced velocity in hover, m/s (the paper's is sqrt(W / (2 rho A)))"
+    )
+    fuselage_drag_ratio: float = _rotor("fuselage_drag_ratio", "d0: fuselage drag ratio")
+
+
+class Uav(_Frozen):
+    """The UAV: flight limits, end points, propulsion and on-board energy."""
+
+    altitude_m: PositiveFloat = Field(100.0, description="H: flight altitude, m")
+    max_speed_mps: PositiveFloat = Field(50.0, description="V_max: top horizontal speed, m/s")
+    start_m: Point = Field((-800.0, 0.0), description="q_0: start position [x, y], m")
+    end_m: Point = Field(
+        (800.0, 0.0),
+        description="q_F: end position [x, y], m, within max_speed_mps * (duration_s - slot_s) "
+        "of start_m",
+    )
+    propulsion: Propulsion = Field(
+        default_factory=lambda: Propulsion(), description="rotary-wing power model"
+    )
+    max_accel_mps2: PositiveFloat | None = Field(
+        None,
+        description="a_max, m/s^2: |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to "
+        "rest; null: unlimited (the paper)",
+    )
+    battery_j: PositiveFloat | None = Field(
+        None, description="on-board propulsion energy per mission, J; null: unlimited"
+    )
+
+
+# --------------------------------------------------------------------------- mission
+class Mission(_Frozen):
+    """One data-collection mission: its time T in slots of delta_t, each of L fading blocks."""
+
+    duration_s: PositiveFloat = Field(
+        100.0, description="T: mission time, s, a whole number (>= 2) of slot_s"
+    )
+    slot_s: PositiveFloat = Field(0.5, description="delta_t: slot length, s")
+    blocks_per_slot: PositiveInt = Field(
+        100, le=MAX_BLOCKS_PER_SLOT, description="L: fading blocks per slot"
+    )
+
+    @model_validator(mode="after")
+    def _whole_slots(self) -> Mission:
+        m = self.duration_s / self.slot_s
+        if m > MAX_SLOTS:
+            raise ValueError(
+                f"mission.duration_s / mission.slot_s is {m:.3g} slots; at most {MAX_SLOTS} "
+                "(memory grows with the slots)"
+            )
+        if abs(m - round(m)) > 1e-9 * m or round(m) < 2:
+            raise ValueError("mission.duration_s must be a whole number (>= 2) of mission.slot_s")
+        return self
+
+    @property
+    def slots(self) -> int:
+        """Number of slots M = T / delta_t."""
+        return round(self.duration_s / self.slot_s)
+
+
+# --------------------------------------------------------------------------- link
+class Rician(_Frozen):
+    """Rician fading: line of sight plus scatter (the paper's)."""
+
+    model: Literal["rician"] = Field("rician", description="the fading law")
+    k_factor: float = Field(10.0, ge=0, description="K_c: LoS over scattered power (linear)")
+
+
+class Rayleigh(_Frozen):
+    """Rayleigh fading: no line of sight."""
+
+    model: Literal["rayleigh"] = Field("rayleigh", description="the fading law")
+
+
+class Nakagami(_Frozen):
+    """Nakagami-m fading."""
+
+    model: Literal["nakagami"] = Field("nakagami", description="the fading law")
+    m: float = Field(1.0, ge=0.5, description="shape m (1 is Rayleigh)")
+
+
+class NoFading(_Frozen):
+    """No fading: pure line of sight."""
+
+    model: Literal["none"] = Field("none", description="the fading law")
+
+
+Fading = Annotated[Rician | Rayleigh | Nakagami | NoFading, Field(discriminator="model")]
+
+
+class Link(_Frozen):
+    """The ground-to-UAV link: path loss (1) and the outage-constrained rate (4)."""
+
+    bandwidth_hz: PositiveFloat = Field(1.0e6, description="B: channel bandwidth, Hz")
+    ref_gain_db: float = Field(-60.0, description="beta_0: channel power gain at 1 m, dB")
+    noise_dbm: float = Field(-110.0, description="sigma^2: noise power at the receiver, dBm")
+    snr_gap_db: float = Field(7.0, ge=0, description="Gamma: SNR gap to capacity, dB")
+    pathloss_exponent: float = Field(2.0, ge=2.0, description="alpha: path-loss exponent")
+    outage_target: float = Field(
+        1.0e-2, gt=0, lt=1, description="epsilon: outage probability of each fading block"
+    )
+    fading: Fading = Field(
+        default_factory=lambda: Rician(),
+        description="law of the small-scale power gain |rho|^2 the planner designs for",
+    )
+
+
+# --------------------------------------------------------------------------- planner
+Scheme = Literal["optimized", "straight", "static", "adaptive"]  # adaptive: wsnsim.adaptive
+
+
+class Planner(_Frozen):
+    """The designs: which schemes, their solvers, tolerances and starting trajectory."""
+
+    schemes: tuple[Scheme, ...] = Field(
+        ("optimized", "straight", "static"),
+        description="the schemes designed, a list without repeats in table order: optimized "
+        "(Algorithm 2), straight (flight q_0 -> q_F), static (hover over the SN centroid), "
+        "adaptive (optimized, replanned in flight: simulation.replan)",
+    )
+    # The iterates of the optimised design are HiGHS's whatever this says (design._ITERATE_LP),
+    # so the choice does not change the trajectory. HiGHS's dual simplex is the fastest; PIQP
+    # hits its iteration limit on the max-min LPs of tight random scenarios.
+    lp_solver: Literal["piqp", "highs", "clarabel"] = Field(
+        "highs",
+        description="solver of (P2) on each scheme's final trajectory (the plan's theta and "
+        "schedule); the others are the fallbacks, in the order highs, piqp, clarabel",
+    )
+    qcqp_solver: Literal["clarabel", "scs"] = Field(
+        "clarabel", description="solver of the trajectory QCQP (P4); the other is the fallback"
+    )
+    tolerance: float = Field(
+        1.0e-5, gt=0, lt=1, description="kappa: relative tolerance of the outer and inner loops"
+    )
+    max_outer_iterations: PositiveInt = Field(
+        2000, le=MAX_ITERATIONS, description="cap on Algorithm 2's (P2)-(P4) alternations"
+    )
+    max_inner_iterations: PositiveInt = Field(
+        50, le=MAX_ITERATIONS, description="cap on Algorithm 1's (P4) steps per trajectory"
+    )
+    # one step, then a fresh schedule, needs fewer (P4) solves than running Algorithm 1 to
+    # convergence on a schedule about to change
+    trajectory_steps: PositiveInt = Field(
+        1, description="(P4) steps per (P2) in Algorithm 2"
+    )
+    # a tour escapes the poor local optima straight flight leads to with many SNs but is not
+    # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J)
+    initial_trajectory: Literal["straight", "tour", "zigzag", "best"] = Field(
+        "best",
+        description="Algorithm 2's starting trajectory: straight (the paper's), tour (every SN "
+        "at V_max, hovering above each; straight when it does not fit in T), zigzag (the "
+        "widest through the SNs that fits in T) or best (the best design from all of them)",
+    )
+    objective: Literal["energy", "lifetime"] = Field(
+        "energy",
+        description="the optimised design's objective: energy (the paper's min max_k E_k) or "
+        "lifetime (min max_k E_k / B_k, B_k each node's usable battery energy: all nodes run "
+        "out together); straight and static always keep energy",
+    )
+    uav_energy_budget_j: PositiveFloat | None = Field(
+        None,
+        description="the optimised scheme's UAV propulsion energy per mission stays within "
+        "this, J; null: no limit",
+    )
+
+    @field_validator("schemes", mode="before")
+    @classmethod
+    def _a_list(cls, v: Any) -> Any:
+        if not isinstance(v, list | tuple):
+            raise ValueError(
+                "planner.schemes must be a list in table order, e.g. [optimized, straight, static]"
+            )
+        return v
+
+    @field_validator("schemes")
+    @classmethod
+    def _distinct(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        if not v or len(set(v)) != len(v):
+            raise ValueError("planner.schemes must be a non-empty list without repeats")
+        return v
