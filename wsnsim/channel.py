@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from scipy import special
@@ -54,7 +54,7 @@ def path_gain(
 
 
 def capacity_bps_hz(
-    gain: np.ndarray, tx_power_w: np.ndarray, noise_w: float, snr_gap: float
+    gain: np.ndarray, tx_power_w: np.ndarray | float, noise_w: float, snr_gap: float
 ) -> np.ndarray:
     """Instantaneous rate log2(1 + |h|^2 P / (sigma^2 Gamma)) in bps/Hz, eq. (2)."""
     return np.log2(1.0 + np.asarray(gain) * tx_power_w / (noise_w * snr_gap))
@@ -174,8 +174,10 @@ class NoFading:
         return np.ones(size)
 
 
-def fading_law(spec: object) -> FadingLaw:
-    """The law for a config `link.fading` section (`wsnsim.config.Rician` etc.)."""
+def fading_law(spec: Any) -> FadingLaw:
+    """The law for a config `link.fading` section (`wsnsim.config.Rician` etc.): any object
+    with a `model` and that model's parameters (`k_factor`, `m`), so the config's own checks
+    can use this module without it importing the config."""
     model = spec.model
     if model == "rician":
         return RicianFading(spec.k_factor)

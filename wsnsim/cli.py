@@ -26,7 +26,15 @@ __all__ = ["main"]
 def _config(args: argparse.Namespace) -> Config:
     from wsnsim.config import load_config
 
-    return load_config(args.config, args.set)
+    seed = [] if args.seed is None else [f"seed={args.seed}"]  # after --set: --seed wins
+    return load_config(args.config, [*args.set, *seed])
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    from wsnsim.config import dump_yaml
+
+    print(dump_yaml(_config(args)), end="", flush=True)
+    return 0
 
 
 def _plan(config: Config, folder: Path, figures: bool = True) -> list[Plan]:
@@ -282,6 +290,9 @@ _EXAMPLES = {
   wsnsim sweep configs/paper.yaml --out runs/eps \\
       --set 'sweep.axes={link.outage_target: [0.1, 0.01, 0.001]}'
   (a sweep resumes where it stopped: run the same command again)""",
+    "config": """examples:
+  wsnsim config configs/paper.yaml                        # every key with its value
+  wsnsim config configs/paper.yaml --set mission.duration_s=50 --seed 7 > runs/t50.yaml""",
     "report": """examples:
   wsnsim report runs/paper     # redraw the figures of a plan/simulate/run folder
   wsnsim report runs/fig2a     # ... or of a sweep folder""",
@@ -328,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
             help="also log each step, and progress every second",
         )
 
-    def common(p: argparse.ArgumentParser) -> None:
+    def configured(p: argparse.ArgumentParser) -> None:
         p.add_argument("config", type=Path, help="YAML config file, e.g. configs/paper.yaml")
         p.add_argument(
             "--set",
@@ -338,6 +349,16 @@ def build_parser() -> argparse.ArgumentParser:
             help="override a config key; VALUE is YAML, so write a section as "
             "'{model: rayleigh}' with a space after each colon; repeatable",
         )
+        p.add_argument(
+            "--seed",
+            type=int,
+            metavar="N",
+            help="the scenario seed (layouts, fading draws), overriding the config's: the "
+            "same as --set seed=N",
+        )
+
+    def common(p: argparse.ArgumentParser) -> None:
+        configured(p)
         p.add_argument(
             "--out",
             type=Path,
@@ -414,6 +435,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheduler", metavar="ADDRESS", help="run on a running Dask cluster, e.g. tcp://host:8786"
     )
     p.set_defaults(func=cmd_sweep)
+
+    p = command(
+        "config",
+        "print the resolved config as YAML",
+        "Print the config with the --set and --seed overrides applied and every default filled "
+        "in, as YAML that loads back to the same config (docs/config.md explains each key).",
+    )
+    configured(p)
+    p.set_defaults(func=cmd_config, quiet=False, verbose=False)
 
     p = command(
         "report",

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wsnsim.channel import FadingLaw, db_to_linear, dbm_to_w, fading_law, rate_bps_hz
 from wsnsim.config import Config
@@ -219,7 +220,7 @@ class Scenario:
         return None
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def _frozen(a: ArrayLike) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a

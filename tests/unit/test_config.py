@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import ast
 import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from tests.conftest import PAPER, paper_config
+from tests.conftest import PAPER, ROOT, paper_config
 from wsnsim.config import ConfigError, load_config, parse_overrides
 
 
@@ -108,7 +115,8 @@ def test_union_errors_list_the_choices_and_the_colon_trap(override, choices, hin
 
 def test_every_float_key_rejects_nan_inf_and_booleans() -> None:
     """Generic over the models: every float field of every section, also ones added later."""
-    from wsnsim.config import Config, _numeric
+    from wsnsim.config import Config
+    from wsnsim.config.base import _numeric
 
     def float_keys(model, prefix=""):
         for name, f in model.model_fields.items():
@@ -164,3 +172,263 @@ def test_error_lines_are_bounded() -> None:
     with pytest.raises(ConfigError) as info:
         load_config(PAPER, [f"sensors.positions_m={big}", "sensors.data_bits=[1, 2]"])
     assert len(str(info.value)) <= 300
+
+
+# --------------------------------------------------------------------------- messages
+def test_an_unknown_key_gets_the_nearest_key_of_its_section() -> None:
+    with pytest.raises(ConfigError) as info:
+        load_config(PAPER, ["mission.duraton_s=50"])
+    assert str(info.value) == "mission.duraton_s: unknown key; did you mean duration_s?"
+    with pytest.raises(
+        ConfigError, match=r"^battery\.k_per_second: unknown key; did you mean k_per_s\?$"
+    ):
+        load_config(PAPER, ["battery.kind=kibam", "battery.k_per_second=1e-5"])
+    with pytest.raises(
+        ConfigError, match=r"^link\.fading\.kfactor: unknown key; did you mean k_factor\?$"
+    ):
+        load_config(PAPER, ["link.fading.kfactor=3"])
+    with pytest.raises(ConfigError, match=r"^missoin: unknown key; did you mean mission\?$"):
+        load_config(PAPER, ["missoin.duration_s=50"])
+    with pytest.raises(ConfigError, match=r"^uav\.wings: unknown key$"):  # nothing near
+        load_config(PAPER, ["uav.wings=2"])
+
+
+def test_an_error_in_a_file_names_the_file_and_the_line(tmp_path) -> None:
+    text = PAPER.read_text()
+    bad = tmp_path / "typo.yaml"
+    bad.write_text(text.replace("  duration_s:", "  duraton_s:", 1))
+    line = next(i for i, s in enumerate(bad.read_text().splitlines(), 1) if "duraton_s" in s)
+    with pytest.raises(ConfigError) as info:
+        load_config(bad)
+    assert str(info.value) == (
+        f"{bad}: line {line}: mission.duraton_s: unknown key; did you mean duration_s?"
+    )
+    bad.write_text(text.replace("altitude_m: 100.0", "altitude_m: -100.0", 1))
+    line = next(i for i, s in enumerate(bad.read_text().splitlines(), 1) if "altitude_m" in s)
+    with pytest.raises(
+        ConfigError, match=rf"^{re.escape(str(bad))}: line {line}: uav\.altitude_m: "
+    ):
+        load_config(bad)
+    # overridden by --set: no longer the file's value, so no line
+    with pytest.raises(ConfigError, match=r"^uav\.altitude_m: "):
+        load_config(PAPER, ["uav.altitude_m=-1"])
+
+
+def test_out_of_reach_gives_the_distances_and_the_least_mission_time() -> None:
+    with pytest.raises(ConfigError) as info:
+        load_config(PAPER, ["mission.duration_s=5"])
+    msg = str(info.value)
+    assert msg.startswith("uav.end_m is out of reach: |end_m - start_m| is 1600 m against 225 m")
+    assert msg.endswith("mission.duration_s: 32.5 (s) would do") and "\n" not in msg
+    assert load_config(PAPER, ["mission.duration_s=32.5"]).mission.slots == 65
+    with pytest.raises(ConfigError, match="out of reach"):
+        load_config(PAPER, ["mission.duration_s=32"])
+
+
+def test_a_yaml_set_is_refused_where_order_matters(tmp_path) -> None:
+    """`!!set` has no order (Python's follows string hashing): refused with one line."""
+    bad = tmp_path / "set.yaml"
+    text = PAPER.read_text().replace(
+        "schemes: [optimized, straight, static]", "schemes: !!set {static, optimized}"
+    )
+    assert "!!set" in text
+    bad.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_config(bad)
+    assert str(info.value).endswith(
+        "planner.schemes: must be a list, not a set: a set has no order "
+        "(got !!set {optimized, static})"
+    )
+    with pytest.raises(ConfigError, match=r"^sensors\.data_bits: must be a list, not a set"):
+        load_config(PAPER, ["sensors.data_bits=!!set {1.0e6, 2.0e6, 3.0e6, 4.0e6}"])
+    with pytest.raises(ConfigError, match=r"^planner\.schemes must be a list in table order"):
+        load_config(PAPER, ["planner.schemes=optimized"])
+
+
+# --------------------------------------------------------------------------- structure
+def _modules() -> dict[str, Path]:
+    return {
+        ".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in (ROOT / "wsnsim").rglob("*.py")
+    }
+
+
+def _runtime_imports(path: Path) -> set[str]:
+    """The wsnsim modules a file imports when run, at module level or inside functions
+    (imports under `if TYPE_CHECKING:` never run)."""
+    found: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(ast.parse(path.read_text()))
+    return {m for m in found if m.startswith("wsnsim")}
+
+
+def test_the_config_is_in_no_import_circle() -> None:
+    """Nothing the config imports (however late) imports the config back."""
+    modules = _modules()
+    unit = lambda m: "wsnsim.config" if m.startswith("wsnsim.config") else m  # noqa: E731
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        graph.setdefault(unit(name), set()).update(
+            unit(m) for m in _runtime_imports(path) if m in modules and unit(m) != unit(name)
+        )
+    reached, todo = set(), list(graph["wsnsim.config"])
+    while todo:
+        m = todo.pop()
+        if m not in reached:
+            reached.add(m)
+            todo.extend(graph.get(m, ()))
+    assert "wsnsim.config" not in reached, sorted(m for m in reached if "wsnsim.config" in graph[m])
+    assert {"wsnsim.channel", "wsnsim.energy.radios", "wsnsim.traffic"} <= reached  # the checks
+
+
+def test_config_modules_and_functions_are_small() -> None:
+    for path in (ROOT / "wsnsim" / "config").glob("*.py"):
+        tree = ast.parse(path.read_text())
+        assert len(path.read_text().splitlines()) <= 600, path.name
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef):
+                assert node.end_lineno - node.lineno < 80, (path.name, node.name)
+
+
+def test_importing_the_config_loads_no_numerics() -> None:
+    code = "import sys, wsnsim.config; print(*sorted({'numpy', 'pandas', 'cvxpy', 'scipy'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_defaults_are_written_once() -> None:
+    from wsnsim import defaults
+    from wsnsim.config import BatteryKiBaM, BatteryPeukert, Propulsion
+    from wsnsim.energy import KiBaM, PeukertBattery, RotaryWing
+
+    assert Propulsion().model_dump() == dict(defaults.ROTARY_WING)
+    assert RotaryWing() == RotaryWing(**defaults.ROTARY_WING)
+    assert (BatteryPeukert().exponent, PeukertBattery().exponent) == (
+        defaults.PEUKERT_EXPONENT,
+    ) * 2
+    assert BatteryKiBaM().c == KiBaM().c == defaults.KIBAM_C
+    for name in ("config/sections.py", "config/simulation.py", "energy/propulsion.py"):
+        text = (ROOT / "wsnsim" / name).read_text()
+        for value in ("18720", "0.012", "4.03", "0.625", "4.5e-5", "0.006"):
+            assert value not in text, (name, value)
+
+
+# --------------------------------------------------------------------------- reference
+def _fields(model, prefix=""):
+    from wsnsim.config.errors import _models_in
+
+    for name, f in model.model_fields.items():
+        yield prefix + name, f
+        for m in _models_in(f.annotation):
+            yield from _fields(m, f"{prefix}{name}.")
+
+
+def test_every_key_is_described() -> None:
+    from wsnsim.config import Config
+
+    keys = dict(_fields(Config))
+    assert len(keys) > 100
+    missing = [k for k, f in keys.items() if not f.description]
+    assert not missing, f"give these fields a Field(description=...): {missing}"
+
+
+def test_docs_config_md_is_generated_from_the_models() -> None:
+    from wsnsim.config import config_reference
+
+    text = (ROOT / "docs" / "config.md").read_text()
+    assert text == config_reference(), (
+        "docs/config.md is out of date: run `python -m wsnsim.config docs/config.md`"
+    )
+    assert "| `uav.altitude_m` | number | `100.0` | m | > 0 | H: flight altitude, m |" in text
+    assert "`battery.k_per_s` | number | `4.5e-05` | 1/s | ≥ 0 |" in text
+
+
+def test_reference_units_and_allowed_values() -> None:
+    from wsnsim.config.reference import allowed, type_name, unit
+
+    assert [unit(k) for k in ("max_accel_mps2", "noise_dbm", "ref_gain_db", "k_factor")] == [
+        "m/s²", "dBm", "dB", ""]  # fmt: skip
+    assert type_name(tuple[float, float] | None) == "[number, number] or null"
+    assert allowed(Literal["a", "b"] | None) == "`a`, `b`, or null"
+
+
+# --------------------------------------------------------------------------- dump, --seed
+_SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
+_OVERRIDES = st.lists(
+    st.one_of(
+        st.integers(0, 2**40).map(lambda s: f"seed={s}"),
+        st.sampled_from([40.0, 50.0, 100.0]).map(lambda t: f"mission.duration_s={t}"),
+        st.floats(1e5, 3e7).map(lambda b: f"sensors.data_bits={b!r}"),
+        st.floats(1e-3, 0.3).map(lambda e: f"link.outage_target={e!r}"),
+        st.sampled_from(["{model: rayleigh}", "{model: nakagami, m: 2.5}", "{model: none}"]).map(
+            lambda f: f"link.fading={f}"
+        ),
+        st.sampled_from(["{kind: kibam, c: 0.5}", "{kind: peukert, capacity_j: 50}"]).map(
+            lambda b: f"battery={b}"
+        ),
+        st.sampled_from(["[straight, static]", "[optimized]"]).map(
+            lambda s: f"planner.schemes={s}"
+        ),
+        st.just("sensors.random={count: 5, side_m: 800.0}"),
+        st.just(
+            "sweep.axes={sensors.data_bits: [1.0e6, 2.0e6], link.outage_target: {start: 0.01, stop: 0.1, num: 3, log: true}}"
+        ),
+        st.just("radio={profile: custom, sleep_power_w: 1.0e-6}"),
+    ),
+    max_size=4,
+)
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(path=st.sampled_from(_SHIPPED), overrides=_OVERRIDES)
+def test_the_printed_config_loads_back_to_the_same_config(tmp_path, path, overrides) -> None:
+    from wsnsim.config import dump_yaml
+
+    try:
+        config = load_config(path, overrides)
+    except ConfigError:
+        assume(False)  # e.g. a duration out of reach of a shipped layout
+    dumped = tmp_path / "dumped.yaml"
+    dumped.write_text(dump_yaml(config))
+    assert load_config(dumped) == config
+    assert dump_yaml(load_config(dumped)) == dump_yaml(config)
+
+
+def test_config_command_prints_the_resolved_config(capsys) -> None:
+    from wsnsim.cli import main
+
+    assert main(["config", str(PAPER), "--set", "mission.duration_s=50", "--seed", "7"]) == 0
+    out = capsys.readouterr().out
+    assert "seed: 7\n" in out and "  duration_s: 50.0\n" in out and "  slot_s: 0.5\n" in out
+    assert main(["config", str(PAPER), "--set", "mission.duraton_s=50"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "wsnsim: error: mission.duraton_s: unknown key; did you mean duration_s?"
+    )
+    assert main(["config", str(PAPER), "--seed", "-1"]) == 2
+    assert capsys.readouterr().err.startswith("wsnsim: error: seed: ")
+
+
+@pytest.mark.parametrize("command", ["plan", "simulate", "run", "sweep", "config"])
+def test_every_command_takes_a_seed(command) -> None:
+    from wsnsim.cli import _config, build_parser
+
+    out = [] if command == "config" else ["--out", "x"]
+    args = build_parser().parse_args([command, str(PAPER), *out, "--set", "seed=3", "--seed", "9"])
+    assert _config(args).seed == 9  # --seed wins over --set seed
+    args = build_parser().parse_args([command, str(PAPER), *out])
+    assert _config(args).seed == load_config(PAPER).seed

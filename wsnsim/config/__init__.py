@@ -29,7 +29,6 @@ from wsnsim.config.base import (
     PerNode,
     Point,
     Positive,
-    _numeric,
 )
 from wsnsim.config.errors import MAX_ERROR_CHARS
 from wsnsim.config.loading import (

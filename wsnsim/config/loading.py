@@ -57,9 +57,21 @@ _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456
 
 
 class _Dumper(yaml.SafeDumper):
-    """Quotes the strings `_Loader` would read as floats (`'1e5'`), so a dump loads back."""
+    """Sections as blocks, lists of numbers and points on one line, and the strings `_Loader`
+    would read as floats quoted (`'1e5'`), so a dump loads back."""
 
 
+def _represent_list(dumper: yaml.SafeDumper, data: list) -> yaml.Node:
+    """A list of scalars, or of lists of scalars (points), on one line; others as blocks."""
+    flat = all(
+        not isinstance(v, dict | list)
+        or (isinstance(v, list) and all(not isinstance(x, dict | list) for x in v))
+        for v in data
+    )
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flat)
+
+
+_Dumper.add_representer(list, _represent_list)
 _Dumper.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
 
 
@@ -91,7 +103,9 @@ def _expanded_size(root: yaml.Node | None) -> int:
     return 0 if root is None else size(root, 0)
 
 
-def _key_lines(node: yaml.Node | None, path: tuple[str, ...] = (), out: Lines | None = None) -> Lines:
+def _key_lines(
+    node: yaml.Node | None, path: tuple[str, ...] = (), out: Lines | None = None
+) -> Lines:
     """The line (from 1) of every key and list item under `node`, by key path. Called after
     `_expanded_size`, so the walk is bounded."""
     out = {} if out is None else out
@@ -242,7 +256,7 @@ def dump_yaml(config: Config) -> str:
         config.model_dump(mode="json"),
         Dumper=_Dumper,
         sort_keys=False,
-        default_flow_style=None,
+        default_flow_style=False,
         allow_unicode=True,
         width=math.inf,
     )

@@ -91,8 +91,8 @@ def type_name(annotation: Any) -> str:
         return f"mapping of {type_name(args[0])} to {type_name(args[1])}"
     if inspect.isclass(annotation) and issubclass(annotation, BaseModel):
         return "section"
-    names = {float: "number", int: "integer", bool: "boolean", str: "string"}
-    return names.get(annotation, "any")
+    words = {float: "number", int: "integer", bool: "boolean", str: "string"}
+    return words.get(annotation, "any")
 
 
 def allowed(annotation: Any, metadata: list[Any] = ()) -> str:  # type: ignore[assignment]
@@ -100,7 +100,7 @@ def allowed(annotation: Any, metadata: list[Any] = ()) -> str:  # type: ignore[a
     annotation, meta = _strip(annotation)
     meta = [*metadata, *meta]
     if members := _members(annotation):
-        parts = [allowed(a) for a in members if a is not type(None)]
+        parts = [allowed(a, meta) for a in members if a is not type(None)]
         text = " or ".join(dict.fromkeys(p for p in parts if p))
         return f"{text}, or null" if text and type(None) in members else text
     if get_origin(annotation) is Literal:
@@ -108,15 +108,12 @@ def allowed(annotation: Any, metadata: list[Any] = ()) -> str:  # type: ignore[a
     if get_origin(annotation) is tuple:
         inner = {allowed(a) for a in get_args(annotation) if a is not Ellipsis}
         return "each " + inner.pop() if len(inner) == 1 and "" not in inner else ""
-    bounds = [f"{sign} {getattr(m, attr):g}" for m in meta for kind, attr, sign in _BOUNDS
+    bounds = [f"{sign} {getattr(m, attr):g}" for kind, attr, sign in _BOUNDS for m in meta
               if isinstance(m, kind)]  # fmt: skip
     return ", ".join(bounds)
 
 
 def _flow(value: Any) -> str:
-    if isinstance(value, BaseModel):
-        tag = _union_tag([type(value)])
-        return f"`{{{tag[0]}: {tag[1][0]}}}`" if tag else "(section)"
     text = yaml.safe_dump(value, default_flow_style=True, width=math.inf)
     return f"`{text.strip().removesuffix('...').strip()}`"
 
@@ -126,7 +123,10 @@ def default(field: FieldInfo) -> str:
     if field.is_required():
         return "required"
     if field.default_factory is not None:
-        return _flow(field.default_factory())  # type: ignore[call-arg]
+        value = field.default_factory()  # type: ignore[call-arg]
+        members = _models_in(field.annotation)
+        tag = _union_tag(members) if len(members) > 1 else None
+        return f"`{{{tag[0]}: {getattr(value, tag[0])}}}`" if tag else "its defaults"
     return _flow(field.default)
 
 

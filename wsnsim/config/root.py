@@ -38,14 +38,16 @@ class Config(_Frozen):
     """A whole scenario. Sections beyond the paper's are optional with defaults."""
 
     seed: int = Field(
-        2018, ge=0, description="scenario seed (numpy SeedSequence entropy) of layouts and draws"
+        default=2018,
+        ge=0,
+        description="scenario seed (numpy SeedSequence entropy) of layouts and draws",
     )
     sensors: Sensors = Field(description="the sensor nodes")
     uav: Uav = Field(default_factory=lambda: Uav(), description="the UAV")
     mission: Mission = Field(default_factory=lambda: Mission(), description="one mission's time")
     link: Link = Field(default_factory=lambda: Link(), description="the ground-to-UAV link")
     planner: Planner = Field(default_factory=lambda: Planner(), description="the designs")
-    sweep: Sweep | None = Field(None, description="a grid of overrides for `wsnsim sweep`")
+    sweep: Sweep | None = Field(default=None, description="a grid of overrides for `wsnsim sweep`")
     radio: Radio = Field(default_factory=lambda: Radio(), description="the SN radio's powers")
     battery: Battery = Field(
         default_factory=lambda: BatteryLinear(), description="the SN battery, by kind"

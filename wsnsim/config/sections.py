@@ -7,9 +7,16 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from wsnsim.config.base import MAX_BLOCKS_PER_SLOT, MAX_ITERATIONS, MAX_NODES, MAX_SLOTS
-from wsnsim.config.base import PerNode, Point, _Frozen
-from wsnsim.defaults import ROTARY_WING
+from wsnsim.config.base import (
+    MAX_BLOCKS_PER_SLOT,
+    MAX_ITERATIONS,
+    MAX_NODES,
+    MAX_SLOTS,
+    PerNode,
+    Point,
+    _Frozen,
+)
+from wsnsim.defaults import ROTARY_WING as _ROTOR
 
 
 # --------------------------------------------------------------------------- sensors
@@ -17,9 +24,9 @@ class RandomLayout(_Frozen):
     """SNs drawn uniformly in a square centred on the origin."""
 
     count: PositiveInt = Field(le=MAX_NODES, description="number of sensor nodes K")
-    side_m: PositiveFloat = Field(1600.0, description="side of the square, m")
+    side_m: PositiveFloat = Field(default=1600.0, description="side of the square, m")
     seed: int | None = Field(
-        None, ge=0, description="layout seed; null: spawned from the scenario seed"
+        default=None, ge=0, description="layout seed; null: spawned from the scenario seed"
     )
 
 
@@ -27,15 +34,17 @@ class Sensors(_Frozen):
     """The sensor nodes (SNs): exactly one of `positions_m` and `random`."""
 
     positions_m: tuple[Point, ...] | None = Field(
-        None, description="ground position w_k of each node, [[x, y], ...] in m"
+        default=None, description="ground position w_k of each node, [[x, y], ...] in m"
     )
-    random: RandomLayout | None = Field(None, description="a random layout instead of positions_m")
+    random: RandomLayout | None = Field(
+        default=None, description="a random layout instead of positions_m"
+    )
     data_bits: PerNode = Field(
-        10.0e6,
+        default=10.0e6,
         description="S_k: bits each node sends per mission, one value or one per node, > 0",
     )
     tx_power_w: PerNode = Field(
-        0.1, description="P_k: radiated transmit power, W, one value or one per node, > 0"
+        default=0.1, description="P_k: radiated transmit power, W, one value or one per node, > 0"
     )
 
     @model_validator(mode="after")
@@ -68,40 +77,69 @@ class Sensors(_Frozen):
 
 
 # --------------------------------------------------------------------------- uav
-def _rotor(name: str, description: str, minimum: Literal["gt", "ge"] = "gt") -> Any:
-    """Rotary-wing parameter `name`, its default from `wsnsim.defaults.ROTARY_WING`."""
-    return Field(ROTARY_WING[name], description=description, **{minimum: 0})
-
-
 class Propulsion(_Frozen):
     """Rotary-wing power model of Zeng, Xu and Zhang (IEEE TWC 2019), Table I values
-    (`wsnsim.energy.RotaryWing`)."""
+    (`wsnsim.energy.RotaryWing`; the defaults are written once, in `wsnsim.defaults`)."""
 
-    profile_drag_coeff: float = _rotor("profile_drag_coeff", "delta: blade profile drag coefficient")
-    air_density_kgpm3: float = _rotor("air_density_kgpm3", "rho: air density, kg/m^3")
-    rotor_solidity: float = _rotor("rotor_solidity", "s: rotor solidity, blade area over disc area")
-    rotor_disc_area_m2: float = _rotor("rotor_disc_area_m2", "A: rotor disc area, m^2")
-    blade_angular_velocity_radps: float = _rotor("blade_angular_velocity_radps", "Omega: blade angular velocity, rad/s")
-    rotor_radius_m: float = _rotor("rotor_radius_m", "R: rotor radius, m")
-    tip_speed_mps: float = _rotor("tip_speed_mps", "U_tip: blade tip speed, m/s (the paper's equals Omega R)")
-    induced_power_correction: float = _rotor(
-        "induced_power_correction", "k: incremental correction factor of the induced power", "ge"
+    profile_drag_coeff: float = Field(
+        default=_ROTOR["profile_drag_coeff"],
+        gt=0,
+        description="delta: blade profile drag coefficient",
     )
-    weight_n: float = _rotor("weight_n", "W: aircraft weight, N (its mass is W / 9.80665 m/s^2)")
-    hover_induced_velocity_mps: float = _rotor(
-        "hover_induced_velocity_mps", "v0: mean rotor induced velocity in hover, m/s (the paper's is sqrt(W / (2 rho A)))"
+    air_density_kgpm3: float = Field(
+        default=_ROTOR["air_density_kgpm3"], gt=0, description="rho: air density, kg/m^3"
     )
-    fuselage_drag_ratio: float = _rotor("fuselage_drag_ratio", "d0: fuselage drag ratio")
+    rotor_solidity: float = Field(
+        default=_ROTOR["rotor_solidity"],
+        gt=0,
+        description="s: rotor solidity, blade area over disc area",
+    )
+    rotor_disc_area_m2: float = Field(
+        default=_ROTOR["rotor_disc_area_m2"], gt=0, description="A: rotor disc area, m^2"
+    )
+    blade_angular_velocity_radps: float = Field(
+        default=_ROTOR["blade_angular_velocity_radps"],
+        gt=0,
+        description="Omega: blade angular velocity, rad/s",
+    )
+    rotor_radius_m: float = Field(
+        default=_ROTOR["rotor_radius_m"], gt=0, description="R: rotor radius, m"
+    )
+    tip_speed_mps: float = Field(
+        default=_ROTOR["tip_speed_mps"],
+        gt=0,
+        description="U_tip: blade tip speed, m/s (the paper's equals Omega R)",
+    )
+    induced_power_correction: float = Field(
+        default=_ROTOR["induced_power_correction"],
+        ge=0,
+        description="k: incremental correction factor of the induced power",
+    )
+    weight_n: float = Field(
+        default=_ROTOR["weight_n"],
+        gt=0,
+        description="W: aircraft weight, N (its mass is W / 9.80665 m/s^2)",
+    )
+    hover_induced_velocity_mps: float = Field(
+        default=_ROTOR["hover_induced_velocity_mps"],
+        gt=0,
+        description="v0: mean rotor induced velocity in hover, m/s (the paper's is sqrt(W / (2 rho A)))",
+    )
+    fuselage_drag_ratio: float = Field(
+        default=_ROTOR["fuselage_drag_ratio"], gt=0, description="d0: fuselage drag ratio"
+    )
 
 
 class Uav(_Frozen):
     """The UAV: flight limits, end points, propulsion and on-board energy."""
 
-    altitude_m: PositiveFloat = Field(100.0, description="H: flight altitude, m")
-    max_speed_mps: PositiveFloat = Field(50.0, description="V_max: top horizontal speed, m/s")
-    start_m: Point = Field((-800.0, 0.0), description="q_0: start position [x, y], m")
+    altitude_m: PositiveFloat = Field(default=100.0, description="H: flight altitude, m")
+    max_speed_mps: PositiveFloat = Field(
+        default=50.0, description="V_max: top horizontal speed, m/s"
+    )
+    start_m: Point = Field(default=(-800.0, 0.0), description="q_0: start position [x, y], m")
     end_m: Point = Field(
-        (800.0, 0.0),
+        default=(800.0, 0.0),
         description="q_F: end position [x, y], m, within max_speed_mps * (duration_s - slot_s) "
         "of start_m",
     )
@@ -109,12 +147,12 @@ class Uav(_Frozen):
         default_factory=lambda: Propulsion(), description="rotary-wing power model"
     )
     max_accel_mps2: PositiveFloat | None = Field(
-        None,
+        default=None,
         description="a_max, m/s^2: |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to "
         "rest; null: unlimited (the paper)",
     )
     battery_j: PositiveFloat | None = Field(
-        None, description="on-board propulsion energy per mission, J; null: unlimited"
+        default=None, description="on-board propulsion energy per mission, J; null: unlimited"
     )
 
 
@@ -123,11 +161,11 @@ class Mission(_Frozen):
     """One data-collection mission: its time T in slots of delta_t, each of L fading blocks."""
 
     duration_s: PositiveFloat = Field(
-        100.0, description="T: mission time, s, a whole number (>= 2) of slot_s"
+        default=100.0, description="T: mission time, s, a whole number (>= 2) of slot_s"
     )
-    slot_s: PositiveFloat = Field(0.5, description="delta_t: slot length, s")
+    slot_s: PositiveFloat = Field(default=0.5, description="delta_t: slot length, s")
     blocks_per_slot: PositiveInt = Field(
-        100, le=MAX_BLOCKS_PER_SLOT, description="L: fading blocks per slot"
+        default=100, le=MAX_BLOCKS_PER_SLOT, description="L: fading blocks per slot"
     )
 
     @model_validator(mode="after")
@@ -152,27 +190,29 @@ class Mission(_Frozen):
 class Rician(_Frozen):
     """Rician fading: line of sight plus scatter (the paper's)."""
 
-    model: Literal["rician"] = Field("rician", description="the fading law")
-    k_factor: float = Field(10.0, ge=0, description="K_c: LoS over scattered power (linear)")
+    model: Literal["rician"] = Field(default="rician", description="the fading law")
+    k_factor: float = Field(
+        default=10.0, ge=0, description="K_c: LoS over scattered power (linear)"
+    )
 
 
 class Rayleigh(_Frozen):
     """Rayleigh fading: no line of sight."""
 
-    model: Literal["rayleigh"] = Field("rayleigh", description="the fading law")
+    model: Literal["rayleigh"] = Field(default="rayleigh", description="the fading law")
 
 
 class Nakagami(_Frozen):
     """Nakagami-m fading."""
 
-    model: Literal["nakagami"] = Field("nakagami", description="the fading law")
-    m: float = Field(1.0, ge=0.5, description="shape m (1 is Rayleigh)")
+    model: Literal["nakagami"] = Field(default="nakagami", description="the fading law")
+    m: float = Field(default=1.0, ge=0.5, description="shape m (1 is Rayleigh)")
 
 
 class NoFading(_Frozen):
     """No fading: pure line of sight."""
 
-    model: Literal["none"] = Field("none", description="the fading law")
+    model: Literal["none"] = Field(default="none", description="the fading law")
 
 
 Fading = Annotated[Rician | Rayleigh | Nakagami | NoFading, Field(discriminator="model")]
@@ -181,13 +221,15 @@ Fading = Annotated[Rician | Rayleigh | Nakagami | NoFading, Field(discriminator=
 class Link(_Frozen):
     """The ground-to-UAV link: path loss (1) and the outage-constrained rate (4)."""
 
-    bandwidth_hz: PositiveFloat = Field(1.0e6, description="B: channel bandwidth, Hz")
-    ref_gain_db: float = Field(-60.0, description="beta_0: channel power gain at 1 m, dB")
-    noise_dbm: float = Field(-110.0, description="sigma^2: noise power at the receiver, dBm")
-    snr_gap_db: float = Field(7.0, ge=0, description="Gamma: SNR gap to capacity, dB")
-    pathloss_exponent: float = Field(2.0, ge=2.0, description="alpha: path-loss exponent")
+    bandwidth_hz: PositiveFloat = Field(default=1.0e6, description="B: channel bandwidth, Hz")
+    ref_gain_db: float = Field(default=-60.0, description="beta_0: channel power gain at 1 m, dB")
+    noise_dbm: float = Field(
+        default=-110.0, description="sigma^2: noise power at the receiver, dBm"
+    )
+    snr_gap_db: float = Field(default=7.0, ge=0, description="Gamma: SNR gap to capacity, dB")
+    pathloss_exponent: float = Field(default=2.0, ge=2.0, description="alpha: path-loss exponent")
     outage_target: float = Field(
-        1.0e-2, gt=0, lt=1, description="epsilon: outage probability of each fading block"
+        default=1.0e-2, gt=0, lt=1, description="epsilon: outage probability of each fading block"
     )
     fading: Fading = Field(
         default_factory=lambda: Rician(),
@@ -203,7 +245,7 @@ class Planner(_Frozen):
     """The designs: which schemes, their solvers, tolerances and starting trajectory."""
 
     schemes: tuple[Scheme, ...] = Field(
-        ("optimized", "straight", "static"),
+        default=("optimized", "straight", "static"),
         description="the schemes designed, a list without repeats in table order: optimized "
         "(Algorithm 2), straight (flight q_0 -> q_F), static (hover over the SN centroid), "
         "adaptive (optimized, replanned in flight: simulation.replan)",
@@ -212,43 +254,47 @@ class Planner(_Frozen):
     # so the choice does not change the trajectory. HiGHS's dual simplex is the fastest; PIQP
     # hits its iteration limit on the max-min LPs of tight random scenarios.
     lp_solver: Literal["piqp", "highs", "clarabel"] = Field(
-        "highs",
+        default="highs",
         description="solver of (P2) on each scheme's final trajectory (the plan's theta and "
         "schedule); the others are the fallbacks, in the order highs, piqp, clarabel",
     )
     qcqp_solver: Literal["clarabel", "scs"] = Field(
-        "clarabel", description="solver of the trajectory QCQP (P4); the other is the fallback"
+        default="clarabel",
+        description="solver of the trajectory QCQP (P4); the other is the fallback",
     )
     tolerance: float = Field(
-        1.0e-5, gt=0, lt=1, description="kappa: relative tolerance of the outer and inner loops"
+        default=1.0e-5,
+        gt=0,
+        lt=1,
+        description="kappa: relative tolerance of the outer and inner loops",
     )
     max_outer_iterations: PositiveInt = Field(
-        2000, le=MAX_ITERATIONS, description="cap on Algorithm 2's (P2)-(P4) alternations"
+        default=2000, le=MAX_ITERATIONS, description="cap on Algorithm 2's (P2)-(P4) alternations"
     )
     max_inner_iterations: PositiveInt = Field(
-        50, le=MAX_ITERATIONS, description="cap on Algorithm 1's (P4) steps per trajectory"
+        default=50, le=MAX_ITERATIONS, description="cap on Algorithm 1's (P4) steps per trajectory"
     )
     # one step, then a fresh schedule, needs fewer (P4) solves than running Algorithm 1 to
     # convergence on a schedule about to change
     trajectory_steps: PositiveInt = Field(
-        1, description="(P4) steps per (P2) in Algorithm 2"
+        default=1, description="(P4) steps per (P2) in Algorithm 2"
     )
     # a tour escapes the poor local optima straight flight leads to with many SNs but is not
     # always better (paper layout at 50 Mbit: 0.988 J against 0.918 J)
     initial_trajectory: Literal["straight", "tour", "zigzag", "best"] = Field(
-        "best",
+        default="best",
         description="Algorithm 2's starting trajectory: straight (the paper's), tour (every SN "
         "at V_max, hovering above each; straight when it does not fit in T), zigzag (the "
         "widest through the SNs that fits in T) or best (the best design from all of them)",
     )
     objective: Literal["energy", "lifetime"] = Field(
-        "energy",
+        default="energy",
         description="the optimised design's objective: energy (the paper's min max_k E_k) or "
         "lifetime (min max_k E_k / B_k, B_k each node's usable battery energy: all nodes run "
         "out together); straight and static always keep energy",
     )
     uav_energy_budget_j: PositiveFloat | None = Field(
-        None,
+        default=None,
         description="the optimised scheme's UAV propulsion energy per mission stays within "
         "this, J; null: no limit",
     )

@@ -52,30 +52,31 @@ class Radio(_Frozen):
     """
 
     profile: Literal["paper", "cc2420", "nrf24l01p", "esp8266", "custom"] = Field(
-        "paper",
+        default="paper",
         description="paper (only the radiated P_k), a datasheet radio (cc2420, nrf24l01p, "
         "esp8266: its link must be one the radio can run) or custom (the keys below)",
     )
     pa_efficiency: float | None = Field(
-        None, gt=0, le=1, description="eta: radiated over drawn by the PA" + _CUSTOM + "1)"
+        default=None, gt=0, le=1, description="eta: radiated over drawn by the PA" + _CUSTOM + "1)"
     )
     tx_circuit_power_w: NonNegative | None = Field(
-        None, description="drawn while transmitting besides the PA, W" + _CUSTOM + "0)"
+        default=None, description="drawn while transmitting besides the PA, W" + _CUSTOM + "0)"
     )
     idle_power_w: NonNegative | None = Field(
-        None, description="awake within a burst, between own blocks, W" + _CUSTOM + "0)"
+        default=None, description="awake within a burst, between own blocks, W" + _CUSTOM + "0)"
     )
     sleep_power_w: NonNegative | None = Field(
-        None, description="asleep, W" + _CUSTOM + "0)"
+        default=None, description="asleep, W" + _CUSTOM + "0)"
     )
     wakeup_receiver_power_w: NonNegative | None = Field(
-        None, description="added while asleep, W" + _CUSTOM + "0)"
+        default=None, description="added while asleep, W" + _CUSTOM + "0)"
     )
     wakeup_s: NonNegative | None = Field(
-        None, description="SLEEP -> TX transition time, s, < mission.slot_s" + _CUSTOM + "0)"
+        default=None,
+        description="SLEEP -> TX transition time, s, < mission.slot_s" + _CUSTOM + "0)",
     )
     wakeup_power_w: NonNegative | None = Field(
-        None, description="drawn during that transition, W" + _CUSTOM + "0)"
+        default=None, description="drawn during that transition, W" + _CUSTOM + "0)"
     )
 
     @field_validator("profile", mode="before")
@@ -141,15 +142,16 @@ class _Battery(_Frozen):
     else the default of `chemistry` (wsnsim.energy.SELF_DISCHARGE_PER_MONTH)."""
 
     capacity_j: PerNode = Field(
-        defaults.BATTERY_CAPACITY_J,
+        default=defaults.BATTERY_CAPACITY_J,
         description="energy of a full battery, J, one value or one per node, > 0 and finite "
         '(default: Castalia\'s "two AA")',
     )
     initial_soc: PerNode = Field(
-        1.0, description="fraction of capacity_j held at the start, in (0, 1], or one per node"
+        default=1.0,
+        description="fraction of capacity_j held at the start, in (0, 1], or one per node",
     )
     self_discharge_per_month: Annotated[float, Field(ge=0, lt=1)] | None = Field(
-        None,
+        default=None,
         description="fraction of the held charge lost per month, in [0, 1); null: chemistry's",
     )
 
@@ -183,20 +185,20 @@ class _Battery(_Frozen):
 class BatteryLinear(_Battery):
     """An ideal energy tank drained at exactly the load power (Castalia, ns-3)."""
 
-    kind: Literal["linear"] = Field("linear", description="the battery model")
-    chemistry: Chemistry = Field("ideal", description=_CHEMISTRY)
+    kind: Literal["linear"] = Field(default="linear", description="the battery model")
+    chemistry: Chemistry = Field(default="ideal", description=_CHEMISTRY)
 
 
 class BatteryPeukert(_Battery):
     """Peukert's law at and above the rated power (rate-capacity effect), linear below."""
 
-    kind: Literal["peukert"] = Field("peukert", description="the battery model")
-    chemistry: Chemistry = Field("alkaline", description=_CHEMISTRY)
+    kind: Literal["peukert"] = Field(default="peukert", description="the battery model")
+    chemistry: Chemistry = Field(default="alkaline", description=_CHEMISTRY)
     exponent: Annotated[float, Field(ge=1, allow_inf_nan=False)] = Field(
-        defaults.PEUKERT_EXPONENT, description="Peukert exponent k (1 is linear)"
+        default=defaults.PEUKERT_EXPONENT, description="Peukert exponent k (1 is linear)"
     )
     rated_power_w: Positive = Field(
-        defaults.PEUKERT_RATED_POWER_W,
+        default=defaults.PEUKERT_RATED_POWER_W,
         description="load at which capacity_j is delivered, W; the law applies at and above it",
     )
 
@@ -204,13 +206,16 @@ class BatteryPeukert(_Battery):
 class BatteryKiBaM(_Battery):
     """Kinetic battery model (Manwell & McGowan): rate-capacity and recovery effects."""
 
-    kind: Literal["kibam"] = Field("kibam", description="the battery model")
-    chemistry: Chemistry = Field("li_ion", description=_CHEMISTRY)
+    kind: Literal["kibam"] = Field(default="kibam", description="the battery model")
+    chemistry: Chemistry = Field(default="li_ion", description=_CHEMISTRY)
     c: float = Field(
-        defaults.KIBAM_C, gt=0, le=1, description="fraction of the charge in the available well"
+        default=defaults.KIBAM_C,
+        gt=0,
+        le=1,
+        description="fraction of the charge in the available well",
     )
     k_per_s: NonNegative = Field(
-        defaults.KIBAM_K_PER_S, description="valve conductance k between the wells, 1/s"
+        default=defaults.KIBAM_K_PER_S, description="valve conductance k between the wells, 1/s"
     )
 
 
@@ -236,37 +241,41 @@ class _TrafficDesign(_Frozen):
 
     model: str  # each traffic model's tag, first (error messages name it first)
     design: Literal["data_bits", "mean", "quantile"] = Field(
-        "data_bits",
+        default="data_bits",
         description="what the planner designs for: sensors.data_bits, the mean bits generated "
         "per period, or their design_quantile",
     )
-    design_quantile: float = Field(0.95, gt=0, lt=1, description="the quantile of design")
+    design_quantile: float = Field(default=0.95, gt=0, lt=1, description="the quantile of design")
     arq_margin: Literal["none", "mean", "quantile"] = Field(
-        "none",
+        default="none",
         description="with ARQ: none (plan the design as is, the paper), mean (divide by "
         "1 - eps) or quantile (one mission delivers it with probability arq_quantile)",
     )
-    arq_quantile: float = Field(0.99, gt=0, lt=1, description="the probability of arq_margin")
+    arq_quantile: float = Field(
+        default=0.99, gt=0, lt=1, description="the probability of arq_margin"
+    )
 
 
 class FixedTraffic(_TrafficDesign):
     """The paper's traffic: S_k (sensors.data_bits) new bits per node per mission."""
 
-    model: Literal["fixed"] = Field("fixed", description="the traffic model")
-    buffer_bits: Positive | None = Field(None, description="node buffer, bits; null: unbounded")
+    model: Literal["fixed"] = Field(default="fixed", description="the traffic model")
+    buffer_bits: Positive | None = Field(
+        default=None, description="node buffer, bits; null: unbounded"
+    )
     packet_bits: Positive = Field(
-        8000.0, description="sensed evenly over the period in packets of this size, bits"
+        default=8000.0, description="sensed evenly over the period in packets of this size, bits"
     )
 
 
 class PoissonTraffic(_TrafficDesign):
     """Poisson packet arrivals per node into a finite buffer; overflow is dropped."""
 
-    model: Literal["poisson"] = Field("poisson", description="the traffic model")
+    model: Literal["poisson"] = Field(default="poisson", description="the traffic model")
     rate_hz: Positive = Field(description="packet arrivals per second per node, 1/s")
-    packet_bits: Positive = Field(8000.0, description="packet size, bits")
+    packet_bits: Positive = Field(default=8000.0, description="packet size, bits")
     buffer_bits: Positive | None = Field(
-        None, description="node buffer, bits, >= packet_bits; null: unbounded"
+        default=None, description="node buffer, bits, >= packet_bits; null: unbounded"
     )
 
     @model_validator(mode="after")
@@ -299,16 +308,17 @@ class Replan(_Frozen):
     nodes dead 3.4 % sooner than deaths and drift alone, for 0.6 % more first-node life)."""
 
     every_missions: PositiveInt | None = Field(
-        None, description="replan every this many missions; null: never periodically"
+        default=None, description="replan every this many missions; null: never periodically"
     )
-    on_death: bool = Field(True, description="replan when a node has died")
+    on_death: bool = Field(default=True, description="replan when a node has died")
     on_drift: Annotated[float, Field(gt=0, lt=1)] | None = Field(
-        0.1,
+        default=0.1,
         description="replan when a node's energy drifts from the plan's course by more than "
         "this fraction of its planned energy; null: never",
     )
     warm_start: bool = Field(
-        True, description="start from the trajectory flown (else planner.initial_trajectory)"
+        default=True,
+        description="start from the trajectory flown (else planner.initial_trajectory)",
     )
 
 
@@ -316,31 +326,34 @@ class Simulation(_Frozen):
     """How missions are executed and when the run stops (whichever limit comes first)."""
 
     missions: PositiveInt | None = Field(
-        1, le=MAX_NODE_MISSIONS, description="stop after this many missions; null: no limit"
+        default=1, le=MAX_NODE_MISSIONS, description="stop after this many missions; null: no limit"
     )
     duration_s: Positive | None = Field(
-        None, description="stop at this simulated time, s; null: no limit"
+        default=None, description="stop at this simulated time, s; null: no limit"
     )
     until: Literal["first_dead", "half_dead", "all_dead"] | None = Field(
-        None, description="stop at these deaths; null: not on deaths"
+        default=None, description="stop at these deaths; null: not on deaths"
     )
     period_s: Positive = Field(
-        3600.0,
+        default=3600.0,
         description="one mission starts every period_s, s, >= mission.duration_s + radio.wakeup_s",
     )
     fading: Fading | None = Field(
-        None, description="the real law of |rho|^2; null: the planner's link.fading"
+        default=None, description="the real law of |rho|^2; null: the planner's link.fading"
     )
-    arq: bool = Field(True, description="outage bits stay buffered (true) or are lost (false)")
+    arq: bool = Field(
+        default=True, description="outage bits stay buffered (true) or are lost (false)"
+    )
     transmit: Literal["schedule", "backlog"] = Field(
-        "backlog",
+        default="backlog",
         description="schedule: every planned block is sent and paid for (the paper); backlog: "
         "only what the buffer holds, then back to sleep (wsnsim.sim.node)",
     )
     # off by default, as statistics are in ns-3 and Castalia, for it costs per delivered
     # packet (on the paper scenario about as much as the rest of a mission)
     delay: bool = Field(
-        False, description="track each packet's delay and the age of information (delay.csv)"
+        default=False,
+        description="track each packet's delay and the age of information (delay.csv)",
     )
     replan: Replan = Field(
         default_factory=lambda: Replan(),

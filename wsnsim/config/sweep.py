@@ -17,7 +17,7 @@ class Range(_Frozen):
     start: float = Field(description="first value")
     stop: float = Field(description="last value")
     num: PositiveInt = Field(le=MAX_AXIS_VALUES, description="number of values")
-    log: bool = Field(False, description="geometric spacing (then start, stop > 0)")
+    log: bool = Field(default=False, description="geometric spacing (then start, stop > 0)")
 
     @model_validator(mode="after")
     def _log_positive(self) -> Range:
@@ -41,16 +41,16 @@ class SweepFigure(_Frozen):
         "schedule; front: theta against uav_energy_j, one line per value of the other axes"
     )
     x: str | None = Field(
-        None, description="theta, lifetime, front: the swept key (default: the only axis)"
+        default=None, description="theta, lifetime, front: the swept key (default: the only axis)"
     )
-    scheme: Scheme = Field("optimized", description="trajectories, schedule: whose plans")
+    scheme: Scheme = Field(default="optimized", description="trajectories, schedule: whose plans")
     where: dict[str, Any] = Field(
-        {}, description="swept key -> value: the cells drawn (schedule: exactly one)"
+        default={}, description="swept key -> value: the cells drawn (schedule: exactly one)"
     )
     name: str | None = Field(
-        None, description="file stem in the sweep folder (default <kind>_<x>)"
+        default=None, description="file stem in the sweep folder (default <kind>_<x>)"
     )
-    title: str | None = Field(None, description="theta, lifetime, trajectories: the title")
+    title: str | None = Field(default=None, description="theta, lifetime, trajectories: the title")
 
 
 def _flat_axes(axes: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -72,19 +72,23 @@ class Sweep(_Frozen):
     """
 
     axes: dict[str, Range | tuple[Any, ...]] = Field(
-        {},
+        default={},
         description="dotted config key -> a list of values or a range {start, stop, num, log}; "
         "the last key varies fastest",
     )
     replicates: PositiveInt = Field(
-        1, le=MAX_SWEEP_CELLS, description="runs of each cell, with seeds seed, seed + 1, ..."
+        default=1,
+        le=MAX_SWEEP_CELLS,
+        description="runs of each cell, with seeds seed, seed + 1, ...",
     )
-    simulate: bool = Field(False, description="plan only (false) or plan and simulate each cell")
+    simulate: bool = Field(
+        default=False, description="plan only (false) or plan and simulate each cell"
+    )
     cell_figures: bool = Field(
-        False, description="also draw each cell's plan figures (about 0.6 s a cell)"
+        default=False, description="also draw each cell's plan figures (about 0.6 s a cell)"
     )
     figures: tuple[SweepFigure, ...] | None = Field(
-        None, description="the figures drawn; null: theta (and lifetime) against each axis"
+        default=None, description="the figures drawn; null: theta (and lifetime) against each axis"
     )
 
     @field_validator("axes", mode="before")

@@ -87,13 +87,13 @@ class RotaryWing:
     rotor_radius_m : float
         Rotor radius R (m).
     tip_speed_mps : float
-        Blade tip speed U_tip (m/s); the paper's 120 equals Omega R.
+        Blade tip speed U_tip (m/s); the paper's equals Omega R.
     induced_power_correction : float
         Incremental correction factor k of the induced power (-).
     weight_n : float
         Aircraft weight W (N).
     hover_induced_velocity_mps : float
-        Mean rotor induced velocity in hover v0 (m/s); the paper's 4.03 equals
+        Mean rotor induced velocity in hover v0 (m/s); the paper's equals
         sqrt(W / (2 rho A)).
     fuselage_drag_ratio : float
         Fuselage drag ratio d0 (-).
