@@ -128,3 +128,43 @@ def test_random_config_gives_results_or_a_one_line_error(values, raw, tmp_path_f
         assert code == 2, err
         assert err.startswith("wsnsim: error: ") and err.count("\n") == 1, err
         assert len(err) < 400 and not out.exists()
+
+
+@settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(values=overrides, raw=raw_sets, seed=st.one_of(st.none(), st.integers(-5, 2**70)))
+def test_random_config_prints_back_or_gives_a_one_line_error(
+    values, raw, seed, tmp_path_factory, capsys
+):
+    """`wsnsim config` on the same random configs, written into the file (so an error names
+    its line) or given as --set: YAML that loads back to the same config, or exit 2."""
+    from wsnsim.config import load_config, read_yaml
+
+    data = read_yaml(PAPER)
+    for key, value in values.items():
+        section, _, leaf = key.rpartition(".")
+        (data.setdefault(section, {}) if section else data)[leaf or key] = value
+    if "sensors.random" in values:
+        data["sensors"].pop("positions_m")
+    path = tmp_path_factory.mktemp("cfg") / "random.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    argv = ["config", str(path), *(a for s in raw for a in ("--set", s))]
+    argv += [] if seed is None else ["--seed", str(seed)]
+    capsys.readouterr()
+    code = main(argv)
+    captured = capsys.readouterr()
+    event(f"exit {code}")
+    if code == 0:
+        back = path.with_name("back.yaml")
+        back.write_text(captured.out)
+        assert load_config(back) == load_config(
+            path, [*raw, *([] if seed is None else [f"seed={seed}"])]
+        )
+    else:
+        err = captured.err
+        assert code == 2, err
+        assert err.startswith("wsnsim: error: ") and err.count("\n") == 1 and len(err) < 400, err

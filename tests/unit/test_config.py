@@ -304,7 +304,8 @@ def test_config_modules_and_functions_are_small() -> None:
 
 
 def test_importing_the_config_loads_no_numerics() -> None:
-    code = "import sys, wsnsim.config; print(*sorted({'numpy', 'pandas', 'cvxpy', 'scipy'} & set(sys.modules)))"
+    heavy = "{'numpy', 'pandas', 'cvxpy', 'scipy'}"
+    code = f"import sys, wsnsim.config; print(*sorted({heavy} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
 
@@ -346,7 +347,7 @@ def test_every_key_is_described() -> None:
 
 
 def test_docs_config_md_is_generated_from_the_models() -> None:
-    from wsnsim.config import config_reference
+    from wsnsim.config.reference import config_reference
 
     text = (ROOT / "docs" / "config.md").read_text()
     assert text == config_reference(), (
@@ -384,7 +385,8 @@ _OVERRIDES = st.lists(
         ),
         st.just("sensors.random={count: 5, side_m: 800.0}"),
         st.just(
-            "sweep.axes={sensors.data_bits: [1.0e6, 2.0e6], link.outage_target: {start: 0.01, stop: 0.1, num: 3, log: true}}"
+            "sweep.axes={sensors.data_bits: [1.0e6, 2.0e6], "
+            "link.outage_target: {start: 0.01, stop: 0.1, num: 3, log: true}}"
         ),
         st.just("radio={profile: custom, sleep_power_w: 1.0e-6}"),
     ),

@@ -8,7 +8,7 @@ docs/config.md, generated from the models (`python -m wsnsim.config docs/config.
 Modules: `base` (the error, limits and the frozen base model), `sections`, `sweep`,
 `simulation` (the sections), `root` (`Config` and the checks across sections),
 `errors` (one-line messages), `loading` (YAML, overrides, dump) and `reference`
-(docs/config.md).
+(docs/config.md; imported only by its generator and tests).
 """
 
 from wsnsim.config.base import (
@@ -42,7 +42,6 @@ from wsnsim.config.loading import (
     read_yaml,
     validate,
 )
-from wsnsim.config.reference import config_reference, write_config_reference
 from wsnsim.config.root import Config
 from wsnsim.config.sections import (
     Fading,
@@ -131,11 +130,9 @@ __all__ = [
     "Traffic",
     "Uav",
     "apply_overrides",
-    "config_reference",
     "dump_yaml",
     "load_config",
     "parse_overrides",
     "read_yaml",
     "validate",
-    "write_config_reference",
 ]

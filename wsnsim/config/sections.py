@@ -123,7 +123,8 @@ class Propulsion(_Frozen):
     hover_induced_velocity_mps: float = Field(
         default=_ROTOR["hover_induced_velocity_mps"],
         gt=0,
-        description="v0: mean rotor induced velocity in hover, m/s (the paper's is sqrt(W / (2 rho A)))",
+        description="v0: mean rotor induced velocity in hover, m/s "
+        "(the paper's is sqrt(W / (2 rho A)))",
     )
     fuselage_drag_ratio: float = Field(
         default=_ROTOR["fuselage_drag_ratio"], gt=0, description="d0: fuselage drag ratio"
