@@ -6,7 +6,7 @@ from __future__ import annotations
 import inspect
 import math
 import types
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
@@ -95,7 +95,7 @@ def type_name(annotation: Any) -> str:
     return words.get(annotation, "any")
 
 
-def allowed(annotation: Any, metadata: list[Any] = ()) -> str:  # type: ignore[assignment]
+def allowed(annotation: Any, metadata: Sequence[Any] = ()) -> str:
     """The values a field takes: its choices or bounds, "" when the type says it all."""
     annotation, meta = _strip(annotation)
     meta = [*metadata, *meta]
