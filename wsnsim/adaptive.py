@@ -43,12 +43,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from wsnsim.config import Config
 from wsnsim.plan import Plan, save_plan
 from wsnsim.planning import plan_scheme
-from wsnsim.results import REPLANS_COLUMNS
+from wsnsim.results import replans_table
 from wsnsim.scenario import build
 from wsnsim.sim.engine import NetworkReport, SimulationResult, simulate
 from wsnsim.sim.radio import RadioProfile
@@ -254,10 +253,7 @@ def simulate_closed_loop(
     }
     result = simulate(config, plans, progress, controllers=dict(loops))
     rows = [row for loop in loops.values() for row in loop.rows]
-    table = pd.DataFrame(rows, columns=REPLANS_COLUMNS)
-    table["round"] = table["round"].astype("Int64")
-    table["nodes_alive"] = table["nodes_alive"].astype("Int64")
-    return replace(result, replans=table), loops
+    return replace(result, replans=replans_table(rows)), loops
 
 
 def save_flown_plans(loops: dict[str, AdaptiveLoop], out_dir: Path) -> list[Path]:

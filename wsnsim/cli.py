@@ -184,6 +184,23 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Exit 0 when RUN matches GOLDEN, 1 when a table differs (2: they do not compare)."""
+    from wsnsim.compare import ATOL, RTOL, compare_folders, update_golden
+
+    if args.update:
+        files = update_golden(args.run, args.golden)
+        _say(f"updated {args.golden} from {args.run}: {len(files)} files and manifest.json")
+        return 0
+    rtol = RTOL if args.rtol is None else args.rtol
+    atol = ATOL if args.atol is None else args.atol
+    result = compare_folders(
+        args.run, args.golden, rtol, atol, args.tables, args.allow_config_change
+    )
+    print(result.render(), flush=True)
+    return 0 if result.same else 1
+
+
 def _precheck(config: Config) -> str | None:
     """Say before solving when no trajectory at all can meet the targets."""
     from wsnsim.scenario import build
@@ -282,6 +299,10 @@ _EXAMPLES = {
   wsnsim sweep configs/paper.yaml --out runs/eps \\
       --set 'sweep.axes={link.outage_target: [0.1, 0.01, 0.001]}'
   (a sweep resumes where it stopped: run the same command again)""",
+    "compare": """examples:
+  wsnsim compare runs/paper tests/golden/paper             # exit 0 same, 1 different
+  wsnsim compare runs/paper tests/golden/paper --rtol 1e-4 --tables summary lifetime
+  wsnsim compare --update runs/paper tests/golden/paper    # write or refresh the golden""",
     "report": """examples:
   wsnsim report runs/paper     # redraw the figures of a plan/simulate/run folder
   wsnsim report runs/fig2a     # ... or of a sweep folder""",
@@ -426,6 +447,37 @@ def build_parser() -> argparse.ArgumentParser:
     )
     loudness(p)
     p.set_defaults(func=cmd_report)
+
+    p = command(
+        "compare",
+        "compare a run with a golden run, table by table (regression tests)",
+        "Compare every table of RUN with GOLDEN (output folders of the same command and "
+        "config): exact columns (counts, flags, rounds, ids) must be equal, floats equal "
+        "within the tolerances, wall times are ignored. Exit 0 same, 1 different, 2 not "
+        "comparable. With --update, write or refresh GOLDEN from RUN instead.",
+    )
+    p.add_argument("run", type=Path, metavar="RUN", help="output folder to check")
+    p.add_argument("golden", type=Path, metavar="GOLDEN", help="output folder it must match")
+    p.add_argument("--rtol", type=float, help="relative tolerance of floats (default 1e-6)")
+    p.add_argument("--atol", type=float, help="absolute tolerance of floats (default 1e-9)")
+    p.add_argument(
+        "--tables",
+        nargs="+",
+        metavar="TABLE",
+        help="compare only these (e.g. summary lifetime optimized/trajectory.csv)",
+    )
+    p.add_argument(
+        "--allow-config-change",
+        action="store_true",
+        help="compare runs of different configs (the keys that differ are printed)",
+    )
+    p.add_argument(
+        "--update",
+        action="store_true",
+        help="copy RUN's files and manifest to GOLDEN (created, or refreshed if wsnsim wrote it)",
+    )
+    loudness(p)
+    p.set_defaults(func=cmd_compare)
     return parser
 
 
