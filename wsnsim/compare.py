@@ -15,7 +15,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -152,7 +152,7 @@ def _numeric(s: pd.Series) -> np.ndarray | None:
     """`s` as float64 (missing: NaN), or None when it is not numeric (text, mixed)."""
     if pd.api.types.is_bool_dtype(s) or not pd.api.types.is_numeric_dtype(s):
         return None
-    return s.astype("Float64").to_numpy(dtype=float, na_value=np.nan)
+    return s.to_numpy(dtype=float, na_value=np.nan)
 
 
 def _column(
@@ -162,7 +162,7 @@ def _column(
     a, b = _numeric(run), _numeric(golden)
     if a is None or b is None:  # text, flags: equal as text, missing equal missing
         ra, gb = run.isna().to_numpy(), golden.isna().to_numpy()
-        text = run.astype(str).to_numpy() != golden.astype(str).to_numpy()
+        text = run.to_numpy(dtype=object) != golden.to_numpy(dtype=object)
         bad = (ra != gb) | (~ra & ~gb & text)
         return bad, np.where(bad, np.inf, 0.0)
     both_nan = np.isnan(a) & np.isnan(b)
@@ -179,32 +179,48 @@ def _column(
 
 def _align(
     run: pd.DataFrame, golden: pd.DataFrame, keys: Sequence[str], result: TableComparison
-) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
-    """The rows both tables have, in the golden's order, and each one's name."""
+) -> tuple[pd.DataFrame, pd.DataFrame, Callable[[int], str]]:
+    """The rows both tables have, in the golden's order, and a function naming row i."""
     keys = [k for k in keys if k in run and k in golden]
-    unique = keys and not run.duplicated(keys).any() and not golden.duplicated(keys).any()
-    if not unique:
+    if not keys or run.duplicated(keys).any() or golden.duplicated(keys).any():
         if len(run) != len(golden):
             result.problems.append(f"{len(run)} rows, golden {len(golden)}")
         n = min(len(run), len(golden))
         run, golden = run.iloc[:n].reset_index(drop=True), golden.iloc[:n].reset_index(drop=True)
-        names = [
-            ", ".join([f"row {i}", *(f"{k}={_show(golden[k].iloc[i])}" for k in keys)])
-            for i in range(n)
-        ]
-        return run, golden, names
-    name = lambda t: ", ".join(f"{k}={_show(v)}" for k, v in zip(keys, t, strict=True))  # noqa: E731
+        return run, golden, _namer(golden, keys, positional=True)
     r_ix = pd.MultiIndex.from_frame(run[keys].astype(str))
     g_ix = pd.MultiIndex.from_frame(golden[keys].astype(str))
-    for missing in g_ix.difference(r_ix, sort=False):
-        result.problems.append(f"row {name(missing)}: in the golden, not in the run")
-    for extra in r_ix.difference(g_ix, sort=False):
-        result.problems.append(f"row {name(extra)}: in the run, not in the golden")
+    for rows, where in ((g_ix.difference(r_ix, sort=False), "golden"),
+                        (r_ix.difference(g_ix, sort=False), "run")):  # fmt: skip
+        if len(rows):
+            shown = "; ".join(_name(keys, t) for t in rows[:SHOWN_ROWS])
+            more = f" and {len(rows) - SHOWN_ROWS} more" if len(rows) > SHOWN_ROWS else ""
+            other = "run" if where == "golden" else "golden"
+            result.problems.append(
+                f"{len(rows)} rows only in the {where} (not in the {other}): {shown}{more}"
+            )
     common = g_ix[g_ix.isin(r_ix)]
     pos_r = pd.Series(np.arange(len(run)), index=r_ix).loc[common].to_numpy()
     pos_g = pd.Series(np.arange(len(golden)), index=g_ix).loc[common].to_numpy()
     run, golden = run.iloc[pos_r].reset_index(drop=True), golden.iloc[pos_g].reset_index(drop=True)
-    return run, golden, [name(t) for t in common]
+    return run, golden, _namer(golden, keys)
+
+
+def _namer(golden: pd.DataFrame, keys: list[str], positional: bool = False) -> Callable[[int], str]:
+    """Row i's name: its key columns (`scheme=optimized, round=3, node=1`), with its position
+    when rows are matched by position."""
+    values = [golden[k].to_numpy() for k in keys]
+
+    def name(i: int) -> str:
+        text = _name(keys, [v[i] for v in values])
+        return f"row {i}, {text}" if positional and text else f"row {i}" if positional else text
+
+    return name
+
+
+def _name(keys: Sequence[str], values: Iterable[object]) -> str:
+    text = lambda v: _show(v) if isinstance(v, float | np.floating) else str(v)  # noqa: E731
+    return ", ".join(f"{k}={text(v)}" for k, v in zip(keys, values, strict=True))
 
 
 def compare_frames(
@@ -241,7 +257,7 @@ def compare_frames(
         bad, rel = _column(run[c], golden[c], kind, rtol, atol)
         for i in sorted(np.flatnonzero(bad), key=lambda i: -rel[i]):
             result.differences.append(
-                Difference(c, rows[i], run[c].iloc[i], golden[c].iloc[i], float(rel[i]))
+                Difference(c, rows(i), run[c].iloc[i], golden[c].iloc[i], float(rel[i]))
             )
     return result
 

@@ -284,6 +284,7 @@ TABLES: dict[str, Table] = {
                 *_PARAMETERS,
             ),
             "Only feasible schemes have rows.",
+            keys=("scheme", "round", "node"),
         ),
         Table(
             "lifetime",
@@ -320,7 +321,6 @@ TABLES: dict[str, Table] = {
             ),
             "Lifetimes are only reached when the run goes on long enough "
             "(`simulation.until: all_dead`, or enough missions).",
-            keys=("scheme", "round", "node"),
         ),
         Table(
             "summary",

@@ -81,12 +81,16 @@ def frame(
     `table` does not declare.
     """
     names = table.names()
-    rows = None if isinstance(data, Mapping) else list(data)
-    given = set(data) if rows is None else {k for r in rows for k in r}
+    if isinstance(data, Mapping):
+        given: set[str] = set(data)
+        df = pd.DataFrame(data, columns=names)
+    else:
+        rows = list(data)
+        given = {k for r in rows for k in r}
+        df = pd.DataFrame(rows, columns=names)
     extra = sorted(given - set(names))
     if extra:
         raise ValueError(f"table {table.key!r}: undeclared columns {extra}")
-    df = pd.DataFrame(data if rows is None else rows, columns=names)
     for c in table.columns:
         if c.dtype == "Int64":
             df[c.name] = df[c.name].astype("Int64")
