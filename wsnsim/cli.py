@@ -197,7 +197,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     result = compare_folders(
         args.run, args.golden, rtol, atol, args.tables, args.allow_config_change
     )
-    print(result.render(), flush=True)
+    _say(result.render())  # -q: the exit code alone says it
     return 0 if result.same else 1
 
 

@@ -11,6 +11,7 @@ import pytest
 from tests.conftest import paper_config
 from wsnsim.pipeline import make_plans
 from wsnsim.results import plan_summary
+from wsnsim.testing import assert_frame_matches
 
 GOLDEN = Path(__file__).resolve().parents[1] / "scenarios" / "paper_plan_summary.csv"
 COMPARED = ["theta_j", "theta_block_j", "lower_bound_j"]
@@ -58,10 +59,18 @@ def test_plans_obey_the_mission(plans) -> None:
 
 
 def test_matches_golden_table(plans) -> None:
-    got = plan_summary(plans.values()).set_index("scheme")[COMPARED]
-    golden = pd.read_csv(GOLDEN).set_index("scheme")[COMPARED]
+    got = plan_summary(plans.values())
+    golden = pd.read_csv(GOLDEN)
+    assert list(golden.columns) == ["scheme", *COMPARED]
     for scheme, rtol in (("straight", 1e-6), ("static", 1e-6), ("optimized", 2e-3)):
-        np.testing.assert_allclose(got.loc[scheme], golden.loc[scheme], rtol=rtol, err_msg=scheme)
+        assert_frame_matches(
+            got[got["scheme"] == scheme],
+            golden[golden["scheme"] == scheme],
+            "plan_summary",
+            rtol=rtol,
+            atol=0.0,
+            subset=True,  # the golden keeps theta and the bound
+        )
 
 
 def test_feasibility_phase_rescues_a_straight_infeasible_case() -> None:

@@ -15,6 +15,7 @@ import pytest
 from tests.conftest import ROOT
 from wsnsim.config import load_config
 from wsnsim.sweep import run_sweep
+from wsnsim.testing import assert_frame_matches
 
 GOLDEN = ROOT / "tests" / "scenarios"
 COMPARED = ["theta_j", "theta_block_j", "lower_bound_j"]
@@ -53,13 +54,13 @@ def check_golden(table: pd.DataFrame, key: str, name: str) -> None:
     if os.environ.get("WSNSIM_UPDATE_GOLDEN"):
         got.to_csv(path, index=False)
     want = pd.read_csv(path)
-    assert list(got["scheme"]) == list(want["scheme"]) and list(got["feasible"]) == list(
-        want["feasible"]
-    )
-    np.testing.assert_allclose(got[key], want[key], rtol=1e-12)
+    # rows by position (both sorted): the swept values, schemes and feasibility, then theta
+    # and the bound per scheme with its tolerance
+    cells = [key, "scheme", "feasible"]
+    assert_frame_matches(got[cells], want[cells], "sweep", rtol=1e-12, atol=0.0, keys=())
     for scheme, rtol in RTOL.items():
-        rows = got["scheme"] == scheme
-        np.testing.assert_allclose(got.loc[rows, COMPARED], want.loc[rows, COMPARED], rtol=rtol)
+        rows, golden = got[got["scheme"] == scheme], want[want["scheme"] == scheme]
+        assert_frame_matches(rows, golden, "sweep", rtol=rtol, atol=0.0, keys=())
 
 
 def theta(table: pd.DataFrame, key: str, value: float) -> dict[str, float]:

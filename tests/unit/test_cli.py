@@ -151,7 +151,7 @@ def test_help_has_a_description_examples_and_help_for_every_argument(capsys) -> 
     assert "thin shell" not in top and "plan and simulate" in top and "examples:" in top
     parser = build_parser()
     commands = parser._subparsers._group_actions[0].choices  # type: ignore[union-attr]
-    assert set(commands) == {"plan", "simulate", "run", "sweep", "report"}
+    assert set(commands) == {"plan", "simulate", "run", "sweep", "report", "compare"}
     for name, sub in commands.items():
         assert sub.description and f"wsnsim {name} " in sub.epilog
         for action in sub._actions:

@@ -35,8 +35,11 @@ def _mismatch(key: str, produced: list[str], documented: list[str]) -> str:
     if missing:
         lines.append(
             f"table {key!r} produces columns nobody documented: {missing}. In "
-            f"wsnsim/results.py add to TABLES[{key!r}].columns, in table order, "
-            + ", ".join(f'Column("{c}", "<unit or empty>", "<meaning>", "<rows>")' for c in missing)
+            f"wsnsim/results/columns.py add to TABLES[{key!r}].columns, in table order, "
+            + ", ".join(
+                f'Column("{c}", "<dtype>", "<unit or empty>", "<meaning>", "<rows>")'
+                for c in missing
+            )
         )
     if extra:
         lines.append(f"table {key!r} no longer produces {extra}: remove them from TABLES[{key!r}]")
@@ -65,6 +68,31 @@ def test_reference_covers_exactly_the_columns_of_each_table(tables, key) -> None
     documented = TABLES[key].names()
     assert not _mismatch(key, produced, documented), _mismatch(key, produced, documented)
     assert produced == documented, f"TABLES[{key!r}]: put the columns in table order {produced}"
+
+
+PANDAS_DTYPES = {"str": ("str", "object"), "bool": ("bool",), "int": ("int64",),
+                 "Int64": ("Int64",), "float": ("float64",)}  # fmt: skip
+
+
+@pytest.mark.parametrize("key", ["plan_summary", "trajectory", "schedule", "rounds", "lifetime", "summary", "delay"])  # fmt: skip
+def test_tables_have_the_declared_dtypes(tables, key) -> None:
+    wrong = {
+        c.name: (c.dtype, str(tables[key][c.name].dtype))
+        for c in TABLES[key].columns
+        if str(tables[key][c.name].dtype) not in PANDAS_DTYPES[c.dtype]
+    }
+    assert not wrong, f"TABLES[{key!r}]: declared and produced dtypes differ: {wrong}"
+
+
+def test_every_column_has_a_comparison_kind_and_wall_times_are_ignored() -> None:
+    for table in TABLES.values():
+        for c in table.columns:
+            assert c.kind in ("exact", "float", "ignored"), (table.key, c.name)
+            assert (c.kind == "ignored") == (c.name in ("solve_s", "solver_s")), c.name
+            assert c.kind != "exact" or c.dtype != "float", c.name
+        included = SWEEP_INCLUDES if table.key == "sweep" else ()
+        names = {*table.names(), *(c for k in included for c in TABLES[k].names())}
+        assert set(table.keys) <= names, table.key
 
 
 def test_reference_covers_the_sweep_table(tmp_path: Path) -> None:
@@ -98,7 +126,8 @@ def test_every_column_list_of_results_is_documented() -> None:
         missing = [c for c in columns if c not in documented]
         assert not missing, (
             f"wsnsim.results.{name} has columns {missing} that no Table documents: add a "
-            f"Table (or its Column entries) for them to TABLES in wsnsim/results.py, " + REGENERATE
+            f"Table (or its Column entries) for them to TABLES in wsnsim/results/columns.py, "
+            + REGENERATE
         )
 
 
