@@ -456,6 +456,14 @@ def build_parser() -> argparse.ArgumentParser:
         "within the tolerances, wall times are ignored. Exit 0 same, 1 different, 2 not "
         "comparable. With --update, write or refresh GOLDEN from RUN instead.",
     )
+    _compare_arguments(p)
+    loudness(p)
+    p.set_defaults(func=cmd_compare)
+    return parser
+
+
+def _compare_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `wsnsim compare`."""
     p.add_argument("run", type=Path, metavar="RUN", help="output folder to check")
     p.add_argument("golden", type=Path, metavar="GOLDEN", help="output folder it must match")
     p.add_argument("--rtol", type=float, help="relative tolerance of floats (default 1e-6)")
@@ -476,9 +484,6 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="copy RUN's files and manifest to GOLDEN (created, or refreshed if wsnsim wrote it)",
     )
-    loudness(p)
-    p.set_defaults(func=cmd_compare)
-    return parser
 
 
 def _interrupted(err: KeyboardInterrupt) -> int:
