@@ -45,6 +45,7 @@ __all__ = [
 RTOL = 1e-6  # solvers and platforms agree far better on the paper's designs (1e-9 and below)
 ATOL = 1e-9  # for values that should be zero (schedule shares, gaps to the bound)
 SHOWN_ROWS = 5  # differing rows printed per column, worst first
+KEPT_ROWS = 100  # differing rows kept per column (all are counted)
 TABLE_SUFFIXES = (".csv", ".parquet")
 SWEEP_FILES = (".csv", ".parquet", ".png")  # what a sweep writes at its top (no file list)
 _INFERRED_KEYS = ("cell", "scheme", "round", "node", "slot")
@@ -73,7 +74,8 @@ class TableComparison:
     name: str  # file, e.g. "optimized/trajectory.csv"
     rows: int
     problems: list[str] = field(default_factory=list)  # structure: rows, columns missing
-    differences: list[Difference] = field(default_factory=list)
+    differences: list[Difference] = field(default_factory=list)  # the worst KEPT_ROWS a column
+    counts: dict[str, int] = field(default_factory=dict)  # rows that differ, per column
 
     @property
     def same(self) -> bool:
@@ -89,10 +91,11 @@ class TableComparison:
             by_column.setdefault(d.column, []).append(d)
         for column, diffs in sorted(by_column.items(), key=lambda kv: -kv[1][0].rel):
             worst = "" if math.isinf(diffs[0].rel) else f", worst rel {diffs[0].rel:.3g}"
-            lines.append(f"  column {column}: {len(diffs)} of {self.rows} rows differ{worst}")
+            n = self.counts.get(column, len(diffs))
+            lines.append(f"  column {column}: {n} of {self.rows} rows differ{worst}")
             lines += [f"    {d.line()}" for d in diffs[:shown]]
-            if len(diffs) > shown:
-                lines.append(f"    ... and {len(diffs) - shown} more")
+            if n > shown:
+                lines.append(f"    ... and {n - shown} more")
         return lines
 
 
@@ -255,10 +258,14 @@ def compare_frames(
         if kind == "ignored" or c not in run:
             continue
         bad, rel = _column(run[c], golden[c], kind, rtol, atol)
-        for i in sorted(np.flatnonzero(bad), key=lambda i: -rel[i]):
-            result.differences.append(
-                Difference(c, rows(i), run[c].iloc[i], golden[c].iloc[i], float(rel[i]))
-            )
+        where = np.flatnonzero(bad)
+        if len(where):
+            result.counts[c] = len(where)
+            worst = where[np.argsort(-rel[where], kind="stable")[:KEPT_ROWS]]
+            result.differences += [
+                Difference(c, rows(int(i)), run[c].iloc[i], golden[c].iloc[i], float(rel[i]))
+                for i in worst
+            ]
     return result
 
 
