@@ -163,7 +163,7 @@ def _column(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(mask of rows that differ, relative differences) of two aligned columns."""
     a, b = _numeric(run), _numeric(golden)
-    if a is None or b is None:  # text, flags: equal as text, missing equal missing
+    if a is None or b is None:  # text, flags: equal values, and missing where missing
         ra, gb = run.isna().to_numpy(), golden.isna().to_numpy()
         text = run.to_numpy(dtype=object) != golden.to_numpy(dtype=object)
         bad = (ra != gb) | (~ra & ~gb & text)
