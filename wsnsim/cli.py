@@ -192,6 +192,23 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Exit 0 when RUN matches GOLDEN, 1 when a table differs (2: they do not compare)."""
+    from wsnsim.compare import ATOL, RTOL, compare_folders, update_golden
+
+    if args.update:
+        files = update_golden(args.run, args.golden)
+        _say(f"updated {args.golden} from {args.run}: {len(files)} files and manifest.json")
+        return 0
+    rtol = RTOL if args.rtol is None else args.rtol
+    atol = ATOL if args.atol is None else args.atol
+    result = compare_folders(
+        args.run, args.golden, rtol, atol, args.tables, args.allow_config_change
+    )
+    _say(result.render())  # -q: the exit code alone says it
+    return 0 if result.same else 1
+
+
 def _precheck(config: Config) -> str | None:
     """Say before solving when no trajectory at all can meet the targets."""
     from wsnsim.scenario import build
@@ -293,6 +310,10 @@ _EXAMPLES = {
     "config": """examples:
   wsnsim config configs/paper.yaml                        # every key with its value
   wsnsim config configs/paper.yaml --set mission.duration_s=50 --seed 7 > runs/t50.yaml""",
+    "compare": """examples:
+  wsnsim compare runs/paper tests/golden/paper             # exit 0 same, 1 different
+  wsnsim compare runs/paper tests/golden/paper --rtol 1e-4 --tables summary lifetime
+  wsnsim compare --update runs/paper tests/golden/paper    # write or refresh the golden""",
     "report": """examples:
   wsnsim report runs/paper     # redraw the figures of a plan/simulate/run folder
   wsnsim report runs/fig2a     # ... or of a sweep folder""",
@@ -456,7 +477,43 @@ def build_parser() -> argparse.ArgumentParser:
     )
     loudness(p)
     p.set_defaults(func=cmd_report)
+
+    p = command(
+        "compare",
+        "compare a run with a golden run, table by table (regression tests)",
+        "Compare every table of RUN with GOLDEN (output folders of the same command and "
+        "config): exact columns (counts, flags, rounds, ids) must be equal, floats equal "
+        "within the tolerances, wall times are ignored. Exit 0 same, 1 different, 2 not "
+        "comparable. With --update, write or refresh GOLDEN from RUN instead.",
+    )
+    _compare_arguments(p)
+    loudness(p)
+    p.set_defaults(func=cmd_compare)
     return parser
+
+
+def _compare_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of `wsnsim compare`."""
+    p.add_argument("run", type=Path, metavar="RUN", help="output folder to check")
+    p.add_argument("golden", type=Path, metavar="GOLDEN", help="output folder it must match")
+    p.add_argument("--rtol", type=float, help="relative tolerance of floats (default 1e-6)")
+    p.add_argument("--atol", type=float, help="absolute tolerance of floats (default 1e-9)")
+    p.add_argument(
+        "--tables",
+        nargs="+",
+        metavar="TABLE",
+        help="compare only these (e.g. summary lifetime optimized/trajectory.csv)",
+    )
+    p.add_argument(
+        "--allow-config-change",
+        action="store_true",
+        help="compare runs of different configs (the keys that differ are printed)",
+    )
+    p.add_argument(
+        "--update",
+        action="store_true",
+        help="copy RUN's files and manifest to GOLDEN (created, or refreshed if wsnsim wrote it)",
+    )
 
 
 def _interrupted(err: KeyboardInterrupt) -> int:
