@@ -45,7 +45,7 @@ from wsnsim.config import Config, apply_overrides, parse_overrides, read_yaml, v
 from wsnsim.plan import Plan, load_plan
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim import simulate
+from wsnsim.world import simulate
 
 PAPER = "configs/paper.yaml"
 SIMULATOR_SECTIONS = ("radio", "battery", "traffic", "simulation")
@@ -203,7 +203,11 @@ import json, sys, time
 import simpy
 from wsnsim.config import apply_overrides, parse_overrides, read_yaml, validate
 from wsnsim.plan import load_plan
-from wsnsim.sim import simulate
+
+try:
+    from wsnsim.world import simulate
+except ImportError:  # a checkout from before the world was built once from the config
+    from wsnsim.sim import simulate
 
 a = json.loads(sys.argv[1])
 data = {k: v for k, v in read_yaml(a["config"]).items() if k not in a["strip"]}

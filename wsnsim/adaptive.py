@@ -50,9 +50,9 @@ from wsnsim.plan import Plan, save_plan
 from wsnsim.planning import plan_scheme
 from wsnsim.results import REPLANS_COLUMNS
 from wsnsim.scenario import build
-from wsnsim.sim.engine import NetworkReport, SimulationResult, simulate
-from wsnsim.sim.radio import RadioProfile
+from wsnsim.sim import NetworkReport, SimulationResult, World
 from wsnsim.traffic import per_period_bits
+from wsnsim.world import build_world, simulate
 
 __all__ = ["AdaptiveLoop", "replan", "save_flown_plans", "simulate_closed_loop"]
 
@@ -68,20 +68,18 @@ def _subset(value: object, idx: np.ndarray) -> object:
     return value
 
 
-def fixed_energy_j(config: Config) -> np.ndarray:
+def fixed_energy_j(world: World) -> np.ndarray:
     """What a node draws each period whatever the plan, J, (K,): asleep power over the
     period and the mission's wake-up (the TX time, a few seconds an hour, counted asleep)."""
-    radio = RadioProfile.from_config(config.radio)
-    per = radio.asleep_power_w * config.simulation.period_s + radio.wakeup_s * radio.wakeup_power_w
-    return np.full(config.sensors.count, per)
+    radio = world.radio
+    per = radio.asleep_power_w * world.settings.period_s + radio.wakeup_s * radio.wakeup_power_w
+    return np.full(world.n_nodes, per)
 
 
-def tx_draw_ratio(config: Config) -> np.ndarray:
+def tx_draw_ratio(world: World) -> np.ndarray:
     """Battery energy per joule radiated, (K,): a node's TX draw (less the sleep it replaces)
     over its radiated power P_k, the planner's E_k (1 for the paper's radio)."""
-    radio = RadioProfile.from_config(config.radio)
-    p = config.per_node("tx_power_w")
-    return (radio.tx_power_w(p) - radio.asleep_power_w) / p
+    return (world.tx_draw_w - world.radio.asleep_power_w) / world.link.tx_power_w
 
 
 def replan(
@@ -131,11 +129,11 @@ def replan(
     )
 
 
-def mission_drain_j(config: Config, plan: Plan) -> np.ndarray:
+def mission_drain_j(world: World, plan: Plan) -> np.ndarray:
     """What each node's battery is expected to lose per mission flying `plan`, J, (K,):
     its TX draw for the plan's radiated E_k and what it draws asleep (`fixed_energy_j`).
     Not the battery model's rate effects (Peukert, KiBaM), which the fuel gauge shows."""
-    return tx_draw_ratio(config) * plan.node_energy_j() + fixed_energy_j(config)
+    return tx_draw_ratio(world) * plan.node_energy_j() + fixed_energy_j(world)
 
 
 def drifted(
@@ -160,18 +158,28 @@ class AdaptiveLoop:
     config: Config
     plan: Plan
     planner: Callable[..., Plan] = replan  # (config, report, warm=plan in force or None)
+    world: World | None = None  # the config's (`wsnsim.world.build_world`), built if not given
     rows: list[dict[str, object]] = field(default_factory=list)
     flown: list[tuple[int, Plan]] = field(default_factory=list)  # (first round, plan)
-    _assumed: np.ndarray | None = None  # the energies the plan in force was made for, J
-    _drain: np.ndarray | None = None  # its expected drain per mission, J
-    _alive: np.ndarray | None = None
+    _world: World = field(init=False, repr=False)
+    _assumed: np.ndarray = field(init=False, repr=False)  # energies the plan was made for, J
+    _drain: np.ndarray = field(init=False, repr=False)  # its expected drain per mission, J
+    _alive: np.ndarray = field(init=False, repr=False)
+    _step_j: np.ndarray = field(init=False, repr=False)  # a drift a gauge's rounding may hide, J
+    _period: np.ndarray = field(init=False, repr=False)  # a period's data per node, bits
     _since: int = 0  # the mission the plan in force was made at
-    _step_j: np.ndarray | None = None  # the drift below which a gauge's rounding may hide, J
     _over: bool = False  # the plan in force was made for more than a period's data
-    _period: np.ndarray | None = None  # a period's data per node, bits
+    _started: bool = False  # asked at the first mission yet
 
     def __post_init__(self) -> None:
         self.flown.append((1, self.plan))
+        self._world = build_world(self.config) if self.world is None else self.world
+        k = self.config.sensors.count
+        cap = self.config.battery.per_node("capacity_j", k)
+        self._step_j = GAUGE_STEPS * FUEL_GAUGE_RESOLUTION * cap
+        self._period = per_period_bits(self.config)
+        self._assumed, self._alive = cap, np.ones(k, bool)
+        self._drain = mission_drain_j(self._world, self.plan)
 
     def trigger(self, report: NetworkReport) -> str | None:
         """Why to replan at this report, or None."""
@@ -196,14 +204,10 @@ class AdaptiveLoop:
         return None
 
     def __call__(self, report: NetworkReport) -> Plan | None:
-        if self._assumed is None:
+        if not self._started:
             # the initial design assumed full batteries (plan_scheme): where the nodes
             # report otherwise (battery.initial_soc), replan before the first mission
-            cap = self.config.battery.per_node("capacity_j", self.config.sensors.count)
-            self._step_j = GAUGE_STEPS * FUEL_GAUGE_RESOLUTION * cap
-            self._period = per_period_bits(self.config)
-            self._assumed, self._alive = cap, report.alive.copy()
-            self._drain = mission_drain_j(self.config, self.plan)
+            self._started, self._alive = True, report.alive.copy()
             why = "start" if self.trigger(report) == "drift" else None
             if why is None:
                 self._assumed = report.energy_j.copy()
@@ -232,7 +236,7 @@ class AdaptiveLoop:
         if not plan.feasible:  # keep flying the plan in force
             return None
         self._assumed = report.energy_j.copy()
-        self._drain = mission_drain_j(self.config, plan)
+        self._drain = mission_drain_j(self._world, plan)
         alive = report.alive
         self._over = bool(np.any(report.backlog_bits[alive] > self._period[alive]))
         if report.mission == 0:  # replaces the initial design, which never flew
@@ -245,14 +249,17 @@ class AdaptiveLoop:
 def simulate_closed_loop(
     config: Config, plans: Sequence[Plan], progress: Callable[[int], None] | None = None
 ) -> tuple[SimulationResult, dict[str, AdaptiveLoop]]:
-    """`wsnsim.sim.simulate` with every feasible `adaptive` plan under its closed loop.
+    """`wsnsim.world.simulate` with every feasible `adaptive` plan under its closed loop.
 
     Returns the result (its `replans` table filled) and the loops (their plans flown).
     """
+    world = build_world(config)
     loops = {
-        p.scheme: AdaptiveLoop(config, p) for p in plans if p.scheme == "adaptive" and p.feasible
+        p.scheme: AdaptiveLoop(config, p, world=world)
+        for p in plans
+        if p.scheme == "adaptive" and p.feasible
     }
-    result = simulate(config, plans, progress, controllers=dict(loops))
+    result = simulate(config, plans, progress, controllers=dict(loops), world=world)
     rows = [row for loop in loops.values() for row in loop.rows]
     table = pd.DataFrame(rows, columns=REPLANS_COLUMNS)
     table["round"] = table["round"].astype("Int64")

@@ -22,8 +22,8 @@ from wsnsim.adaptive import (
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim import simulate
-from wsnsim.sim.engine import NetworkReport
+from wsnsim.sim import NetworkReport
+from wsnsim.world import build_world, simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 FAST = partial(replan, scheme="static")  # the loop's machinery with a quick LP design
@@ -233,15 +233,20 @@ def test_the_drain_a_plan_predicts_is_the_datasheet_s():
         PAPER, ["radio.profile=esp8266", "sensors.tx_power_w=0.0708", "simulation.period_s=1800"]
     )
     sleep_j = 0.9e-3 * 3.3 * 1800 + 2e-3 * 60e-3 * 3.3
-    np.testing.assert_allclose(fixed_energy_j(config), sleep_j, rtol=1e-12)
+    np.testing.assert_allclose(fixed_energy_j(build_world(config)), sleep_j, rtol=1e-12)
     ratio = (197e-3 * 3.3 - 0.9e-3 * 3.3) / 0.0708
-    np.testing.assert_allclose(tx_draw_ratio(config), ratio, rtol=2e-3)
+    np.testing.assert_allclose(tx_draw_ratio(build_world(config)), ratio, rtol=2e-3)
     plan = plan_scheme(build(config), "static")
     np.testing.assert_allclose(
-        mission_drain_j(config, plan), ratio * plan.node_energy_j() + sleep_j, rtol=2e-3
+        mission_drain_j(build_world(config), plan),
+        ratio * plan.node_energy_j() + sleep_j,
+        rtol=2e-3,
     )
     paper = load_config(PAPER)
-    assert not fixed_energy_j(paper).any() and tx_draw_ratio(paper).tolist() == [1.0] * 4
+    assert (
+        not fixed_energy_j(build_world(paper)).any()
+        and tx_draw_ratio(build_world(paper)).tolist() == [1.0] * 4
+    )
 
 
 def test_drift_is_off_the_plans_course_beyond_the_gauges_rounding():

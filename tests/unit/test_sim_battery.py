@@ -1,13 +1,15 @@
 """Batteries under piecewise-constant loads: the fast paths against segment-by-segment drains."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from tests.conftest import PAPER_DEFAULTS
-from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery
-from wsnsim.sim.battery import Load, drain, empties_within, make_load
+from wsnsim.energy import BatteryModel, KiBaM, LinearBattery, PeukertBattery
+from wsnsim.energy.battery import EMPTY_FRACTION
+from wsnsim.energy.load import Load
 
 BATTERIES = [
     LinearBattery(3.0),
@@ -33,6 +35,8 @@ def _sequential(battery, state, power, duration, until=math.inf):
         if p > 0 and (tte := battery.time_to_empty_s(state, p)) < run:
             return battery.drain(state, p, tte), t + tte
         state, t = battery.drain(state, p, run), t + run
+    if battery.remaining_j(state) <= EMPTY_FRACTION * battery.capacity_j:
+        return state, t  # empty but for rounding: emptied as the load (or `until`) ends
     return state, math.inf
 
 
@@ -45,9 +49,9 @@ def test_fast_drain_equals_sequential(battery):
         power, duration = rng.choice([0.0, 0.005, 0.06, 0.32], n), rng.uniform(0, 4, n)
         full = battery.time_to_empty_s(battery.initial(), 0.3)
         state = battery.drain(battery.initial(), 0.3, rng.uniform(0.95, 1.01) * full)
-        load = make_load(battery, power, duration)
+        load = battery.load(power, duration)
         for until in (math.inf, rng.uniform(0, duration.sum())):
-            got, t_got = drain(battery, state, load, until)
+            got, t_got = battery.drain_load(state, load, until)
             want, t_want = _sequential(battery, state, power, duration, until)
             np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-9, atol=1e-12)
             assert t_got == pytest.approx(t_want, rel=1e-9) or t_got == t_want == math.inf
@@ -57,18 +61,18 @@ def test_fast_drain_equals_sequential(battery):
 
 def test_plain_load_drains_segment_by_segment():
     bat = KiBaM(5.0)
-    load = make_load(bat, np.array([0.3, 0.0]), np.array([2.0, 1e9]))  # k' tau too large: no sums
-    assert load.decay is None and drain(bat, bat.initial(), load)[1] == math.inf
+    load = bat.load(np.array([0.3, 0.0]), np.array([2.0, 1e9]))  # k' tau too large: no sums
+    assert load.decay is None and bat.drain_load(bat.initial(), load)[1] == math.inf
 
 
 def test_empties_within_horizon_only():
     bat = LinearBattery(10.0)
-    assert empties_within(bat, 10.0, 2.0, 6.0) == 5.0
-    assert empties_within(bat, 10.0, 2.0, 4.0) == math.inf
-    assert empties_within(bat, 10.0, 0.0, 1e12) == math.inf
+    assert bat.empties_within(10.0, 2.0, 6.0) == 5.0
+    assert bat.empties_within(10.0, 2.0, 4.0) == math.inf
+    assert bat.empties_within(10.0, 0.0, 1e12) == math.inf
     kibam = KiBaM(10.0)
-    assert empties_within(kibam, kibam.initial(), 1.0, 1.0) == math.inf
-    assert empties_within(kibam, kibam.initial(), 1.0, 1e4) == kibam.time_to_empty_s(
+    assert kibam.empties_within(kibam.initial(), 1.0, 1.0) == math.inf
+    assert kibam.empties_within(kibam.initial(), 1.0, 1e4) == kibam.time_to_empty_s(
         kibam.initial(), 1.0
     )
 
@@ -87,7 +91,7 @@ def test_per_node_capacity_and_soc_reach_the_nodes():
     from wsnsim.config import load_config
     from wsnsim.planning import plan_scheme
     from wsnsim.scenario import build
-    from wsnsim.sim import simulate
+    from wsnsim.world import simulate
 
     caps, socs = [5.0, 10.0, 20.0, 40.0], [1.0, 0.5, 0.25, 1.0]
     config = load_config(
@@ -127,7 +131,7 @@ def test_per_node_battery_keys_are_checked(override, message):
 
 def test_node_batteries_resolve_chemistry_and_share_equal_models():
     from wsnsim.config import load_config
-    from wsnsim.sim.battery import node_batteries
+    from wsnsim.world import node_batteries
 
     section = load_config(PAPER, ["battery.kind=kibam", "battery.capacity_j=[1, 2, 1, 1]"]).battery
     models = node_batteries(section, 4)
@@ -145,12 +149,10 @@ def test_idle_node_follows_the_self_discharge_closed_form_over_years(sleep_w):
     """A node with no blocks only sleeps: its battery over 5 years of monthly rounds is
     dQ/dt = -lambda Q - P solved by hand, Q(t) = (Q0 + P/lambda) e^(-lambda t) - P/lambda,
     lambda = -ln(1 - f) / month (P = 0: Q0 (1 - f) ** months)."""
-    import dataclasses
-
     from wsnsim.config import load_config
     from wsnsim.planning import plan_scheme
     from wsnsim.scenario import build
-    from wsnsim.sim import simulate
+    from wsnsim.world import simulate
 
     month, f, q0 = 365.25 / 12 * 86400.0, 0.02, 9000.0
     config = load_config(
@@ -178,3 +180,63 @@ def test_idle_node_follows_the_self_discharge_closed_form_over_years(sleep_w):
         want = q0 * (1 - f) ** idle["round"].to_numpy()
     np.testing.assert_allclose(idle["battery_j"], want, rtol=1e-9)
     assert idle["alive"].all() and (idle["energy_tx_j"] == 0).all()
+
+
+# --- a battery model the simulator has never seen --------------------------------------
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ConstantEfficiency(BatteryModel[float]):
+    """Test-only: an energy tank that loses 1 / efficiency J for every J the load draws.
+    Only the constant-load laws: the drain of a load is the protocol's segment rule."""
+
+    capacity_j: float
+    efficiency: float
+
+    def initial(self) -> float:
+        return self.capacity_j
+
+    def drain(self, state: float, power_w: float, duration_s: float) -> float:
+        if duration_s >= self.time_to_empty_s(state, power_w):
+            return 0.0
+        return state - power_w * duration_s / self.efficiency
+
+    def time_to_empty_s(self, state: float, power_w: float) -> float:
+        return math.inf if power_w == 0.0 else max(state, 0.0) * self.efficiency / power_w
+
+    def remaining_j(self, state: float) -> float:
+        return state
+
+    def is_empty(self, state: float) -> bool:
+        return state <= 0.0
+
+
+def test_a_new_battery_model_runs_through_the_simulator():
+    """Paper radio (only the radiated P_k draws), every planned block sent: a mission
+    costs node k P_k N_k delta_t / L / efficiency of its battery, by hand. With 2.5
+    missions' worth, two missions leave half a mission's worth and the third empties it."""
+    from wsnsim.config import load_config
+    from wsnsim.planning import plan_scheme
+    from wsnsim.scenario import build
+    from wsnsim.sim import simulate
+    from wsnsim.world import build_world, plan_params
+
+    config = load_config(PAPER, ["simulation.transmit=schedule", "simulation.missions=5"])
+    plan = plan_scheme(build(config), "straight")
+    eta, tau = 0.8, config.mission.slot_s / config.mission.blocks_per_slot
+    per_mission = config.per_node("tx_power_w") * plan.blocks.sum(axis=1) * tau / eta
+    world = build_world(config)
+    world = dataclasses.replace(
+        world, batteries=tuple(ConstantEfficiency(2.5 * e, eta) for e in per_mission)
+    )
+    result = simulate(world, [plan], plan_params=plan_params([plan]))
+    rounds = result.rounds.sort_values(["round", "node"])
+    battery = rounds.pivot(index="round", columns="node", values="battery_j")
+    np.testing.assert_allclose(battery.loc[1], 1.5 * per_mission, rtol=1e-9)
+    np.testing.assert_allclose(battery.loc[2], 0.5 * per_mission, rtol=1e-9)
+    alive = rounds.pivot(index="round", columns="node", values="alive")
+    assert alive.loc[2].all() and not alive.loc[3].any()
+    assert result.lifetime["fnd_round"].iloc[0] == 3 == result.lifetime["lnd_round"].iloc[0]
+    # what it drew in its last mission is the half mission's charge it had, times eta
+    drawn = rounds[rounds["round"] == 3]["energy_j"].to_numpy()
+    np.testing.assert_allclose(drawn, 0.5 * per_mission * eta, rtol=1e-6)

@@ -5,7 +5,7 @@ import pytest
 from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import RADIO_PROFILES, ConfigError, Propulsion, load_config
 from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery, RotaryWing, make_battery
-from wsnsim.sim.radio import RadioProfile
+from wsnsim.world import radio_profile
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 
@@ -34,10 +34,10 @@ def test_battery_kind_defaults_to_linear():
 
 
 def test_radio_presets_and_custom():
-    paper = RadioProfile.from_config(load_config(PAPER).radio)
+    paper = radio_profile(load_config(PAPER).radio)
     assert paper.tx_power_w(0.1) == 0.1 and paper.asleep_power_w == 0.0
     esp = load_config(PAPER, ["radio.profile=esp8266", "sensors.tx_power_w=0.0708"]).radio
-    assert RadioProfile.from_config(esp).tx_power_w(10**1.85 / 1e3) == pytest.approx(3.3 * 0.197)
+    assert radio_profile(esp).tx_power_w(10**1.85 / 1e3) == pytest.approx(3.3 * 0.197)
     custom = load_config(PAPER, ["radio.profile=custom", "radio.sleep_power_w=0.001"]).radio
     assert custom.values() == RADIO_PROFILES["paper"] | {"sleep_power_w": 0.001}
     with pytest.raises(ConfigError, match=r"radio\.profile: 'realistic' was retired"):

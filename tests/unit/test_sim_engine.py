@@ -10,7 +10,8 @@ from tests.conftest import AFFINE_RADIO, PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim import simulate, write_simulation
+from wsnsim.sim import write_simulation
+from wsnsim.world import simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 

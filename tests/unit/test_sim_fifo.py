@@ -12,8 +12,9 @@ from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim import delay, simulate
+from wsnsim.sim import delay
 from wsnsim.sim.delay import LogHistogram, LosslessFifo
+from wsnsim.world import simulate
 
 
 def _scenario(seed: int):

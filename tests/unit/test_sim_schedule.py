@@ -6,9 +6,10 @@ import pytest
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim.radio import IDLE, TX, WAKEUP, RadioProfile
+from wsnsim.sim.radio import IDLE, TX, WAKEUP
 from wsnsim.sim.schedule import block_offsets, bursts
 from wsnsim.sim.uav import Uav
+from wsnsim.world import build_world
 
 
 def test_offsets_hand_over_from_the_earlier_burst():
@@ -27,12 +28,8 @@ def laid_out(request):
     )
     sc = build(config)
     plan = plan_scheme(sc, request.param)
-    return (
-        plan,
-        sc,
-        RadioProfile.from_config(config.radio),
-        bursts(plan, sc, RadioProfile.from_config(config.radio)),
-    )
+    world = build_world(config)
+    return plan, sc, world.radio, bursts(plan, world.link, world.radio)
 
 
 def test_bursts_cover_the_schedule(laid_out):

@@ -11,8 +11,17 @@ from tests.conftest import paper_config
 from wsnsim.energy import RotaryWing, uav_energy_j
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim import simulate
-from wsnsim.sim.uav import depletion_s, plan_warnings
+from wsnsim.sim import uav
+from wsnsim.world import build_world, simulate
+
+
+def depletion_s(config, trajectory_m):
+    return uav.depletion_s(build_world(config).uav, trajectory_m)
+
+
+def plan_warnings(config, trajectory_m):
+    return uav.plan_warnings(build_world(config).uav, trajectory_m)
+
 
 HOVER_W = RotaryWing().power_w(0.0)
 

@@ -23,6 +23,9 @@ battery holds ``Q0 (1 - f) ** (t / MONTH_S)``. Defaults per chemistry are in
 (``initial_soc``, the fraction of ``capacity_j`` held at the start).
 
 Every state is a float or a NamedTuple of floats, cheap to create and to copy.
+Under a piecewise-constant load (`wsnsim.energy.load`) each model drains in closed
+form where it has one (`BatteryModel.load`, `drain_until`), and `drain_load` adds the
+one emptiness rule the simulator uses.
 ``drain`` never returns less than an empty battery: a load that outlasts the
 charge leaves the state at the moment it emptied.
 """
@@ -35,14 +38,18 @@ from typing import Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
+from wsnsim.energy.load import Load, drain_kibam, drain_segments, drain_tank, kibam_load, tank_load
+
 __all__ = [
     "DEFAULT_CAPACITY_J",
+    "EMPTY_FRACTION",
     "MONTH_S",
     "SELF_DISCHARGE_PER_MONTH",
     "BatteryModel",
     "KiBaM",
     "KiBaMState",
     "LinearBattery",
+    "Load",
     "PeukertBattery",
     "make_battery",
     "reported_energy_j",
@@ -117,18 +124,22 @@ def _tank_time_to_empty(state: float, rate_w: float, lam: float) -> float:
 # Charge below this fraction of the capacity counts as empty: it absorbs the
 # rounding of the closed forms, so a state drained for exactly time_to_empty_s
 # reads as empty (18.7 uJ for the default capacity, 3 ms at 6 mW).
-_EMPTY_FRACTION = 1e-9
+EMPTY_FRACTION = 1e-9
 
 S = TypeVar("S")
 
 
 class BatteryModel(Protocol[S]):
-    """Interface shared by all battery models; ``S`` is the state type."""
+    """Interface shared by all battery models; ``S`` is the state type.
 
-    @property
-    def capacity_j(self) -> float:
-        """Nominal capacity of a full battery (J)."""
-        ...
+    A model gives its constant-load laws (`drain`, `time_to_empty_s`); subclassing this
+    protocol brings the drain of a piecewise-constant `Load` segment by segment from them,
+    which a model with a closed form overrides (`load`, `drain_until`).
+    """
+
+    # Nominal capacity of a full battery, J. A plain attribute, not a property: a model's
+    # dataclass field of that name would take a property here for its default.
+    capacity_j: float
 
     def initial(self) -> S:
         """State of a full battery."""
@@ -150,6 +161,32 @@ class BatteryModel(Protocol[S]):
         """Whether the battery can no longer supply a load."""
         ...
 
+    def empties_within(self, state: S, power_w: float, horizon_s: float) -> float:
+        """When (s) a constant ``power_w`` (W) empties it, if within ``horizon_s``, else inf."""
+        if power_w <= 0.0:
+            return math.inf
+        t = self.time_to_empty_s(state, power_w)
+        return t if t <= horizon_s else math.inf
+
+    def load(self, power_w: Any, duration_s: Any) -> Load:
+        """The segments ``power_w`` (W) drawn for ``duration_s`` (s), made for this model."""
+        return Load.of(power_w, duration_s)
+
+    def drain_until(self, state: S, load: Load, until_s: float) -> tuple[S, float]:
+        """State after `load` (one made by `load`) up to ``until_s`` (s, at most its length)
+        and the exact moment it empties (s from the load's start, or inf)."""
+        return drain_segments(self, state, load, until_s)
+
+    def drain_load(self, state: S, load: Load, until_s: float = math.inf) -> tuple[S, float]:
+        """State after `load` up to ``until_s`` (s from its start) and when the battery empties
+        (s, or inf; then the state is that moment's). Less than ``EMPTY_FRACTION`` of the capacity
+        left in all counts as emptied at ``until_s`` (rounding after many missions)."""
+        until_s = min(until_s, load.total_s)
+        state, t_empty = self.drain_until(state, load, until_s)
+        if t_empty == math.inf and self.remaining_j(state) <= EMPTY_FRACTION * self.capacity_j:
+            return state, until_s
+        return state, t_empty
+
 
 def _check_load(power_w: float, duration_s: float = 0.0) -> None:
     if power_w < 0.0 or duration_s < 0.0:
@@ -162,7 +199,7 @@ def _check_capacity(capacity_j: float) -> None:
 
 
 @dataclass(frozen=True, slots=True)
-class LinearBattery:
+class LinearBattery(BatteryModel[float]):
     """Ideal linear battery: an energy tank drained at exactly the load power.
 
     Under a constant load ``P`` a battery holding ``E`` J dies after ``E / P`` s
@@ -200,6 +237,12 @@ class LinearBattery:
         _check_load(power_w, duration_s)
         return _tank_drain(state, power_w, duration_s, self.decay_per_s)
 
+    def load(self, power_w: Any, duration_s: Any) -> Load:
+        return tank_load(power_w, duration_s, None, self.decay_per_s)
+
+    def drain_until(self, state: float, load: Load, until_s: float) -> tuple[float, float]:
+        return drain_tank(self, state, load, until_s)
+
     def time_to_empty_s(self, state: float, power_w: float) -> float:
         _check_load(power_w)
         return _tank_time_to_empty(state, power_w, self.decay_per_s)
@@ -208,11 +251,11 @@ class LinearBattery:
         return state
 
     def is_empty(self, state: float) -> bool:
-        return state <= _EMPTY_FRACTION * self.capacity_j
+        return state <= EMPTY_FRACTION * self.capacity_j
 
 
 @dataclass(frozen=True, slots=True)
-class PeukertBattery:
+class PeukertBattery(BatteryModel[float]):
     """Battery obeying Peukert's law (rate-capacity effect, no recovery) where it holds.
 
     At a load ``P`` at or above the rated load the nominal charge is consumed at
@@ -300,6 +343,12 @@ class PeukertBattery:
         _check_load(power_w, duration_s)
         return _tank_drain(state, self.effective_power_w(power_w), duration_s, self.decay_per_s)
 
+    def load(self, power_w: Any, duration_s: Any) -> Load:
+        return tank_load(power_w, duration_s, self.effective_power_w, self.decay_per_s)
+
+    def drain_until(self, state: float, load: Load, until_s: float) -> tuple[float, float]:
+        return drain_tank(self, state, load, until_s)
+
     def time_to_empty_s(self, state: float, power_w: float) -> float:
         _check_load(power_w)
         return _tank_time_to_empty(state, self.effective_power_w(power_w), self.decay_per_s)
@@ -308,7 +357,7 @@ class PeukertBattery:
         return state
 
     def is_empty(self, state: float) -> bool:
-        return state <= _EMPTY_FRACTION * self.capacity_j
+        return state <= EMPTY_FRACTION * self.capacity_j
 
 
 class KiBaMState(NamedTuple):
@@ -319,7 +368,7 @@ class KiBaMState(NamedTuple):
 
 
 @dataclass(frozen=True, slots=True)
-class KiBaM:
+class KiBaM(BatteryModel[KiBaMState]):
     """Kinetic battery model (Manwell & McGowan, Solar Energy 50(5), 1993).
 
     The charge sits in two wells: the *available* well ``y1`` feeds the load and
@@ -463,8 +512,23 @@ class KiBaM:
     def remaining_j(self, state: KiBaMState) -> float:
         return state.available_j + state.bound_j
 
+    def empties_within(self, state: KiBaMState, power_w: float, horizon_s: float) -> float:
+        if state.available_j > power_w * horizon_s:  # the well falls no faster than the load
+            return math.inf
+        return BatteryModel.empties_within(self, state, power_w, horizon_s)
+
+    def load(self, power_w: Any, duration_s: Any) -> Load:
+        # mu = k' + lambda (1/s); 0 for an uncoupled battery, drained segment by segment
+        mu = self.k_per_s / (self.c * (1.0 - self.c)) + self.decay_per_s if self._coupled else 0.0
+        return kibam_load(power_w, duration_s, self.c, mu, self.decay_per_s)
+
+    def drain_until(
+        self, state: KiBaMState, load: Load, until_s: float
+    ) -> tuple[KiBaMState, float]:
+        return drain_kibam(self, self.c, state, load, until_s)
+
     def is_empty(self, state: KiBaMState) -> bool:
-        return state.available_j <= _EMPTY_FRACTION * self.capacity_j
+        return state.available_j <= EMPTY_FRACTION * self.capacity_j
 
 
 def make_battery(

@@ -1,7 +1,9 @@
 """Run plans through the discrete-event simulation and collect the tables.
 
-Each scheme gets its own SimPy environment with one UAV and K node processes.
-Randomness comes only from generators spawned from the scenario seed (spawn key
+Each scheme gets its own SimPy environment with one UAV process; the nodes act on
+its commands and on their own timers (`wsnsim.sim.node`). The simulation reads only a
+`World` (`wsnsim.world.build_world` makes one from a config) and the plans.
+Randomness comes only from generators spawned from the world's seed (spawn key
 (1,); the random layout uses (0,)): one fading stream per node, one traffic
 stream and one for the packets' generation times, the same for every scheme, so
 schemes see comparable draws.
@@ -11,7 +13,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,9 +22,7 @@ import numpy as np
 import pandas as pd
 import simpy
 
-from wsnsim.channel import fading_law
-from wsnsim.config import Config, ConfigError
-from wsnsim.energy import reported_energy_j
+from wsnsim.energy import mission_energy_j, reported_energy_j
 from wsnsim.plan import Plan
 from wsnsim.results import (
     ROUND_AOI,
@@ -34,19 +34,16 @@ from wsnsim.results import (
     rounds_table,
     simulation_summary,
 )
-from wsnsim.scenario import Scenario, build
-from wsnsim.sim.battery import node_batteries
 from wsnsim.sim.node import AOI_KEYS, Clock, Node
-from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.schedule import bursts
-from wsnsim.sim.traffic import traffic_source
-from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, propulsion_energy_j, uav_process
+from wsnsim.sim.traffic import Arrivals
+from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, uav_process
+from wsnsim.sim.world import World
 
 __all__ = [
     "Controller",
     "NetworkReport",
     "SimulationResult",
-    "fading_label",
     "simulate",
     "write_simulation",
 ]
@@ -62,7 +59,8 @@ class SimulationResult:
     lifetime: pd.DataFrame
     summary: pd.DataFrame
     delay: pd.DataFrame | None = None  # per (scheme, node): delay, age of information, queue
-    delay_histograms: dict[str, list[Any]] | None = None  # per scheme, per node (LogHistogram)
+    # per scheme, per node (LogHistogram; None without delays)
+    delay_histograms: dict[str, Sequence[Any] | None] | None = None
     replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
 
 
@@ -84,25 +82,36 @@ Controller = Callable[[NetworkReport], "Plan | None"]
 
 
 def simulate(
-    config: Config,
+    world: World,
     plans: Sequence[Plan],
     progress: Callable[[int], None] | None = None,
-    controllers: dict[str, Controller] | None = None,
+    controllers: Mapping[str, Controller] | None = None,
+    plan_params: Mapping[str, Mapping[str, object]] | None = None,
 ) -> SimulationResult:
-    """Execute each feasible plan under `config` (infeasible ones get a summary row only).
+    """Execute each feasible plan in `world` (infeasible ones get a summary row only).
 
     `progress(1)` is called after every simulated mission (as `tqdm.update`).
     `controllers[scheme]`, if given, is asked at every mission start (`NetworkReport`)
-    and may hand in a new plan for that scheme (same nodes and slots).
+    and may hand in a new plan for that scheme (same nodes and slots); the `adaptive`
+    scheme needs one. `plan_params[scheme]`: labels of that scheme's plan for the tables
+    (e.g. `fading_planned`), over `world.params`.
     """
-    scenario = build(config)
     controllers = controllers or {}
-    records = [
-        _run(config, scenario, plan, progress, controllers.get(plan.scheme))
-        if plan.feasible
-        else _skipped(config, plan)
-        for plan in plans
-    ]
+    plan_params = plan_params or {}
+    for plan in plans:
+        if plan.feasible and plan.scheme == "adaptive" and plan.scheme not in controllers:
+            raise ValueError(
+                "plan 'adaptive' replans between missions: fly it under its closed loop "
+                "(wsnsim.adaptive.simulate_closed_loop), not open loop"
+            )
+    records = []
+    for plan in plans:
+        params = {**world.params, **plan_params.get(plan.scheme, {})}
+        if plan.feasible:
+            run = _Run(world, plan, progress, controllers.get(plan.scheme))
+            records.append(run.record(params))
+        else:
+            records.append(_skipped(plan, params))
     return SimulationResult(
         rounds_table(records),
         lifetime_table(records),
@@ -112,43 +121,13 @@ def simulate(
     )
 
 
-def fading_label(spec: Any) -> str:
-    """A fading section as text, e.g. `rician(k=10)`."""
-    if spec.model == "rician":
-        return f"rician(k={spec.k_factor:g})"
-    if spec.model == "nakagami":
-        return f"nakagami(m={spec.m:g})"
-    return spec.model
-
-
-def _params(config: Config, plan: Plan) -> dict[str, object]:
-    return {
-        "seed": config.seed,
-        "outage_target": config.link.outage_target,
-        "fading_planned": fading_label(plan.config.link.fading),
-        "fading_real": fading_label(config.simulation.fading or config.link.fading),
-        "arq": config.simulation.arq,
-        "battery": config.battery.kind,
-        "battery_capacity_j": _capacity_label(config.battery.capacity_j),
-        "radio_profile": config.radio.profile,
-        "traffic": config.traffic.model,
-        "period_s": config.simulation.period_s,
-        "transmit": config.simulation.transmit,
-    }
-
-
-def _capacity_label(capacity_j: float | tuple[float, ...]) -> float | str:
-    """The capacity as a table value: the number, or the per-node values as `a,b,...` (J)."""
-    return capacity_j if isinstance(capacity_j, float) else ",".join(f"{c:g}" for c in capacity_j)
-
-
-def _skipped(config: Config, plan: Plan) -> SimulationRecord:
+def _skipped(plan: Plan, params: dict[str, object]) -> SimulationRecord:
     none = np.zeros(0)
     return SimulationRecord(
         scheme=plan.scheme,
         feasible=False,
         reason=plan.reason,
-        params=_params(config, plan),
+        params=params,
         per_round={},
         round_start_s=none,
         round_s=none,
@@ -158,16 +137,13 @@ def _skipped(config: Config, plan: Plan) -> SimulationRecord:
     )
 
 
-def _check(config: Config, scenario: Scenario, plan: Plan) -> None:
-    m = plan.config.mission
-    if plan.blocks.shape != (scenario.n_nodes, scenario.slots) or (
-        (m.slot_s, m.blocks_per_slot) != (config.mission.slot_s, config.mission.blocks_per_slot)
-    ):
-        raise ConfigError(
-            f"--plan: plan {plan.scheme!r} was made for another scenario: "
-            f"{plan.blocks.shape} nodes x slots, slot_s {m.slot_s}, blocks_per_slot "
-            f"{m.blocks_per_slot}; the config has {(scenario.n_nodes, scenario.slots)}, "
-            f"{config.mission.slot_s}, {config.mission.blocks_per_slot}"
+def _check(world: World, plan: Plan) -> None:
+    """A plan must have the world's nodes and slots."""
+    link = world.link
+    if plan.blocks.shape != (link.n_nodes, link.slots):
+        raise ValueError(
+            f"plan {plan.scheme!r} was made for another scenario: {plan.blocks.shape} "
+            f"nodes x slots; the world has {(link.n_nodes, link.slots)}"
         )
 
 
@@ -191,18 +167,19 @@ class _Book:
     def close(self, now: float) -> None:
         row = []
         for n in self.nodes:
-            tally, aoi = n.tally, n.aoi
+            tally, queue = n.tally, n.queue
+            aoi = queue.aoi
             row.append(
                 [
                     *[tally[c] for c in ROUND_TALLIES],
-                    n.buffer_bits,
+                    queue.buffer_bits,
                     n.battery.remaining_j(n.state),
                     reported_energy_j(n.battery, n.state),
                     *[aoi[c] for c in AOI_KEYS],
                 ]
             )
             n.tally = dict.fromkeys(tally, 0.0)
-            n.aoi = dict.fromkeys(AOI_KEYS, math.nan)
+            queue.aoi = dict.fromkeys(AOI_KEYS, math.nan)
         self.rows.append(row)
         self.alive.append([n.alive for n in self.nodes])
         self.length_s.append(now - self.start_s[-1])
@@ -228,86 +205,82 @@ class _Commands:
         self.commands, self.depleted_s = uav.commands, uav.depleted_s
 
 
-def _run(
-    config: Config,
-    scenario: Scenario,
-    plan: Plan,
-    progress: Callable[[int], None] | None,
-    controller: Controller | None = None,
-) -> SimulationRecord:
-    _check(config, scenario, plan)
-    sim = config.simulation
-    k = scenario.n_nodes
-    radio = RadioProfile.from_config(config.radio)
-    batteries = node_batteries(config.battery, k)
-    law = fading_law(sim.fading or config.link.fading)
-    traffic = traffic_source(config)
-    *fading_seeds, traffic_seed, times_seed = np.random.SeedSequence(
-        config.seed, spawn_key=SIM_SPAWN_KEY
-    ).spawn(k + 2)  # the first k + 1 streams are those of a run without generation times
-    traffic_rng = np.random.default_rng(traffic_seed)
-    times_rng = np.random.default_rng(times_seed) if sim.delay else None
+class _Run:
+    """One plan flown in its own SimPy environment until the world's settings say stop."""
 
-    env = simpy.Environment()
-    stop = env.event()
-    clock = Clock(sim.period_s, radio.wakeup_s, sim.missions)
-    needed = {None: math.inf, "first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}[sim.until]
-    dead = []
+    def __init__(
+        self,
+        world: World,
+        plan: Plan,
+        progress: Callable[[int], None] | None,
+        controller: Controller | None,
+    ) -> None:
+        _check(world, plan)
+        self.world, self.plan, self.progress, self.controller = world, plan, progress, controller
+        settings, k = world.settings, world.n_nodes
+        *fading_seeds, traffic_seed, times_seed = np.random.SeedSequence(
+            world.seed, spawn_key=SIM_SPAWN_KEY
+        ).spawn(k + 2)  # the first k + 1 streams are those of a run without generation times
+        self.traffic_rng = np.random.default_rng(traffic_seed)
+        self.times_rng = np.random.default_rng(times_seed) if settings.delay else None
+        self.env = simpy.Environment()
+        self.stop = self.env.event()
+        self.clock = Clock(settings.period_s, world.radio.wakeup_s, settings.missions)
+        deaths = {None: math.inf, "first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
+        self.needed = deaths[settings.until]  # deaths that end the run
+        self.dead: list[int] = []
+        self.depleted: list[float] = []  # when the UAV's energy ran out, one per mission
+        mission = bursts(plan, world.link, world.radio)
+        self.nodes = [
+            Node(
+                index=i,
+                bursts=[b for b in mission if b.node == i],
+                battery=world.batteries[i],
+                radio=world.radio,
+                tx_power_w=float(world.tx_draw_w[i]),
+                law=world.fading,
+                rng=np.random.default_rng(fading_seeds[i]),
+                arq=settings.arq,
+                clock=self.clock,
+                on_death=self._on_death,
+                transmit=settings.transmit,
+                track_delay=settings.delay,
+            )
+            for i in range(k)
+        ]
+        self.book = _Book(self.nodes)
+        self.flown = _Commands(Uav.for_bursts(mission, depletion_s(world.uav, plan.trajectory_m)))
 
-    def on_death(node: Node) -> None:
-        dead.append(node.index)
-        if len(dead) >= needed and not stop.triggered:
-            stop.succeed()
+    # --------------------------------------------------------------- events
+    def _on_death(self, node: Node) -> None:
+        self.dead.append(node.index)
+        if len(self.dead) >= self.needed and not self.stop.triggered:
+            self.stop.succeed()
 
-    mission = bursts(plan, scenario, radio)
-    tx_power = radio.tx_power_w(scenario.tx_power_w)
-    nodes = [
-        Node(
-            index=i,
-            bursts=[b for b in mission if b.node == i],
-            battery=batteries[i],
-            radio=radio,
-            tx_power_w=float(tx_power[i]),
-            law=law,
-            rng=np.random.default_rng(fading_seeds[i]),
-            arq=sim.arq,
-            clock=clock,
-            on_death=on_death,
-            transmit=sim.transmit,
-            track_delay=sim.delay,
-        )
-        for i in range(k)
-    ]
-    book = _Book(nodes)
+    def _on_depleted(self, n: int, t: float) -> None:
+        self.depleted.append(t)
 
-    def start_round(n: int) -> None:
+    def _end_mission(self, n: int) -> None:
+        if self.progress is not None:
+            self.progress(1)
+
+    def _start_round(self, n: int) -> None:
+        """Round n begins: book the last one, hand out the new data, maybe a new plan."""
+        nodes, now = self.nodes, self.env.now
         if n:
             for node in nodes:
                 if node.alive:
-                    node.settle(env.now)
-            book.close(env.now)
-        book.open(env.now)
-        new = traffic.arrive(
-            traffic_rng, np.array([node.buffer_bits for node in nodes]), env.now, times_rng
+                    node.settle(now)
+            self.book.close(now)
+        self.book.open(now)
+        new = self.world.traffic.arrive(
+            self.traffic_rng,
+            np.array([node.queue.buffer_bits for node in nodes]),
+            now,
+            self.times_rng,
         )
-        if controller is not None:
-            alive = np.array([node.alive for node in nodes])
-            report = NetworkReport(
-                mission=n,
-                energy_j=np.array(
-                    [reported_energy_j(nd.battery, nd.state) if nd.alive else 0.0 for nd in nodes]
-                ),
-                backlog_bits=np.array([nd.buffer_bits for nd in nodes]) + new.admitted * alive,
-                alive=alive,
-            )
-            fresh = controller(report)
-            if fresh is not None:
-                _check(config, scenario, fresh)
-                mission = bursts(fresh, scenario, radio)
-                for node in nodes:
-                    node.set_bursts([b for b in mission if b.node == node.index])
-                swapped = Uav.for_bursts(mission, depletion_s(config, fresh.trajectory_m))
-                flown.commands, flown.depleted_s = swapped.commands, swapped.depleted_s
+        if self.controller is not None:
+            self._consult(n, new)
         admitted, generated, dropped = (
             new.admitted.tolist(),
             new.generated.tolist(),
@@ -319,50 +292,86 @@ def _run(
                 packets = None if new.packets is None else new.packets[i]
                 node.start_round(admitted[i], generated[i], dropped[i], packets)
 
-    def end_mission(n: int) -> None:
-        if progress is not None:
-            progress(1)
+    def _consult(self, n: int, new: Arrivals) -> None:
+        """Ask the controller with the nodes' report; fly the plan it hands in, if any."""
+        nodes = self.nodes
+        alive = np.array([node.alive for node in nodes])
+        report = NetworkReport(
+            mission=n,
+            energy_j=np.array(
+                [reported_energy_j(nd.battery, nd.state) if nd.alive else 0.0 for nd in nodes]
+            ),
+            backlog_bits=np.array([nd.queue.buffer_bits for nd in nodes]) + new.admitted * alive,
+            alive=alive,
+        )
+        assert self.controller is not None
+        fresh = self.controller(report)
+        if fresh is None:
+            return
+        _check(self.world, fresh)
+        mission = bursts(fresh, self.world.link, self.world.radio)
+        for node in nodes:
+            node.set_bursts([b for b in mission if b.node == node.index])
+        swapped = Uav.for_bursts(mission, depletion_s(self.world.uav, fresh.trajectory_m))
+        self.flown.commands, self.flown.depleted_s = swapped.commands, swapped.depleted_s
 
-    depleted: list[float] = []  # issue 9: missions in which the UAV's energy ran out
+    # --------------------------------------------------------------- the run
+    def _fly(self) -> dict[str, np.ndarray]:
+        """Run the environment to the stop; the per-round records."""
+        env, nodes = self.env, self.nodes
+        env.process(
+            uav_process(
+                env,
+                self.flown,
+                nodes,
+                self.clock,
+                self._start_round,
+                self._end_mission,
+                self.stop,
+                self._on_depleted,
+            )
+        )
+        for node in nodes:
+            node.start(env)
+        if self.world.settings.duration_s is not None:
+            env.process(_alarm(env, self.world.settings.duration_s, self.stop))
+        env.run(until=self.stop)
+        for node in nodes:
+            node.stop(env.now)
+        self.book.close(env.now)
+        per_round = self.book.per_round()
+        for node in nodes:  # ages of information resolved in bulk (lossless FIFOs)
+            fifo = node.queue.fifo
+            if fifo is not None:
+                fifo.resolve()
+                for rounds, aoi in fifo.aoi:
+                    per_round["aoi_s"][rounds, node.index] = aoi
+                for rounds, peak in fifo.peak:
+                    per_round["peak_aoi_s"][rounds, node.index] = peak
+        return per_round
 
-    def on_depleted(n: int, t: float) -> None:
-        depleted.append(t)
-
-    flown = _Commands(Uav.for_bursts(mission, depletion_s(config, plan.trajectory_m)))
-    env.process(uav_process(env, flown, nodes, clock, start_round, end_mission, stop, on_depleted))
-    for node in nodes:
-        node.start(env)
-    if sim.duration_s is not None:
-        env.process(_alarm(env, sim.duration_s, stop))
-    env.run(until=stop)
-    for node in nodes:
-        node.stop(env.now)
-    book.close(env.now)
-    per_round = book.per_round()
-    for node in nodes:  # ages of information resolved in bulk (lossless FIFOs)
-        if node.fifo is not None:
-            node.fifo.resolve()
-            for rounds, aoi in node.fifo.aoi:
-                per_round["aoi_s"][rounds, node.index] = aoi
-            for rounds, peak in node.fifo.peak:
-                per_round["peak_aoi_s"][rounds, node.index] = peak
-
-    return SimulationRecord(
-        scheme=plan.scheme,
-        feasible=True,
-        reason="",
-        params=_params(config, plan),
-        per_round=per_round,
-        round_start_s=np.array(book.start_s),
-        round_s=np.array(book.length_s),
-        death_s=np.array([node.death_s for node in nodes]),
-        theta_design_j=plan.theta_block_j,
-        uav_energy_j=propulsion_energy_j(config, plan.trajectory_m),
-        uav_depleted_missions=len(depleted),
-        uav_depleted_s=depleted[0] if depleted else math.nan,
-        uav_warning=plan_warnings(config, plan.trajectory_m),
-        delays=[node.delays for node in nodes] if sim.delay else None,
-    )
+    def record(self, params: dict[str, object]) -> SimulationRecord:
+        """Fly the plan; its record, labelled with `params`."""
+        per_round = self._fly()
+        plan, uav, depleted = self.plan, self.world.uav, self.depleted
+        return SimulationRecord(
+            scheme=plan.scheme,
+            feasible=True,
+            reason="",
+            params=params,
+            per_round=per_round,
+            round_start_s=np.array(self.book.start_s),
+            round_s=np.array(self.book.length_s),
+            death_s=np.array([node.death_s for node in self.nodes]),
+            theta_design_j=plan.theta_block_j,
+            uav_energy_j=mission_energy_j(uav.propulsion, plan.trajectory_m, uav.slot_s),
+            uav_depleted_missions=len(depleted),
+            uav_depleted_s=depleted[0] if depleted else math.nan,
+            uav_warning=plan_warnings(uav, plan.trajectory_m),
+            delays=[node.queue.delays for node in self.nodes]
+            if self.world.settings.delay
+            else None,
+        )
 
 
 def _backlog_growth_bits(summary: pd.DataFrame) -> dict[str, float]:
@@ -384,23 +393,22 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    delay, replans = result.delay, result.replans
+    histograms = {s: h for s, h in (result.delay_histograms or {}).items() if h is not None}
     writers: dict[str, Callable[[Path], object]] = {
         "rounds.parquet": lambda p: result.rounds.to_parquet(p, index=False),
         "lifetime.csv": lambda p: result.lifetime.to_csv(p, index=False),
         "summary.csv": lambda p: result.summary.to_csv(p, index=False),
-        "delay.csv": lambda p: result.delay.to_csv(p, index=False),
-        "alive.png": lambda p: plot_alive(result.rounds, p),
-        "energy_by_state.png": lambda p: plot_energy_by_state(result.rounds, p),
     }
-    if result.delay is None:
-        del writers["delay.csv"]
-    if result.replans is not None:
-        writers["replans.csv"] = lambda p: result.replans.to_csv(p, index=False)
-    if result.delay_histograms and any(h is not None for h in result.delay_histograms.values()):
+    if delay is not None:
+        writers["delay.csv"] = lambda p: delay.to_csv(p, index=False)
+    writers["alive.png"] = lambda p: plot_alive(result.rounds, p)
+    writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
+    if replans is not None:
+        writers["replans.csv"] = lambda p: replans.to_csv(p, index=False)
+    if histograms:
         writers["delay.png"] = lambda p: plot_delay(
-            {s: h for s, h in result.delay_histograms.items() if h is not None},
-            p,
-            _backlog_growth_bits(result.summary),
+            histograms, p, _backlog_growth_bits(result.summary)
         )
     written = []
     for name, write in writers.items():

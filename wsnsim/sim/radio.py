@@ -1,8 +1,8 @@
 """Sensor-node radio: its states and the power drawn in each.
 
 A node's radio runs SLEEP -> WAKEUP -> TX (with IDLE gaps between its own
-blocks inside a burst) -> SLEEP. The `paper` preset is in
-`wsnsim.config.RADIO_PROFILES`; the datasheet radios (cc2420, nrf24l01p,
+blocks inside a burst) -> SLEEP. The presets come with the config's `radio`
+section (`wsnsim.world.radio_profile`); the datasheet radios (cc2420, nrf24l01p,
 esp8266), with their sources, in `wsnsim.energy.radios.RADIOS`: their TX draw
 is the datasheet's current at the node's output power times the supply voltage,
 their wake-up one segment of the datasheet's wake-up time at its mean power
@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wsnsim.config import Radio
 from wsnsim.energy.radios import Datasheet
 
 __all__ = ["IDLE", "SLEEP", "STATES", "TX", "WAKEUP", "RadioProfile"]
@@ -38,11 +37,6 @@ class RadioProfile:
     wakeup_s: float
     wakeup_power_w: float
     datasheet: Datasheet | None = None  # a datasheet radio's TX table (then eta, P_c are NaN)
-
-    @classmethod
-    def from_config(cls, section: Radio) -> RadioProfile:
-        """The profile a config `radio` section names, presets filled in."""
-        return cls(section.profile, **section.values(), datasheet=section.datasheet())
 
     def tx_power_w(self, radiated_w: np.ndarray) -> np.ndarray:
         """Power drawn while transmitting `radiated_w` (W), W: the datasheet's V I_tx(P),

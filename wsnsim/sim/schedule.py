@@ -17,9 +17,9 @@ import numpy as np
 
 from wsnsim.channel import path_gain
 from wsnsim.plan import Plan
-from wsnsim.scenario import Scenario
 from wsnsim.sim.link import outage_threshold
 from wsnsim.sim.radio import IDLE, TX, WAKEUP, RadioProfile
+from wsnsim.sim.world import Link
 
 __all__ = ["Burst", "block_offsets", "bursts"]
 
@@ -58,23 +58,23 @@ def block_offsets(blocks: np.ndarray) -> np.ndarray:
     return offsets
 
 
-def bursts(plan: Plan, scenario: Scenario, radio: RadioProfile) -> list[Burst]:
+def bursts(plan: Plan, link: Link, radio: RadioProfile) -> list[Burst]:
     """All bursts of a mission, ordered by wake-up time (then node)."""
     blocks = np.asarray(plan.blocks, int)
     n_nodes, n_slots = blocks.shape
-    per_slot = scenario.blocks_per_slot
-    tau = scenario.slot_s / per_slot
+    per_slot = link.blocks_per_slot
+    tau = link.slot_s / per_slot
     gain = path_gain(
         plan.trajectory_m[None, :, :],
-        scenario.nodes_m[:, None, :],
-        scenario.altitude_m,
-        scenario.ref_gain,
-        scenario.exponent,
+        link.nodes_m[:, None, :],
+        link.altitude_m,
+        link.ref_gain,
+        link.exponent,
     )
     threshold = outage_threshold(
-        plan.rate_bps_hz, gain, scenario.tx_power_w[:, None], scenario.noise_w, scenario.snr_gap
+        plan.rate_bps_hz, gain, link.tx_power_w[:, None], link.noise_w, link.snr_gap
     )
-    bits = scenario.bandwidth_hz * tau * plan.rate_bps_hz
+    bits = link.bandwidth_hz * tau * plan.rate_bps_hz
     first = np.arange(n_slots) * per_slot + block_offsets(blocks)  # global index of the first block
 
     out = []

@@ -21,9 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wsnsim.config import Config
-
-__all__ = ["Arrivals", "TrafficSource", "traffic_source"]
+__all__ = ["Arrivals", "TrafficSource"]
 
 
 @dataclass(frozen=True)
@@ -101,14 +99,3 @@ def _packet_grid(
     offsets = period_s * ends / generated
     ends.flags.writeable = offsets.flags.writeable = False
     return ends, offsets
-
-
-def traffic_source(config: Config) -> TrafficSource:
-    """The source a config's `traffic` section describes."""
-    t = config.traffic
-    buffer = math.inf if t.buffer_bits is None else t.buffer_bits
-    period = config.simulation.period_s
-    if t.model == "fixed":
-        return TrafficSource(config.per_node("data_bits"), None, buffer, t.packet_bits, period)
-    packet = np.full(config.sensors.count, t.packet_bits)
-    return TrafficSource(packet, t.rate_hz * period, buffer, t.packet_bits, period)

@@ -3,7 +3,8 @@
 Its position in slot m is the plan's q[m] (the paper's discretisation); the
 channel each block sees there is fixed per plan and lives in the bursts
 (`wsnsim.sim.schedule`). Its propulsion energy is reported with the planner's
-function; with `uav.battery_j` the on-board energy is drained slot by slot in
+function (`wsnsim.energy.mission_energy_j`); with an on-board energy per mission
+(`UavSpec.battery_j`) it is drained slot by slot in
 every mission (recharged between missions) and, when it runs out, the UAV
 sends no more wake-up beacons that mission (bursts under way finish).
 """
@@ -14,17 +15,17 @@ import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from itertools import groupby
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import simpy
 
-from wsnsim.config import Config
-from wsnsim.energy import RotaryWing, slot_energy_j, uav_energy_j
+from wsnsim.energy import mission_energy_j, slot_energy_j
 from wsnsim.sim.node import Clock, Node
 from wsnsim.sim.schedule import Burst
+from wsnsim.sim.world import UavSpec
 
-__all__ = ["Uav", "depletion_s", "plan_warnings", "propulsion_energy_j", "uav_process"]
+__all__ = ["Uav", "depletion_s", "plan_warnings", "uav_process"]
 
 
 @dataclass(frozen=True)
@@ -57,25 +58,27 @@ class Uav:
         return cls(commands, depleted_s)
 
 
-def propulsion_energy_j(config: Config, trajectory_m: np.ndarray) -> float:
-    """Rotary-wing propulsion energy of one mission along `trajectory_m` (M, 2), J.
+class Orders(Protocol):
+    """The commands of the plan in force (a `Uav`, or a holder a new plan swaps)."""
 
-    The planner's and the tables' function (`wsnsim.energy.uav_energy_j`).
-    """
-    return uav_energy_j(config, trajectory_m)
+    @property
+    def commands(self) -> tuple[tuple[float, tuple[tuple[int, int], ...]], ...]: ...
+
+    @property
+    def depleted_s(self) -> float: ...
 
 
-def depletion_s(config: Config, trajectory_m: np.ndarray) -> float:
-    """When `uav.battery_j` runs out along `trajectory_m`, s after slot 0 (inf: it lasts).
+def depletion_s(uav: UavSpec, trajectory_m: np.ndarray) -> float:
+    """When the on-board energy runs out along `trajectory_m`, s after slot 0 (inf: it lasts).
 
     Slot m's energy (`wsnsim.energy.slot_energy_j`) is spent at a constant rate
     over the slot.
     """
-    battery = config.uav.battery_j
+    battery = uav.battery_j
     if battery is None:
         return math.inf
-    slot = config.mission.slot_s
-    per_slot = slot_energy_j(RotaryWing(**config.uav.propulsion.model_dump()), trajectory_m, slot)
+    slot = uav.slot_s
+    per_slot = slot_energy_j(uav.propulsion, trajectory_m, slot)
     spent = np.cumsum(per_slot)
     m = int(np.searchsorted(spent, battery, side="right"))
     if m >= len(spent):
@@ -84,24 +87,27 @@ def depletion_s(config: Config, trajectory_m: np.ndarray) -> float:
     return float(slot * (m + (battery - before) / per_slot[m]))
 
 
-def plan_warnings(config: Config, trajectory_m: np.ndarray, rtol: float = 1e-6) -> str:
-    """What a plan (made for another config) breaks of this config's UAV, "; "-joined, or "".
+def plan_warnings(uav: UavSpec, trajectory_m: np.ndarray, rtol: float = 1e-6) -> str:
+    """What a plan (made for another config) breaks of this UAV, "; "-joined, or "".
 
-    Accelerations above `uav.max_accel_mps2` (from rest to rest, as the planner
-    poses them) and a mission needing more than `uav.battery_j`.
+    Accelerations above `max_accel_mps2` (from rest to rest, as the planner poses
+    them) and a mission needing more than `battery_j`; the messages name the config keys.
     """
     out = []
-    a_max, battery = config.uav.max_accel_mps2, config.uav.battery_j
+    a_max, battery = uav.max_accel_mps2, uav.battery_j
     if a_max is not None and len(trajectory_m) >= 2:
         q = np.vstack([trajectory_m[:1], trajectory_m, trajectory_m[-1:]])
-        accel = np.linalg.norm(q[2:] - 2.0 * q[1:-1] + q[:-2], axis=1) / config.mission.slot_s**2
+        accel = np.linalg.norm(q[2:] - 2.0 * q[1:-1] + q[:-2], axis=1) / uav.slot_s**2
         over = accel > a_max * (1 + rtol)
         if over.any():
             out.append(
                 f"the plan accelerates at up to {accel.max():.4g} m/s^2 in {int(over.sum())} "
                 f"slots, more than uav.max_accel_mps2 = {a_max:g}"
             )
-    if battery is not None and (need := uav_energy_j(config, trajectory_m)) > battery:
+    if (
+        battery is not None
+        and (need := mission_energy_j(uav.propulsion, trajectory_m, uav.slot_s)) > battery
+    ):
         out.append(
             f"the plan needs {need:.6g} J of propulsion per mission, more than "
             f"uav.battery_j = {battery:.6g} J"
@@ -111,7 +117,7 @@ def plan_warnings(config: Config, trajectory_m: np.ndarray, rtol: float = 1e-6) 
 
 def uav_process(
     env: simpy.Environment,
-    uav: Uav,
+    uav: Orders,
     nodes: Sequence[Node],
     clock: Clock,
     start_round: Callable[[int], None],

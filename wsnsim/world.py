@@ -1,0 +1,195 @@
+"""The simulated world built once from a config, and the config-level `simulate`.
+
+`build_world` reads every section the simulator needs (the scenario's numbers, radio,
+battery, traffic, the real fading law, the UAV, simulation settings) into one frozen
+`wsnsim.sim.World`; the simulator reads only that and the plans, never the config.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from wsnsim.channel import fading_law
+from wsnsim.config import Battery, Config, ConfigError, Radio
+from wsnsim.energy import BatteryModel, RotaryWing, make_battery
+from wsnsim.plan import Plan
+from wsnsim.scenario import build
+from wsnsim.sim.engine import Controller, SimulationResult
+from wsnsim.sim.engine import simulate as simulate_world
+from wsnsim.sim.radio import RadioProfile
+from wsnsim.sim.traffic import TrafficSource
+from wsnsim.sim.world import Link, Settings, UavSpec, World
+
+__all__ = [
+    "build_world",
+    "check_plan",
+    "fading_label",
+    "node_batteries",
+    "plan_params",
+    "radio_profile",
+    "simulate",
+    "traffic_source",
+]
+
+
+def simulate(
+    config: Config,
+    plans: Sequence[Plan],
+    progress: Callable[[int], None] | None = None,
+    controllers: Mapping[str, Controller] | None = None,
+    world: World | None = None,
+) -> SimulationResult:
+    """Execute each feasible plan under `config` (`wsnsim.sim.simulate` in its world).
+
+    Plans made for another mission are refused (ConfigError), those a controller hands in
+    too. `progress` and `controllers` as in `wsnsim.sim.simulate`; the `adaptive` scheme
+    needs its closed loop (`wsnsim.adaptive.simulate_closed_loop`). `world`: the one
+    `build_world(config)` made, if already built.
+    """
+    world = build_world(config) if world is None else world
+    for plan in plans:
+        if plan.feasible:
+            check_plan(config, plan)
+    checked = {s: _checking(config, c) for s, c in (controllers or {}).items()}
+    return simulate_world(world, plans, progress, checked, plan_params(plans))
+
+
+def _checking(config: Config, controller: Controller) -> Controller:
+    def ask(report: Any) -> Plan | None:
+        fresh = controller(report)
+        if fresh is not None:
+            check_plan(config, fresh)
+        return fresh
+
+    return ask
+
+
+def check_plan(config: Config, plan: Plan) -> None:
+    """Refuse (ConfigError) a plan made for other nodes, slots or fading blocks."""
+    m, k, slots = plan.config.mission, config.sensors.count, config.mission.slots
+    if plan.blocks.shape != (k, slots) or (
+        (m.slot_s, m.blocks_per_slot) != (config.mission.slot_s, config.mission.blocks_per_slot)
+    ):
+        raise ConfigError(
+            f"--plan: plan {plan.scheme!r} was made for another scenario: "
+            f"{plan.blocks.shape} nodes x slots, slot_s {m.slot_s}, blocks_per_slot "
+            f"{m.blocks_per_slot}; the config has {(k, slots)}, "
+            f"{config.mission.slot_s}, {config.mission.blocks_per_slot}"
+        )
+
+
+def plan_params(plans: Sequence[Plan]) -> dict[str, dict[str, object]]:
+    """Per scheme, the labels of its plan the tables repeat: the fading it was made for."""
+    return {p.scheme: {"fading_planned": fading_label(p.config.link.fading)} for p in plans}
+
+
+def build_world(config: Config) -> World:
+    """Everything a simulation of `config` reads, built once (random streams are spawned
+    from `config.seed` per run, by the simulator)."""
+    scenario = build(config)
+    radio = radio_profile(config.radio)
+    sim, u = config.simulation, config.uav
+    link = Link(
+        nodes_m=scenario.nodes_m,
+        tx_power_w=scenario.tx_power_w,
+        altitude_m=scenario.altitude_m,
+        ref_gain=scenario.ref_gain,
+        exponent=scenario.exponent,
+        noise_w=scenario.noise_w,
+        snr_gap=scenario.snr_gap,
+        bandwidth_hz=scenario.bandwidth_hz,
+        slot_s=scenario.slot_s,
+        blocks_per_slot=scenario.blocks_per_slot,
+        slots=scenario.slots,
+    )
+    return World(
+        seed=config.seed,
+        link=link,
+        radio=radio,
+        tx_draw_w=radio.tx_power_w(scenario.tx_power_w),
+        batteries=tuple(node_batteries(config.battery, scenario.n_nodes)),
+        traffic=traffic_source(config),
+        fading=fading_law(sim.fading or config.link.fading),
+        uav=UavSpec(
+            RotaryWing(**u.propulsion.model_dump()),
+            config.mission.slot_s,
+            u.battery_j,
+            u.max_accel_mps2,
+        ),
+        settings=Settings(
+            transmit=sim.transmit,
+            arq=sim.arq,
+            delay=sim.delay,
+            period_s=sim.period_s,
+            missions=sim.missions,
+            until=sim.until,
+            duration_s=sim.duration_s,
+        ),
+        params=_params(config),
+    )
+
+
+def _params(config: Config) -> dict[str, object]:
+    """The labels every table row repeats (`fading_planned`: the config's own; a plan made
+    for another gets its own, `plan_params`)."""
+    return {
+        "seed": config.seed,
+        "outage_target": config.link.outage_target,
+        "fading_planned": fading_label(config.link.fading),
+        "fading_real": fading_label(config.simulation.fading or config.link.fading),
+        "arq": config.simulation.arq,
+        "battery": config.battery.kind,
+        "battery_capacity_j": _capacity_label(config.battery.capacity_j),
+        "radio_profile": config.radio.profile,
+        "traffic": config.traffic.model,
+        "period_s": config.simulation.period_s,
+        "transmit": config.simulation.transmit,
+    }
+
+
+def fading_label(spec: Any) -> str:
+    """A fading section as text, e.g. `rician(k=10)`."""
+    if spec.model == "rician":
+        return f"rician(k={spec.k_factor:g})"
+    if spec.model == "nakagami":
+        return f"nakagami(m={spec.m:g})"
+    return str(spec.model)
+
+
+def _capacity_label(capacity_j: float | tuple[float, ...]) -> float | str:
+    """The capacity as a table value: the number, or the per-node values as `a,b,...` (J)."""
+    return capacity_j if isinstance(capacity_j, float) else ",".join(f"{c:g}" for c in capacity_j)
+
+
+def radio_profile(section: Radio) -> RadioProfile:
+    """The profile a config `radio` section names, presets filled in."""
+    return RadioProfile(section.profile, **section.values(), datasheet=section.datasheet())
+
+
+def node_batteries(section: Battery, n_nodes: int) -> list[BatteryModel[Any]]:
+    """One battery model per node from a config `battery` section (per-node capacity_j and
+    initial_soc broadcast, chemistry resolved); equal nodes share one model object."""
+    models: dict[tuple, BatteryModel[Any]] = {}
+    out = []
+    for i in range(n_nodes):
+        params = section.model_params(i)
+        key = tuple(sorted(params.items()))
+        if key not in models:
+            models[key] = make_battery(**params)
+        out.append(models[key])
+    return out
+
+
+def traffic_source(config: Config) -> TrafficSource:
+    """The source a config's `traffic` section describes."""
+    t = config.traffic
+    buffer = math.inf if t.buffer_bits is None else t.buffer_bits
+    period = config.simulation.period_s
+    if t.model == "fixed":
+        return TrafficSource(config.per_node("data_bits"), None, buffer, t.packet_bits, period)
+    packet = np.full(config.sensors.count, t.packet_bits)
+    return TrafficSource(packet, t.rate_hz * period, buffer, t.packet_bits, period)
