@@ -1,4 +1,4 @@
-"""What the closed loop costs and what it keeps (issue 10).
+"""What the closed loop costs and what it keeps.
 
     python benchmarks/bench_adaptive.py [--missions 10000] [--repeat 1] [--skip-long]
 

@@ -45,130 +45,152 @@ def _block_layout(blocks: np.ndarray) -> list[list[tuple[int, int]]]:
     return layout
 
 
-def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Per-round tallies (rounds x nodes) and death times, one block at a time."""
-    sc = build(config)
-    radio = config.radio.values()
-    sim = config.simulation
-    battery = make_battery(**config.battery.model_dump())
-    law = fading_law(sim.fading or config.link.fading)
-    k_nodes, L, dt = sc.n_nodes, sc.blocks_per_slot, sc.slot_s
-    tau = dt / L
-    p_tx = sc.tx_power_w / radio["pa_efficiency"] + radio["tx_circuit_power_w"]
-    p_idle, p_wake, w = radio["idle_power_w"], radio["wakeup_power_w"], radio["wakeup_s"]
-    p_sleep = radio["sleep_power_w"] + radio["wakeup_receiver_power_w"]
-    seeds = np.random.SeedSequence(config.seed, spawn_key=(1,)).spawn(k_nodes + 1)
-    fading_rngs = [np.random.default_rng(s) for s in seeds[:k_nodes]]
-    traffic_rng = np.random.default_rng(seeds[-1])
-    traffic = config.traffic
-    backlog = sim.transmit == "backlog"
-    cap = math.inf if traffic.buffer_bits is None else traffic.buffer_bits
-    layout = _block_layout(np.asarray(plan.blocks))
+class _Reference:
+    """The reference's state, node by node: batteries, buffers and the round tallies."""
 
-    state = [battery.initial() for _ in range(k_nodes)]
-    t_last = [0.0] * k_nodes
-    alive = [True] * k_nodes
-    death = np.full(k_nodes, math.inf)
-    buffer = [0.0] * k_nodes
-    columns = ROUND_TALLIES + ROUND_SNAPSHOTS
-    out = {c: np.zeros((sim.missions, k_nodes)) for c in columns}
+    def __init__(self, config, plan) -> None:
+        sc = self.sc = build(config)
+        radio = config.radio.values()
+        self.config, self.plan, self.sim = config, plan, config.simulation
+        self.battery = make_battery(**config.battery.model_dump())
+        self.law = fading_law(self.sim.fading or config.link.fading)
+        self.k_nodes, self.dt = sc.n_nodes, sc.slot_s
+        self.tau = self.dt / sc.blocks_per_slot
+        self.p_tx = sc.tx_power_w / radio["pa_efficiency"] + radio["tx_circuit_power_w"]
+        self.p_idle, self.p_wake = radio["idle_power_w"], radio["wakeup_power_w"]
+        self.w = radio["wakeup_s"]
+        self.p_sleep = radio["sleep_power_w"] + radio["wakeup_receiver_power_w"]
+        seeds = np.random.SeedSequence(config.seed, spawn_key=(1,)).spawn(self.k_nodes + 1)
+        self.fading_rngs = [np.random.default_rng(s) for s in seeds[: self.k_nodes]]
+        self.traffic_rng = np.random.default_rng(seeds[-1])
+        traffic = config.traffic
+        self.cap = math.inf if traffic.buffer_bits is None else traffic.buffer_bits
+        self.layout = _block_layout(np.asarray(plan.blocks))
+        self.state = [self.battery.initial() for _ in range(self.k_nodes)]
+        self.t_last = [0.0] * self.k_nodes
+        self.alive = [True] * self.k_nodes
+        self.death = np.full(self.k_nodes, math.inf)
+        self.buffer = [0.0] * self.k_nodes
+        columns = ROUND_TALLIES + ROUND_SNAPSHOTS
+        self.out = {c: np.zeros((self.sim.missions, self.k_nodes)) for c in columns}
+        self.gain = np.array(
+            [
+                [
+                    sc.ref_gain / (sc.altitude_m**2 + np.sum((q - w_k) ** 2))
+                    for q in plan.trajectory_m
+                ]
+                for w_k in sc.nodes_m
+            ]
+        )  # alpha = 2
 
-    def run(k: int, n: int, power: float, duration: float, name: str) -> bool:
+    def run(self, k: int, n: int, power: float, duration: float, name: str) -> bool:
         """Draw `power` for `duration` from `t_last`; False if the battery empties first."""
+        battery, state, out = self.battery, self.state, self.out
         duration = max(duration, 0.0)  # clock rounding
         if power > 0 and (tte := battery.time_to_empty_s(state[k], power)) < duration:
             state[k] = battery.drain(state[k], power, tte)
             out[f"energy_{name}_j"][n, k] += power * tte
-            alive[k], death[k] = False, t_last[k] + tte
-            out["bits_lost"][n, k] += buffer[k]
-            buffer[k] = 0.0
+            self.alive[k], self.death[k] = False, self.t_last[k] + tte
+            out["bits_lost"][n, k] += self.buffer[k]
+            self.buffer[k] = 0.0
             return False
         state[k] = battery.drain(state[k], power, duration)
         out[f"energy_{name}_j"][n, k] += power * duration
-        t_last[k] += duration
+        self.t_last[k] += duration
         return True
 
-    gain = np.array(
-        [
-            [sc.ref_gain / (sc.altitude_m**2 + np.sum((q - w_k) ** 2)) for q in plan.trajectory_m]
-            for w_k in sc.nodes_m
-        ]
-    )  # alpha = 2
+    def snapshot(self, n: int) -> None:
+        """The end of round n: buffers, batteries, who lives."""
+        for k in range(self.k_nodes):
+            self.out["backlog_bits"][n, k] = self.buffer[k]
+            self.out["battery_j"][n, k] = self.battery.remaining_j(self.state[k])
+            self.out["battery_reported_j"][n, k] = reported_energy_j(self.battery, self.state[k])
+            self.out["alive"][n, k] = self.alive[k]
+
+    def arrive(self, n: int, k: int, packets) -> None:
+        """Round n's data into node k's buffer (tail drop)."""
+        traffic, out = self.config.traffic, self.out
+        if traffic.model == "fixed":
+            new = self.sc.data_bits[k]
+            admitted = min(new, self.cap - self.buffer[k])
+        else:
+            new = packets[k] * traffic.packet_bits
+            room = (self.cap - self.buffer[k]) / traffic.packet_bits
+            admitted = packets[k] if math.isinf(room) else min(packets[k], math.floor(room))
+            admitted *= traffic.packet_bits
+        self.buffer[k] += admitted
+        out["bits_generated"][n, k] += new
+        out["bits_dropped"][n, k] += new - admitted
+        out["blocks_scheduled"][n, k] += len(self.layout[k])
+
+    def mission(self, n: int, k: int, t0: float) -> None:
+        """Node k's blocks of mission n, one at a time, from the round start `t0`."""
+        sc, out, buffer, w, tau = self.sc, self.out, self.buffer, self.w, self.tau
+        backlog = self.sim.transmit == "backlog"
+        gains = self.law.sample(self.fading_rngs[k], len(self.layout[k]))
+        previous_slot = None
+        resting = False  # backlog mode: asleep for the rest of this burst
+        for (m, pos), g in zip(self.layout[k], gains, strict=True):
+            start = t0 + w + m * self.dt + pos * tau
+            new_burst = previous_slot is None or m > previous_slot + 1
+            if backlog and ((resting and not new_burst) or (new_burst and buffer[k] <= 0)):
+                resting = True
+                previous_slot = m
+                continue
+            resting = False
+            if new_burst:  # wake up
+                if not self.run(k, n, self.p_sleep, start - w - self.t_last[k], "sleep"):
+                    break
+                if not self.run(k, n, self.p_wake, w, "wakeup"):
+                    break
+            elif not self.run(k, n, self.p_idle, start - self.t_last[k], "idle"):
+                break
+            if not self.run(k, n, self.p_tx[k], tau, "tx"):
+                break
+            previous_slot = m
+            rate = self.plan.rate_bps_hz[k, m]
+            capacity = math.log2(
+                1 + g * self.gain[k, m] * sc.tx_power_w[k] / (sc.noise_w * sc.snr_gap)
+            )
+            send = min(buffer[k], sc.bandwidth_hz * tau * rate)
+            out["blocks_sent"][n, k] += 1
+            if capacity >= rate:
+                out["bits_delivered"][n, k] += send
+                buffer[k] -= send
+            else:
+                out["blocks_outage"][n, k] += 1
+                if not self.sim.arq:
+                    out["bits_lost"][n, k] += send
+                    buffer[k] -= send
+            if backlog and buffer[k] <= 1e-6:  # empty: back to sleep after this block
+                buffer[k] = 0.0
+                resting = True
+
+
+def reference(config, plan) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Per-round tallies (rounds x nodes) and death times, one block at a time."""
+    r = _Reference(config, plan)
+    sim, traffic = config.simulation, config.traffic
     for n in range(sim.missions):
         t0 = n * sim.period_s
-        for k in range(k_nodes):
-            if alive[k] and n:
-                run(k, n - 1, p_sleep, t0 - t_last[k], "sleep")
+        for k in range(r.k_nodes):
+            if r.alive[k] and n:
+                r.run(k, n - 1, r.p_sleep, t0 - r.t_last[k], "sleep")
         if n:
-            for k in range(k_nodes):
-                out["backlog_bits"][n - 1, k] = buffer[k]
-                out["battery_j"][n - 1, k] = battery.remaining_j(state[k])
-                out["battery_reported_j"][n - 1, k] = reported_energy_j(battery, state[k])
-                out["alive"][n - 1, k] = alive[k]
+            r.snapshot(n - 1)
+        packets = None
         if traffic.model == "poisson":
-            packets = traffic_rng.poisson(traffic.rate_hz * sim.period_s, k_nodes)
-        for k in range(k_nodes):
-            if not alive[k]:
-                continue
-            if traffic.model == "fixed":
-                new = sc.data_bits[k]
-                admitted = min(new, cap - buffer[k])
-            else:
-                new = packets[k] * traffic.packet_bits
-                room = (cap - buffer[k]) / traffic.packet_bits
-                admitted = packets[k] if math.isinf(room) else min(packets[k], math.floor(room))
-                admitted *= traffic.packet_bits
-            buffer[k] += admitted
-            out["bits_generated"][n, k] += new
-            out["bits_dropped"][n, k] += new - admitted
-            out["blocks_scheduled"][n, k] += len(layout[k])
-            gains = law.sample(fading_rngs[k], len(layout[k]))
-            previous_slot = None
-            resting = False  # backlog mode: asleep for the rest of this burst
-            for (m, pos), g in zip(layout[k], gains, strict=True):
-                start = t0 + w + m * dt + pos * tau
-                new_burst = previous_slot is None or m > previous_slot + 1
-                if backlog and ((resting and not new_burst) or (new_burst and buffer[k] <= 0)):
-                    resting = True
-                    previous_slot = m
-                    continue
-                resting = False
-                if new_burst:  # wake up
-                    if not run(k, n, p_sleep, start - w - t_last[k], "sleep"):
-                        break
-                    if not run(k, n, p_wake, w, "wakeup"):
-                        break
-                elif not run(k, n, p_idle, start - t_last[k], "idle"):
-                    break
-                if not run(k, n, p_tx[k], tau, "tx"):
-                    break
-                previous_slot = m
-                rate = plan.rate_bps_hz[k, m]
-                capacity = math.log2(
-                    1 + g * gain[k, m] * sc.tx_power_w[k] / (sc.noise_w * sc.snr_gap)
-                )
-                send = min(buffer[k], sc.bandwidth_hz * tau * rate)
-                out["blocks_sent"][n, k] += 1
-                if capacity >= rate:
-                    out["bits_delivered"][n, k] += send
-                    buffer[k] -= send
-                else:
-                    out["blocks_outage"][n, k] += 1
-                    if not sim.arq:
-                        out["bits_lost"][n, k] += send
-                        buffer[k] -= send
-                if backlog and buffer[k] <= 1e-6:  # empty: back to sleep after this block
-                    buffer[k] = 0.0
-                    resting = True
+            packets = r.traffic_rng.poisson(traffic.rate_hz * sim.period_s, r.k_nodes)
+        for k in range(r.k_nodes):
+            if r.alive[k]:
+                r.arrive(n, k, packets)
+                r.mission(n, k, t0)
     end = sim.missions * sim.period_s
-    for k in range(k_nodes):
-        if alive[k]:
-            run(k, sim.missions - 1, p_sleep, end - t_last[k], "sleep")
-        out["backlog_bits"][-1, k] = buffer[k]
-        out["battery_j"][-1, k] = battery.remaining_j(state[k])
-        out["battery_reported_j"][-1, k] = reported_energy_j(battery, state[k])
-        out["alive"][-1, k] = alive[k]
-    return out, death
+    for k in range(r.k_nodes):
+        if r.alive[k]:
+            r.run(k, sim.missions - 1, r.p_sleep, end - r.t_last[k], "sleep")
+    r.snapshot(sim.missions - 1)
+    return r.out, r.death
 
 
 CASES = {

@@ -1,4 +1,4 @@
-"""The closed loop (issue 10): the simulator reports the state and takes a new plan in;
+"""The closed loop: the simulator reports the state and takes a new plan in;
 the adaptive controller replans by its rule, takes dead nodes out, is deterministic."""
 
 from __future__ import annotations

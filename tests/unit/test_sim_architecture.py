@@ -37,12 +37,15 @@ def test_sim_module_does_not_read_the_config(path: Path):
     bad = {m for m in _imports(tree) if m.startswith(FORBIDDEN)}
     assert not bad, f"{path.name} imports {sorted(bad)}"
     assert not re.search(r"\bConfig\b", source), f"{path.name} mentions Config"
-    reads = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "config"]
+    reads = [
+        n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "config"
+    ]
     assert not reads, f"{path.name} reads a .config attribute at lines {reads}"
 
 
 @pytest.mark.parametrize(
-    "probe", ["from wsnsim.config import Config", "import wsnsim.scenario", "from wsnsim import config"]
+    "probe",
+    ["from wsnsim.config import Config", "import wsnsim.scenario", "from wsnsim import config"],
 )
 def test_the_check_catches_a_config_import(probe: str):
     assert {m for m in _imports(ast.parse(probe)) if m.startswith(FORBIDDEN)}

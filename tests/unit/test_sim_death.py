@@ -1,4 +1,4 @@
-"""Death at the same instant as another event (issue 7): end of a burst / the UAV's sleep
+"""Death at the same instant as another event: end of a burst / the UAV's sleep
 command, a beacon, a mission start; and capacities at whole multiples of a node's
 per-mission energy, whose lifetime in missions is known in closed form."""
 
@@ -46,7 +46,7 @@ def _missions_held(capacity_j: float, per_mission_j: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("capacity_j", [0.664, 0.357])
-def test_issue_capacities_do_not_crash(plans, capacity_j):
+def test_capacities_near_a_mission_energy_do_not_crash(plans, capacity_j):
     config = load_config(
         PAPER,
         [

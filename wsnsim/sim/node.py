@@ -165,7 +165,8 @@ class Node:
         self.queue = Queue(arq, track_delay)
         self.state = battery.initial()
         self.phase = Phase.ASLEEP
-        self._entries = 0  # phases entered so far: a timer set in an earlier one is stale
+        # phases entered so far (each change counts one): a timer set in an earlier one is stale
+        self._entries = 0
         self.death_s = math.inf
         self.t_last = 0.0  # battery and tallies are settled up to here, s
         self.tally = dict.fromkeys(TALLIES, 0.0)
@@ -181,10 +182,6 @@ class Node:
     def awake(self) -> bool:
         return self.phase in _AWAKE
 
-    def _enter(self, phase: Phase) -> None:
-        self.phase = phase
-        self._entries += 1
-
     # --------------------------------------------------------------- schedule
     def set_bursts(self, bursts: list[Burst]) -> None:
         """The node's bursts of each mission (a new plan's: only between missions)."""
@@ -196,6 +193,8 @@ class Node:
             )
             cum = np.cumsum(b.block_bits)
             self.bursts.append(_BurstLoad(b, load, energy.tolist(), float(b.block_bits.sum()), cum))
+        # beacons s after the round start, in time order (Clock.at_s less n period_s)
+        self._wake_offsets = [self.clock.lead_s + b.wake_s for b in bursts]
         self.blocks_per_mission = sum(b.blocks for b in bursts)
         # one threshold per block of a mission, in block order: one comparison per mission
         self._threshold = (
@@ -204,14 +203,15 @@ class Node:
 
     def next_beacon_s(self, now: float) -> float:
         """Time of the next beacon after `now`, s (inf: none comes)."""
-        n = int(now // self.clock.period_s)
+        clock = self.clock
+        n = int(now // clock.period_s)
         for r in (n, n + 1):
-            if not self.clock.flies(r):
+            if not clock.flies(r):
                 return math.inf
-            for p in self.bursts:
-                t = self.clock.at_s(r, p.burst.wake_s)
-                if t > now:
-                    return t
+            start = r * clock.period_s
+            for offset in self._wake_offsets:
+                if start + offset > now:
+                    return start + offset
         return math.inf
 
     def start_round(
@@ -261,7 +261,7 @@ class Node:
         (a new plan may bring a beacon before then: the beacon is heard all the same)."""
         if self.phase is Phase.DEAD:
             return
-        self._enter(Phase.ASLEEP)
+        self.phase, self._entries = Phase.ASLEEP, self._entries + 1
         now = self.env.now
         horizon = self.next_beacon_s(now) - now
         t_empty = self.battery.empties_within(self.state, self.asleep_power_w, horizon)
@@ -294,9 +294,9 @@ class Node:
         if self.flight is None:  # dead, or nothing to send
             self._sleep_until_beacon()
         elif ends_in is None:
-            self._enter(Phase.LISTENING)
+            self.phase, self._entries = Phase.LISTENING, self._entries + 1
         else:  # the sleep command, if it comes then, is not heard
-            self._enter(Phase.TIMED)
+            self.phase, self._entries = Phase.TIMED, self._entries + 1
             self._set_timer(ends_in, self._burst_ends)
 
     def go_to_sleep(self) -> None:
@@ -359,7 +359,7 @@ class Node:
         """Book everything up to `now`, the end of the run."""
         if self.flight is not None:
             self.finish(now, now - self.flight.t_wake_s)
-            self._enter(Phase.ASLEEP)
+            self.phase, self._entries = Phase.ASLEEP, self._entries + 1
         elif self.phase is not Phase.DEAD:
             self.settle(now)
 
@@ -404,7 +404,7 @@ class Node:
         """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""
         if self.phase is Phase.DEAD:
             return
-        self._enter(Phase.DEAD)
+        self.phase, self._entries = Phase.DEAD, self._entries + 1
         self.tally["bits_lost"] += self.queue.clear()
         self.death_s, self.t_last = t, t
         self.on_death(self)
