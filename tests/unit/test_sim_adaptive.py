@@ -3,6 +3,7 @@ the adaptive controller replans by its rule, takes dead nodes out, is determinis
 
 from __future__ import annotations
 
+import dataclasses
 from functools import partial
 
 import numpy as np
@@ -110,6 +111,15 @@ def _closed_loop(config):
     loops = {"adaptive": AdaptiveLoop(config, plans[0], planner=FAST)}
     result = simulate(config, plans, controllers=dict(loops))
     return result, loops
+
+
+def test_an_adaptive_plan_without_its_controller_is_refused():
+    config = load_config(PAPER, ["simulation.missions=1"])
+    plan = dataclasses.replace(plan_scheme(build(config), "static"), scheme="adaptive")
+    with pytest.raises(ValueError, match=r"closed loop \(wsnsim\.adaptive\.simulate_closed_loop\)"):
+        simulate(config, [plan])
+    result, _ = simulate_closed_loop(config, [plan])  # under its loop it flies
+    assert result.summary["feasible"].all()
 
 
 def test_closed_loop_is_deterministic_and_drops_the_dead():
