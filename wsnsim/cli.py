@@ -76,7 +76,8 @@ def _say(text: str) -> None:
 
 def _simulate(config: Config, plans, out: Path) -> None:
     from wsnsim.progress import mission_progress
-    from wsnsim.sim import simulate, write_simulation
+    from wsnsim.sim import write_simulation
+    from wsnsim.world import simulate
 
     missions = config.simulation.missions
     feasible = sum(p.feasible for p in plans)

@@ -145,7 +145,8 @@ def _with_simulation(
     rows: pd.DataFrame, config: Config, plans: list[Plan], folder: Path
 ) -> pd.DataFrame:
     """Simulate the plans into `folder`; add the summary and lifetime columns to `rows`."""
-    from wsnsim.sim import simulate, write_simulation
+    from wsnsim.sim import write_simulation
+    from wsnsim.world import simulate
 
     if any(p.scheme == "adaptive" for p in plans):  # under its closed loop, as `wsnsim run`
         from wsnsim.adaptive import simulate_closed_loop

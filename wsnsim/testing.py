@@ -47,7 +47,8 @@ def run_config(
 
 
 def _plan_and_simulate(config: Config, out: Path) -> None:
-    from wsnsim.sim import simulate, write_simulation
+    from wsnsim.sim import write_simulation
+    from wsnsim.world import simulate
 
     plans = make_plans(config)
     write_plans(plans, out)
