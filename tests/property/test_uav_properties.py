@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -10,9 +12,8 @@ from hypothesis import strategies as st
 from tests.conftest import paper_config
 from wsnsim.energy import uav_energy_j
 from wsnsim.planning import plan_scheme
-from wsnsim.planning.front import budget_front
 from wsnsim.planning.trajectory import accel_steps_m, least_energy_trajectory
-from wsnsim.scenario import build
+from wsnsim.scenario import Scenario, build
 
 layouts = st.fixed_dictionaries(
     {
@@ -22,6 +23,21 @@ layouts = st.fixed_dictionaries(
         "data_bits": st.sampled_from([1e6, 2e6]),
     }
 )
+
+
+def budget_front(s: Scenario, budgets_j: list[float]) -> list:
+    """The optimised plans for growing UAV energy budgets (J), each started from the last
+    feasible one: still flyable and within the larger budget, so theta never rises along
+    the front (Algorithm 2 never raises theta from its start)."""
+    plans, start = [], None
+    for budget in sorted(budgets_j):
+        planner = s.config.planner.model_copy(update={"uav_energy_budget_j": budget})
+        config = s.config.model_copy(update={"planner": planner})
+        plan = plan_scheme(dataclasses.replace(s, config=config), "optimized", start_m=start)
+        if plan.feasible:
+            start = np.array(plan.trajectory_m)
+        plans.append(plan)
+    return plans
 
 
 @pytest.mark.slow

@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,7 +19,8 @@ from wsnsim.planning import plan_scheme
 from wsnsim.planning.design import lifetime_weights
 from wsnsim.planning.errors import InfeasibleError
 from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
-from wsnsim.planning.trajectory import sca_step, taylor_terms
+from wsnsim.planning.step import sca_step
+from wsnsim.planning.trajectory import taylor_terms
 from wsnsim.scenario import build
 
 
@@ -78,11 +87,12 @@ def test_taylor_bound_is_a_global_lower_bound_and_tight(paper_scenario) -> None:
         assert np.all(lower <= s.rates(q) + 1e-12)
 
 
-def test_sca_step_does_not_lower_the_throughput(paper_scenario) -> None:
+@pytest.mark.parametrize("paper", [True, False], ids=["native", "cvxpy"])
+def test_sca_step_does_not_lower_the_throughput(paper_scenario, paper: bool) -> None:
     s = paper_scenario
     q0 = s.straight_trajectory()
     _, x, _ = solve_schedule(s, s.rates(q0))
-    eta_lb, q1, _ = sca_step(s, x, q0)
+    eta_lb, q1, _, _ = sca_step(s, x, q0, paper=paper)
     before = np.min((x * s.rates(q0)).sum(axis=1) / s.required_bps_hz)
     after = np.min((x * s.rates(q1)).sum(axis=1) / s.required_bps_hz)
     assert after >= eta_lb - 1e-6 and eta_lb >= before - 1e-6 and after > 1.05
@@ -328,7 +338,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 from tests.conftest import paper_config
-from wsnsim.planning import fast, solve as solve_mod, trajectory
+from wsnsim.planning import solve as solve_mod, step
 from wsnsim.planning.schedule import block_schedule, solve_schedule, solve_throughput
 from wsnsim.scenario import build
 
@@ -349,9 +359,10 @@ def broken(*args):
 solve_mod._LP["piqp"] = broken
 solve_mod.solve_lp(np.ones(1), sp.csc_array(-np.ones((1, 1))), -np.ones(1), np.zeros(1), ["piqp", "highs"])
 # (P4): native Clarabel and both cvxpy solvers
-fast.sca_step(s, xs, q)
-trajectory.sca_step(s, xs, q, "clarabel")
-trajectory.sca_step(s, xs, q, "scs")
+step.sca_step(s, xs, q)
+step.sca_step(s, xs, q, paper=False)
+step.sca_step(build(paper_config(**{"mission.duration_s": 30.0, "uav.start_m": [-600, 0],
+    "uav.end_m": [600, 0], "planner.qcqp_solver": "scs"})), xs, q)
 # exact block rounding (HiGHS MILP)
 block_schedule(np.full((2, 2), 0.5), np.array([[1.0, 1.0], [4.0, 4.0]]), np.array([1.0, 4.0]), 3)
 print("done")
@@ -433,3 +444,54 @@ def test_best_start_keeps_a_further_start_that_needs_the_feasibility_phase() -> 
     }
     assert plans["zigzag"].theta_j < 0.9 * plans["straight"].theta_j  # the case is real
     assert plans["best"].theta_j <= plans["zigzag"].theta_j * (1 + 1e-6)
+
+
+_LARGE = [
+    "--set",
+    "sensors.random={count: 400, side_m: 2000, seed: 1}",
+    "--set",
+    "sensors.data_bits=1e5",
+    "--set",
+    "mission.duration_s=1000",  # M = 2000 slots
+    "--set",
+    "planner.schemes=[optimized]",
+    "--set",
+    "simulation.missions=1",
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_inside_a_large_design_ends_it_at_once(tmp_path, sig: int) -> None:
+    # at 400 nodes and 2000 slots one LP or trajectory step runs for seconds inside HiGHS
+    # or Clarabel, where Python runs no signal handler: the solvers run in a worker thread
+    root = Path(__file__).resolve().parents[2]
+    cmd = [sys.executable, "-m", "wsnsim.cli", "plan", "configs/paper.yaml", *_LARGE]
+    env = {**os.environ, "PYTHONPATH": str(root), "WSNSIM_PROGRESS_S": "0"}
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(tmp_path / "o")],
+        cwd=root,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 120
+    while not any(" 0 it" in line for line in lines):  # Algorithm 2 has begun
+        assert proc.poll() is None and time.monotonic() < deadline, "".join(lines)
+        time.sleep(0.05)
+    time.sleep(1.5)  # inside the first outer iteration's LPs and trajectory step
+    assert proc.poll() is None, "".join(lines)
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    code = proc.wait(timeout=60)
+    latency = time.monotonic() - t0
+    reader.join(5)
+    err = "".join(line for line in lines if "plan optimized" not in line)
+    assert code == 128 + sig, err
+    assert err == f"wsnsim: interrupted ({signal.Signals(sig).name})\n", err
+    assert latency < 3.0, f"{latency:.1f} s from the signal to the exit"
+    assert not (tmp_path / "o").exists()

@@ -14,8 +14,7 @@ import pytest
 from tests.conftest import paper_config, zeng_rotary_w
 from tests.unit.test_flyable import SMALL
 from wsnsim.energy import uav_energy_j
-from wsnsim.planning import budgeted, plan_scheme
-from wsnsim.planning import trajectory as trajectory_module
+from wsnsim.planning import budgeted, plan_scheme, step
 from wsnsim.planning.errors import InfeasibleError, SolverError
 from wsnsim.planning.trajectory import energy_bound_j, flyable, least_energy_trajectory
 from wsnsim.scenario import build
@@ -67,13 +66,13 @@ def test_budgeted_step_native_and_through_cvxpy_agree(monkeypatch):
     budget = uav_energy_j(_small().config, q_l) * (1 + 5e-4)
     s = _small(**{"planner.uav_energy_budget_j": budget})
     x = plan_scheme(_small(), "straight").x
-    eta, q_native, _ = trajectory_module.sca_step(s, x, q_l)
+    eta, q_native, _, _ = step.sca_step(s, x, q_l)
 
     def fail(*args, **kwargs):
         raise SolverError("clarabel (P4 with the UAV budget): status NumericalError")
 
     monkeypatch.setattr(budgeted, "sca_step", fail)
-    eta_cvxpy, q_cvxpy, _ = trajectory_module.sca_step(s, x, q_l)
+    eta_cvxpy, q_cvxpy, _, _ = step.sca_step(s, x, q_l)
     assert eta == pytest.approx(eta_cvxpy, rel=1e-4)
     assert budgeted.energy_bound_at(s, q_native, q_l) == pytest.approx(budget, rel=3e-6)
     for q in (q_native, q_cvxpy):
@@ -87,11 +86,10 @@ def test_budget_below_the_least_energy_is_a_certificate_of_infeasibility():
     q_l = s.straight_trajectory()
     x = plan_scheme(s, "straight").x
     k_idx, m_idx = np.nonzero(x > 0)
-    g = np.ones(s.n_nodes)
-    coef = np.full(len(k_idx), 1e-3)
+    lin = step.Linearised(k_idx, m_idx, np.ones(s.n_nodes), np.full(len(k_idx), 1e-3))
     with pytest.raises(InfeasibleError, match="infeasible"):
-        budgeted.sca_step(s, g, k_idx, m_idx, coef, q_l, 0.98 * least)
-    _, q, _ = budgeted.sca_step(s, g, k_idx, m_idx, coef, q_l, 1.02 * least)
+        budgeted.sca_step(s, lin, q_l, 0.98 * least)
+    _, q, _ = budgeted.sca_step(s, lin, q_l, 1.02 * least)
     assert uav_energy_j(s.config, q) <= 1.02 * least and flyable(s, q)
 
 

@@ -19,97 +19,26 @@ than the solve at each SCA step and its answers need the fallback solver more of
 
 from __future__ import annotations
 
-import time
+from typing import TYPE_CHECKING
 
-import clarabel
 import numpy as np
-import scipy.sparse as sp
 
-from wsnsim.energy.propulsion import RotaryWing
-from wsnsim.planning.errors import InfeasibleError, SolverError
-from wsnsim.planning.solve import no_stdout
+from wsnsim.planning.conic import Program, Terms
+from wsnsim.planning.fast import node_rows, speed_cones, square_cones
+from wsnsim.planning.trajectory import MARGIN, energy_linearisation
 from wsnsim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from wsnsim.planning.step import Linearised
 
 __all__ = ["energy_bound_at", "least_energy_step", "sca_step"]
 
 _KM = 1000.0  # m per km: positions in km
 _U = 10.0  # m/s per speed unit
 _KJ = 1000.0  # J per kJ
-_MARGIN = 1e-6  # as `trajectory._MARGIN`: limits posed this much (relative) tighter
 
 
-class _Program:
-    """A conic program min c.z s.t. b - A z in K assembled block by block."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.r = 0
-        self.rows: list[np.ndarray] = []
-        self.cols: list[np.ndarray] = []
-        self.vals: list[np.ndarray] = []
-        self.b: list[np.ndarray] = []
-        self.cones: list = []
-        self.objective: tuple[np.ndarray, np.ndarray] = (np.zeros(0, int), np.zeros(0))
-
-    def var(self, size: int) -> np.ndarray:
-        """Columns of `size` new variables."""
-        cols = np.arange(self.n, self.n + size)
-        self.n += size
-        return cols
-
-    def add(self, kind: str, count: int, dim: int, terms: list, const: np.ndarray) -> None:
-        """`count` cones of `dim` entries; entry k of cone i is const[i, k] + the terms with
-        (k, i, col, coef): coef z[col], arrays broadcast; kind "zero", "nonneg" or "soc"."""
-        for k, i, col, coef in terms:
-            i, col, coef = np.broadcast_arrays(np.asarray(i), np.asarray(col), np.asarray(coef))
-            self.rows.append(self.r + i.ravel() * dim + k)
-            self.cols.append(col.ravel())
-            self.vals.append(-coef.ravel().astype(float))
-        self.b.append(np.broadcast_to(np.asarray(const, float), (count, dim)).ravel())
-        if kind == "zero":
-            self.cones.append(clarabel.ZeroConeT(count * dim))
-        elif kind == "nonneg":
-            self.cones.append(clarabel.NonnegativeConeT(count * dim))
-        else:
-            self.cones += [clarabel.SecondOrderConeT(dim)] * count
-        self.r += count * dim
-
-    def solve(self, what: str) -> tuple[np.ndarray, float]:
-        """(z, seconds in Clarabel); InfeasibleError on a certificate of infeasibility (to
-        tolerance), SolverError on any other status but Solved or AlmostSolved.
-
-        First without iterative refinement: here it triples the time of each iteration
-        for no change in the answer (every step is checked against the true energy and
-        limits anyway); with it only if that attempt fails.
-        """
-        a = sp.csc_matrix(
-            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
-            shape=(self.r, self.n),
-        )
-        c = np.zeros(self.n)
-        np.add.at(c, *self.objective)
-        b = np.concatenate(self.b)
-        seconds, status = 0.0, ""
-        for refine in (False, True):
-            settings = clarabel.DefaultSettings()
-            settings.verbose = False
-            settings.iterative_refinement_enable = refine
-            t0 = time.perf_counter()
-            with no_stdout():
-                sol = clarabel.DefaultSolver(
-                    sp.csc_matrix((self.n, self.n)), c, a, b, self.cones, settings
-                ).solve()
-            seconds += time.perf_counter() - t0
-            status = str(sol.status)
-            if status in ("Solved", "AlmostSolved"):
-                return np.asarray(sol.x), seconds
-            if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-                # a certificate (to tolerance): the slow fallback solvers would only confirm it
-                raise InfeasibleError(f"clarabel reports {what} infeasible ({status})")
-        raise SolverError(f"clarabel ({what}): status {status}")
-
-
-def _flight(prog: _Program, s: Scenario, q: np.ndarray, speed: bool = True) -> None:
+def _flight(prog: Program, s: Scenario, q: np.ndarray, speed: bool = True) -> None:
     """(10), the acceleration limit from rest to rest and, if `speed`, (9) on q (M, 2)
     columns, km (`_energy` poses (9) as a bound on its slack w otherwise)."""
     m_n = s.slots
@@ -121,22 +50,14 @@ def _flight(prog: _Program, s: Scenario, q: np.ndarray, speed: bool = True) -> N
         -np.r_[s.start_m, s.end_m][:, None] / _KM,
     )
     if speed:
-        i = np.arange(m_n - 1)
-        const = np.zeros((m_n - 1, 3))
-        const[:, 0] = s.max_step_m / _KM
-        terms = [
-            (1 + d, i, col, sign)
-            for d in range(2)
-            for col, sign in ((q[1:, d], 1), (q[:-1, d], -1))
-        ]
-        prog.add("soc", m_n - 1, 3, terms, const)
+        speed_cones(prog, s, q)
     if s.max_accel_step_m is not None:
         # ||q[m+1] - 2 q[m] + q[m-1]|| for m = 0 .. M-1 with q[-1] = q[0], q[M] = q[M-1]
         padded = np.vstack([q[:1], q, q[-1:]])
         i = np.arange(m_n)
         const = np.zeros((m_n, 3))
-        const[:, 0] = s.max_accel_step_m * (1 - _MARGIN) / _KM
-        terms = [
+        const[:, 0] = s.max_accel_step_m * (1 - MARGIN) / _KM
+        terms: Terms = [
             (1 + d, i, col, coef)
             for d in range(2)
             for col, coef in ((padded[2:, d], 1.0), (padded[1:-1, d], -2.0), (padded[:-2, d], 1.0))
@@ -145,24 +66,20 @@ def _flight(prog: _Program, s: Scenario, q: np.ndarray, speed: bool = True) -> N
 
 
 def _energy(
-    prog: _Program, s: Scenario, q: np.ndarray, local_m: np.ndarray, speed: bool = True
+    prog: Program, s: Scenario, q: np.ndarray, local_m: np.ndarray, speed: bool = True
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Add the slacks of the bound on the propulsion energy (kJ) of q (M, 2 columns, km),
     tight at `local_m` (M, 2) m, and, if `speed`, (9) on its slack w; return the bound as
     (columns, kJ per unit, constant kJ)."""
-    model = RotaryWing(**s.config.uav.propulsion.model_dump())
+    lin = energy_linearisation(s, local_m, _U)
+    model, u_l, u2_l, y_l = lin.model, lin.u_l, lin.u2_l, lin.y_l
     dt, n = s.slot_s, s.slots - 1
     kq = _KM / (dt * _U)  # speed units per km of step
-    u_l = np.diff(local_m, axis=0) / (dt * _U)  # (n, 2)
-    u2_l = np.sum(u_l**2, axis=1)
-    v0 = model.hover_induced_velocity_mps
-    x = u2_l * _U**2 / (2 * v0**2)
-    y_l = np.sqrt(1.0 / (np.sqrt(1.0 + x * x) + x))  # the true induced factor at Q^l
-    cv = (_U / v0) ** 2
+    cv = (_U / lin.v0_mps) ** 2
     w, y, s1, r, p, e = (prog.var(n) for _ in range(6))
     i = np.arange(n)
 
-    def along(k: int, scale: np.ndarray) -> list:
+    def along(k: int, scale: np.ndarray) -> Terms:
         """Terms putting sum_d scale[:, d] u[m, d] into entry k, u = kq (q[m+1] - q[m])."""
         return [
             (k, i, col, sign * kq * scale[:, d])
@@ -171,7 +88,7 @@ def _energy(
         ]
 
     # w >= ||u||^2: (w + 1, 2 u, w - 1)
-    terms = [(0, i, w, 1.0), (3, i, w, 1.0)]
+    terms: Terms = [(0, i, w, 1.0), (3, i, w, 1.0)]
     for d in range(2):
         terms += [
             (1 + d, i, col, sign * 2 * kq) for col, sign in ((q[1:, d], 1.0), (q[:-1, d], -1.0))
@@ -189,29 +106,8 @@ def _energy(
         terms += [(k, i, y, 2 * y_l), *along(k, 2 * cv * u_l)]
     const = np.column_stack([l_const + 1, np.zeros(n), l_const - 1])
     prog.add("soc", n, 3, terms, const)
-    # s1 y >= 1: (y + s1, 2, y - s1)
-    terms = [(0, i, y, 1.0), (0, i, s1, 1.0), (2, i, y, 1.0), (2, i, s1, -1.0)]
-    prog.add("soc", n, 3, terms, np.column_stack([np.zeros(n), np.full(n, 2.0), np.zeros(n)]))
-    # 2 r p >= w^2: (2 r + p, 2 w, 2 r - p)
-    terms = [(0, i, r, 2.0), (0, i, p, 1.0), (1, i, w, 2.0), (2, i, r, 2.0), (2, i, p, -1.0)]
-    prog.add("soc", n, 3, terms, np.zeros((n, 3)))
-    # r^2 <= w / 4: (w / 4 + 1, 2 r, w / 4 - 1)
-    terms = [(0, i, w, 0.25), (1, i, r, 2.0), (2, i, w, 0.25)]
-    prog.add("soc", n, 3, terms, np.column_stack([np.ones(n), np.zeros(n), -np.ones(n)]))
-    # e >= 0 and e >= ke (w[m] - (2 u_l[m-1] . u[m-1] - ||u_l[m-1]||^2)), the UAV at rest before
-    ke = 0.5 * model.mass_kg * _U**2 / _KJ
-    prog.add("nonneg", n, 1, [(0, i, e, 1.0)], np.zeros((n, 1)))
-    terms = [(0, i, e, 1.0), (0, i, w, -ke)]
-    if n > 1:
-        prev = np.arange(1, n)
-        terms += [
-            (0, prev, col[:-1], sign * 2 * ke * kq * u_l[:-1, d])
-            for d in range(2)
-            for col, sign in ((q[1:, d], 1.0), (q[:-1, d], -1.0))
-        ]
-    const = np.zeros(n)
-    const[1:] = -ke * u2_l[:-1]
-    prog.add("nonneg", n, 1, terms, const[:, None])
+    _power_cones(prog, y, s1, w, r, p)
+    _kinetic_rows(prog, e, w, q, u_l, u2_l, 0.5 * model.mass_kg * _U**2 / _KJ, kq)
     unit = dt / _KJ
     cols = np.concatenate([w, y, p, e])
     vals = np.repeat(
@@ -227,10 +123,55 @@ def _energy(
     return cols, vals, constant
 
 
+def _power_cones(
+    prog: Program, y: np.ndarray, s1: np.ndarray, w: np.ndarray, r: np.ndarray, p: np.ndarray
+) -> None:
+    """s1 y >= 1 (so y^-2 <= s1^2) and p >= w^(3/2) (the parasite term), per moving slot."""
+    n = len(y)
+    i = np.arange(n)
+    # s1 y >= 1: (y + s1, 2, y - s1)
+    terms: Terms = [(0, i, y, 1.0), (0, i, s1, 1.0), (2, i, y, 1.0), (2, i, s1, -1.0)]
+    prog.add("soc", n, 3, terms, np.column_stack([np.zeros(n), np.full(n, 2.0), np.zeros(n)]))
+    # 2 r p >= w^2: (2 r + p, 2 w, 2 r - p)
+    terms = [(0, i, r, 2.0), (0, i, p, 1.0), (1, i, w, 2.0), (2, i, r, 2.0), (2, i, p, -1.0)]
+    prog.add("soc", n, 3, terms, np.zeros((n, 3)))
+    # r^2 <= w / 4: (w / 4 + 1, 2 r, w / 4 - 1)
+    terms = [(0, i, w, 0.25), (1, i, r, 2.0), (2, i, w, 0.25)]
+    prog.add("soc", n, 3, terms, np.column_stack([np.ones(n), np.zeros(n), -np.ones(n)]))
+
+
+def _kinetic_rows(
+    prog: Program,
+    e: np.ndarray,
+    w: np.ndarray,
+    q: np.ndarray,
+    u_l: np.ndarray,
+    u2_l: np.ndarray,
+    ke: float,
+    kq: float,
+) -> None:
+    """e >= 0 and e >= ke (w[m] - (2 u_l[m-1] . u[m-1] - ||u_l[m-1]||^2)), the UAV at rest
+    before the mission: `ke` kJ per squared speed unit, `kq` speed units per km of step."""
+    n = len(e)
+    i = np.arange(n)
+    prog.add("nonneg", n, 1, [(0, i, e, 1.0)], np.zeros((n, 1)))
+    terms: Terms = [(0, i, e, 1.0), (0, i, w, -ke)]
+    if n > 1:
+        prev = np.arange(1, n)
+        terms += [
+            (0, prev, col[:-1], sign * 2 * ke * kq * u_l[:-1, d])
+            for d in range(2)
+            for col, sign in ((q[1:, d], 1.0), (q[:-1, d], -1.0))
+        ]
+    const = np.zeros(n)
+    const[1:] = -ke * u2_l[:-1]
+    prog.add("nonneg", n, 1, terms, const[:, None])
+
+
 def energy_bound_at(s: Scenario, trajectory_m: np.ndarray, local_m: np.ndarray) -> float:
     """The bound (J) on the propulsion energy of `trajectory_m` (M, 2) m that the steps
     use, tight at `local_m` (M, 2) m: its slacks minimised with q fixed."""
-    prog = _Program()
+    prog = Program()
     q = prog.var(2 * s.slots).reshape(s.slots, 2)
     fixed = np.asarray(trajectory_m, float).reshape(-1, 1) / _KM
     prog.add("zero", 2 * s.slots, 1, [(0, np.arange(2 * s.slots), q.ravel(), 1.0)], -fixed)
@@ -243,7 +184,7 @@ def energy_bound_at(s: Scenario, trajectory_m: np.ndarray, local_m: np.ndarray) 
 def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, float]:
     """The flyable trajectory (M, 2) m minimising the energy bound tight at `local_m`, and
     seconds in Clarabel. Raises InfeasibleError or SolverError."""
-    prog = _Program()
+    prog = Program()
     q = prog.var(2 * s.slots).reshape(s.slots, 2)
     _flight(prog, s, q, speed=False)
     cols, vals, _ = _energy(prog, s, q, local_m)
@@ -253,43 +194,28 @@ def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, flo
 
 
 def sca_step(
-    s: Scenario,
-    g: np.ndarray,
-    k_idx: np.ndarray,
-    m_idx: np.ndarray,
-    coef: np.ndarray,
-    local_m: np.ndarray,
-    budget_j: float | None,
+    s: Scenario, lin: Linearised, local_m: np.ndarray, budget_j: float | None
 ) -> tuple[float, np.ndarray, float]:
-    """(P4) with the flight limits and, unless `budget_j` is None, the energy budget.
+    """(P4) for the bound `lin` at Q^l = `local_m` (M, 2) m with the flight limits and,
+    unless `budget_j` is None, the energy budget (J).
 
-    Node k's ratio lower bound is g_k + sum_j coef_j (2 w_j . q[m_j] - sq[m_j]) over its
-    support (k_idx, m_idx) (see `trajectory.sca_step`; w_j in km, q in km, sq >= ||q||^2
-    km^2). Returns (eta_lb, Q^{l+1} (M, 2) m, seconds in Clarabel); raises InfeasibleError
-    (a certificate that no flyable trajectory keeps the bound within the budget) or
+    Returns (eta_lb, Q^{l+1} (M, 2) m, seconds in Clarabel); raises InfeasibleError (a
+    certificate that no flyable trajectory keeps the bound within the budget) or
     SolverError.
     """
-    prog = _Program()
-    m_n, k_n = s.slots, s.n_nodes
+    prog = Program()
+    m_n = s.slots
     q = prog.var(2 * m_n).reshape(m_n, 2)
     # sq only in the slots some node uses (as `fast.sca_step`)
-    used, pos = np.unique(m_idx, return_inverse=True)
+    used, pos = np.unique(lin.m_idx, return_inverse=True)
     sq = prog.var(len(used))
     eta = prog.var(1)
     _flight(prog, s, q, speed=budget_j is None)
-    w = s.nodes_m[k_idx] / _KM
-    terms = [(0, k_idx, q[m_idx, d], 2 * coef * w[:, d]) for d in range(2)]
-    terms += [(0, k_idx, sq[pos], -coef), (0, np.arange(k_n), eta, -1.0)]
-    prog.add("nonneg", k_n, 1, terms, g[:, None])
-    # ||q[m]||^2 <= sq[m]: (sq + 1, 2 q, sq - 1)
-    i = np.arange(len(used))
-    terms = [(0, i, sq, 1.0), (1, i, q[used, 0], 2.0), (2, i, q[used, 1], 2.0), (3, i, sq, 1.0)]
-    const = np.zeros((len(used), 4))
-    const[:, 0], const[:, 3] = 1.0, -1.0
-    prog.add("soc", len(used), 4, terms, const)
+    node_rows(prog, s, lin, q, sq[pos], eta)
+    square_cones(prog, q[used], sq)
     if budget_j is not None:
         cols, vals, constant = _energy(prog, s, q, local_m)
-        limit = budget_j * (1 - _MARGIN) / _KJ - constant
+        limit = budget_j * (1 - MARGIN) / _KJ - constant
         prog.add("nonneg", 1, 1, [(0, 0, cols, -vals)], np.array([[limit]]))
     prog.objective = (eta, -np.ones(1))
     z, seconds = prog.solve("P4 with the UAV budget" if budget_j is not None else "P4")

@@ -10,28 +10,21 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
-from wsnsim.planning import fast
-from wsnsim.planning.errors import InfeasibleError, PlanningError, SolverError
+from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.schedule import (
     block_schedule,
     solve_schedule,
     solve_throughput,
     spread_schedule,
 )
-from wsnsim.planning.trajectory import (
-    flight_infeasibility,
-    flyable,
-    flyable_start,
-    limited,
-    sca_step,
-    toward_straight,
-    within_limits,
-)
+from wsnsim.planning.step import run_sca
+from wsnsim.planning.trajectory import flight_infeasibility, flyable, flyable_start, toward_straight
 from wsnsim.scenario import Scenario
 
 __all__ = [
@@ -54,7 +47,7 @@ _SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapola
 # random scenarios); decisions on theta at a solver's 1e-7 tolerance add their own forks.
 # HiGHS (dual simplex) is deterministic and moves only with the data, so every iterate
 # is its; `planner.lp_solver` solves (P2) on the final trajectory: the theta and schedule
-# of the plan. The design's trajectory is then the same whichever solver (issue 11).
+# of the plan. The design's trajectory is then the same whichever solver is chosen.
 _ITERATE_LP = "highs"
 
 
@@ -70,87 +63,6 @@ class Design:
     eta_history: list[float] = field(default_factory=list)
     eta_outer: list[int] = field(default_factory=list)
     solver_s: float = 0.0
-
-
-def _ratios(scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray) -> np.ndarray:
-    """sum_m x_k[m] R_k[m] / r_k along a trajectory, (K,)."""
-    return np.sum(x * scenario.rates(trajectory_m), axis=1) / scenario.required_bps_hz
-
-
-def _eta(ratios: np.ndarray, binding: np.ndarray | None) -> float:
-    """The (P3) objective: min ratio over the binding nodes, -inf if another drops below 1."""
-    if binding is None:
-        return float(ratios.min())
-    if np.any(ratios[~binding] < 1.0 - 1e-9):
-        return -np.inf
-    return float(ratios[binding].min())
-
-
-def _unbound(scenario: Scenario, q_l: np.ndarray, q_new: np.ndarray) -> bool:
-    """The energy budget does not bind this step: Q^l is not within 0.1 % of it and the
-    unbudgeted step stays inside it (the rule of `trajectory.sca_step`)."""
-    budget = scenario.config.planner.uav_energy_budget_j
-    return uav_energy_j(scenario.config, q_l) <= budget * (1 - 1e-3) and uav_energy_j(
-        scenario.config, q_new
-    ) <= budget * (1 - 1e-6)
-
-
-def run_sca(
-    scenario: Scenario,
-    x: np.ndarray,
-    trajectory_m: np.ndarray,
-    tolerance: float,
-    max_iterations: int,
-    binding: np.ndarray | None = None,
-) -> tuple[np.ndarray, list[float], float]:
-    """Algorithm 1 from Q^0 = trajectory_m for fixed x: (Q, true eta per accepted step, s).
-
-    Stops when the fractional increase of the true (P3) objective is below
-    `tolerance`; a step is accepted only if it does not lower that objective
-    (the SCA guarantee, kept against solver inaccuracy). Each step is (P4)
-    through Clarabel's own interface where (P4) has only the paper's
-    constraints (`fast.applies`), through `trajectory.sca_step` otherwise.
-    `binding` (K,) bool: the nodes whose ratio is maximised, the others kept
-    >= 1 (see `fast.sca_step`; the cvxpy path maximises every node's).
-    """
-    cfg = scenario.config.planner
-    budget = cfg.uav_energy_budget_j
-    native = fast.applies(scenario)
-    if not native:
-        binding = None
-    q = trajectory_m
-    eta = _eta(_ratios(scenario, x, q), binding)
-    history, seconds = [], 0.0
-    for _ in range(max_iterations):
-        q_new = None
-        if native:
-            try:
-                _, q_new, t = fast.sca_step(scenario, x, q, binding=binding)
-            except SolverError:
-                native, binding = False, None
-                eta = _eta(_ratios(scenario, x, q), None)
-            if q_new is not None and budget is not None and not _unbound(scenario, q, q_new):
-                q_new, binding = None, None  # the budget binds: (P4) with it, sca_step
-                eta = _eta(_ratios(scenario, x, q), None)
-        if q_new is None:
-            try:
-                _, q_new, t = sca_step(scenario, x, q, cfg.qcqp_solver)
-            except PlanningError:
-                if not limited(scenario):
-                    raise
-                break  # (P4) with the UAV's limits unsolved: keep the last accepted point
-        seconds += t
-        eta_new = _eta(_ratios(scenario, x, q_new), binding)
-        if eta_new < eta:
-            break
-        if limited(scenario) and not within_limits(scenario, q_new):  # issue 9
-            break
-        gain = (eta_new - eta) / abs(eta) if eta else np.inf
-        q, eta = q_new, eta_new
-        history.append(eta)
-        if gain < tolerance:
-            break
-    return q, history, seconds
 
 
 def zigzag_trajectory(scenario: Scenario) -> np.ndarray:
@@ -201,8 +113,9 @@ def zigzag_trajectory(scenario: Scenario) -> np.ndarray:
 
 def _feasible_from(
     scenario: Scenario, start_m: np.ndarray
-) -> tuple[np.ndarray | None, float, float]:
-    """Max-min throughput alternation from one start: (trajectory or None, best eta, s)."""
+) -> tuple[np.ndarray, float, float, bool]:
+    """Max-min throughput alternation from one start: (last trajectory, its eta, seconds,
+    whether (P2) is feasible on it)."""
     cfg = scenario.config.planner
     # a start whose eta grows by less than 0.1 % an iteration has stalled: a crawl at that
     # pace rarely reaches 1, and the next start or the homotopy is a better use of time
@@ -271,17 +184,17 @@ def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[n
     starts.append(("the widest zigzag", zigzag_trajectory(scenario)))
     seconds, reached, best = 0.0, [], (-np.inf, start_m)
     for name, q0 in starts:
-        q0 = flyable_start(scenario, q0, scenario.config.planner.qcqp_solver)  # issue 9
+        q0 = flyable_start(scenario, q0, scenario.config.planner.qcqp_solver)
         q, eta, t, ok = _feasible_from(scenario, q0)
         seconds += t
         if ok:
             return q, seconds
         reached.append(f"{eta:.4g} from {name}")
         best = max(best, (eta, q), key=lambda b: b[0])
-    q, eta, t = _feasible_by_relaxed_targets(scenario, best[1])
+    relaxed, eta, t = _feasible_by_relaxed_targets(scenario, best[1])
     seconds += t
-    if q is not None:
-        return q, seconds
+    if relaxed is not None:
+        return relaxed, seconds
     reached.append(f"{eta:.4g} with relaxed targets")
     raise InfeasibleError(
         "the max-min throughput design stalls below the data targets from every start ("
@@ -295,14 +208,11 @@ def optimize(
     start_m: np.ndarray | None = None,
     progress: Progress | None = None,
     weights: np.ndarray | None = None,
-    escape: bool = True,
 ) -> Design:
     """Algorithm 2 from `start_m` (default: `planner.initial_trajectory`), with a feasibility phase.
 
-    `escape=False`: where (P2) is infeasible on `start_m`, raise
-    InfeasibleError instead of running the feasibility phase; the "best"
-    start uses it for its further starts once the first one has been designed
-    (a second feasibility phase would mostly repeat the first's work).
+    Where (P2) is infeasible on the start, the feasibility phase
+    (`find_feasible_trajectory`) finds a trajectory it can serve first.
 
     Stopping rule: the paper's (fractional decrease of theta below kappa) *and*
     a stationarity check: the last trajectory step raised the throughput ratio
@@ -317,65 +227,88 @@ def optimize(
     None is the paper's objective; `lifetime_weights(B)` the lifetime one.
     """
     cfg = scenario.config.planner
-    tol = cfg.tolerance
     if start_m is None:
-        start = cfg.initial_trajectory
-        tour = scenario.tour_trajectory() if start in ("tour", "best") else None
-        if start == "best":
-            # the tour first: where it fits it often ends on the lower bound, and then no
-            # other start can do better (with the paper's objective)
-            starts = [] if tour is None else [tour]
-            starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
-            bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
-            # the first start's verdict on feasibility stands; a further start that (P2) cannot
-            # serve gets its own feasibility phase too: from it the design can end much lower
-            designs = [optimize(scenario, starts[0], progress, weights)]
-            for q0 in starts[1:]:
-                if min(d.theta_j for d in designs) <= bound:
-                    break
-                try:
-                    designs.append(optimize(scenario, q0, progress, weights))
-                except InfeasibleError:
-                    continue
-            best = min(designs, key=lambda d: d.theta_j)
-            best.solver_s = sum(d.solver_s for d in designs)
-            return best
-        if start == "zigzag":
-            start_m = zigzag_trajectory(scenario)
-        else:
-            start_m = scenario.straight_trajectory() if tour is None else tour
-    q = flyable_start(scenario, start_m, cfg.qcqp_solver)  # uav limits (issue 9)
+        if cfg.initial_trajectory == "best":
+            return _best_of_starts(scenario, progress, weights)
+        start_m = _default_start(scenario)
+    d = _first_design(scenario, start_m, weights)
+    rates = _iterate(scenario, d, progress, weights)
+    if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
+        d.theta_j, d.x, t = solve_schedule(
+            scenario, rates, cfg.lp_solver, weights, candidates=d.x > 0
+        )
+        d.solver_s += t
+    return d
+
+
+def _default_start(scenario: Scenario) -> np.ndarray:
+    """The start `planner.initial_trajectory` names (but "best"), (M, 2) m: the tour falls
+    back on the straight flight where it does not fit in T."""
+    start = scenario.config.planner.initial_trajectory
+    if start == "zigzag":
+        return zigzag_trajectory(scenario)
+    tour = scenario.tour_trajectory() if start == "tour" else None
+    return scenario.straight_trajectory() if tour is None else tour
+
+
+def _best_of_starts(
+    scenario: Scenario, progress: Progress | None, weights: np.ndarray | None
+) -> Design:
+    """The best of the designs from the tour, the straight flight and the widest zigzag,
+    with the seconds of all of them; stops early once one is on the lower bound."""
+    # the tour first: where it fits it often ends on the lower bound, and then no other
+    # start can do better (with the paper's objective)
+    tour = scenario.tour_trajectory()
+    starts = [] if tour is None else [tour]
+    starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+    bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
+    # the first start's verdict on feasibility stands; a further start that (P2) cannot
+    # serve gets its own feasibility phase too: from it the design can end much lower
+    designs = [optimize(scenario, starts[0], progress, weights)]
+    for q0 in starts[1:]:
+        if min(d.theta_j for d in designs) <= bound:
+            break
+        try:
+            designs.append(optimize(scenario, q0, progress, weights))
+        except InfeasibleError:
+            continue
+    best = min(designs, key=lambda d: d.theta_j)
+    best.solver_s = sum(d.solver_s for d in designs)
+    return best
+
+
+def _first_design(scenario: Scenario, start_m: np.ndarray, weights: np.ndarray | None) -> Design:
+    """(P2) on the start made flyable, through the feasibility phase where (P2) is
+    infeasible there: Algorithm 2's iterate 0."""
+    q = flyable_start(scenario, start_m, scenario.config.planner.qcqp_solver)
     seconds = 0.0
     try:
         theta, x, t = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t
     except InfeasibleError:
-        if not escape:
-            raise
         q, t = find_feasible_trajectory(scenario, q)
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t + t2
-    d = Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
-    rates = scenario.rates(q)  # along d.trajectory_m
+    return Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)
+
+
+def _iterate(
+    scenario: Scenario, d: Design, progress: Progress | None, weights: np.ndarray | None
+) -> np.ndarray:
+    """Algorithm 2's outer iterations on `d`, in place, until the stopping rule of
+    `optimize` or `planner.max_outer_iterations`; returns the rates along its trajectory."""
+    cfg = scenario.config.planner
+    tol = cfg.tolerance
+    rates = scenario.rates(d.trajectory_m)
     recent: list[np.ndarray] = []
     if progress:
-        progress(0, theta)
+        progress(0, d.theta_j)
     floor_j = theta_floor_j(scenario, weights) * (1 + tol)
     for r in range(1, cfg.max_outer_iterations + 1):
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
-        try:
-            x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, _ITERATE_LP)
-        except PlanningError:
-            x_step, t0 = d.x, 0.0
-        q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, tol, cfg.trajectory_steps)
-        t += t0
-        d.eta_history += etas
-        d.eta_outer += [r] * len(etas)
-        rates_new = scenario.rates(q_new)
-        theta, x, t2 = solve_schedule(scenario, rates_new, _ITERATE_LP, weights, candidates=d.x > 0)
-        d.solver_s += t + t2
+        q_new, etas, rates_new, theta, x = _block_step(scenario, d, rates, weights, r)
         if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
             d.theta_history_j.append(d.theta_j)
             d.converged = True
@@ -384,14 +317,8 @@ def optimize(
         decrease = (d.theta_j - theta) / d.theta_j
         recent = [*recent[-7:], d.trajectory_m]  # the trajectories before the last 8 steps
         d.trajectory_m, d.x, d.theta_j, rates = q_new, x, theta, rates_new
-        if tol <= decrease < _SLOW:  # along the last 8 steps, else along the last one
-            anchors = (recent[0], recent[-1]) if len(recent) > 1 else (recent[0],)
-            for q_old in anchors:
-                t_ext, moved = _extrapolate(scenario, d, q_old, weights)
-                d.solver_s += t_ext
-                if moved:
-                    rates = scenario.rates(d.trajectory_m)
-                    break
+        if tol <= decrease < _SLOW:  # a creep: a line search along the last steps
+            rates = _line_search(scenario, d, recent, rates, weights)
             decrease = (d.theta_history_j[-1] - d.theta_j) / d.theta_history_j[-1]
         d.theta_history_j.append(d.theta_j)
         if progress:
@@ -399,12 +326,45 @@ def optimize(
         if decrease < tol and step_gain < tol:
             d.converged = True
             break
-    if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
-        d.theta_j, d.x, t = solve_schedule(
-            scenario, rates, cfg.lp_solver, weights, candidates=d.x > 0
-        )
-        d.solver_s += t
-    return d
+    return rates
+
+
+def _block_step(
+    scenario: Scenario, d: Design, rates: np.ndarray, weights: np.ndarray | None, r: int
+) -> tuple[np.ndarray, list[float], np.ndarray, float, np.ndarray]:
+    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule) and
+    (P2) after it: (trajectory, Algorithm 1's etas, rates along it, theta, x); `d` only
+    records the etas and the seconds."""
+    cfg = scenario.config.planner
+    try:
+        x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, _ITERATE_LP)
+    except PlanningError:
+        x_step, t0 = d.x, 0.0
+    q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, cfg.tolerance, cfg.trajectory_steps)
+    d.eta_history += etas
+    d.eta_outer += [r] * len(etas)
+    rates_new = scenario.rates(q_new)
+    theta, x, t2 = solve_schedule(scenario, rates_new, _ITERATE_LP, weights, candidates=d.x > 0)
+    d.solver_s += t + t0 + t2
+    return q_new, etas, rates_new, theta, x
+
+
+def _line_search(
+    scenario: Scenario,
+    d: Design,
+    recent: list[np.ndarray],
+    rates: np.ndarray,
+    weights: np.ndarray | None,
+) -> np.ndarray:
+    """`_extrapolate` along the last 8 steps (from `recent[0]`), else along the last one;
+    returns the rates along d's trajectory (`rates` where it did not move)."""
+    anchors = (recent[0], recent[-1]) if len(recent) > 1 else (recent[0],)
+    for q_old in anchors:
+        t_ext, moved = _extrapolate(scenario, d, q_old, weights)
+        d.solver_s += t_ext
+        if moved:
+            return scenario.rates(d.trajectory_m)
+    return rates
 
 
 def _extrapolate(
@@ -415,8 +375,8 @@ def _extrapolate(
 
     Algorithm 2 can creep along a valley: each outer iteration moves the trajectory a
     few cm in the same direction (successive steps at cosine 0.99999), lowering theta
-    by a near-constant 2e-5, for thousands of iterations (scenario 139 of
-    benchmarks/bench_robust.py ran into `max_outer_iterations`). Each trial costs one
+    by a near-constant 2e-5, for thousands of iterations (until `max_outer_iterations`
+    on some random layouts). Each trial costs one
     (P2) and is kept only where its theta is lower: theta stays non-increasing. Where
     V_max binds, the straight extrapolation leaves it at second order, so each trial is
     pulled towards the straight flight just enough to fly (`toward_straight`).
@@ -501,40 +461,20 @@ def plan_scheme(
     The optimised design uses `objective` (default `planner.objective`):
     "energy" is the paper's min max_k E_k, "lifetime" min max_k E_k / B_k with
     B_k = `battery_j` (K,), J, the nodes' remaining usable energy (default: the
-    configured `battery.capacity_j` times `battery.initial_soc`). Scheme "adaptive" is the optimised design
-    with the lifetime objective (the closed loop calls it with the state's B_k).
-    Straight and static keep the paper's objective whatever is asked.
+    configured `battery.capacity_j` times `battery.initial_soc`). Scheme "adaptive" is
+    the optimised design with the lifetime objective (the closed loop calls it with the
+    state's B_k). Straight and static keep the paper's objective whatever is asked.
     `start_m`: the optimised scheme's starting trajectory (default as `optimize`).
     """
     t0 = time.perf_counter()
-    trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
-    if scheme not in ("optimized", "adaptive") and scheme not in trajectories:
+    if scheme not in ("optimized", "adaptive", *_BASELINES):
         raise ValueError(f"unknown scheme {scheme!r}")
-    objective = objective or scenario.config.planner.objective
-    weights = None
-    if scheme == "adaptive" or (scheme == "optimized" and objective == "lifetime"):
-        if battery_j is None:  # the stored energy at the start: capacity x initial charge
-            bat, k = scenario.config.battery, scenario.n_nodes
-            battery_j = bat.per_node("capacity_j", k) * bat.per_node("initial_soc", k)
-        weights = lifetime_weights(np.asarray(battery_j, float).reshape(-1))
-        if len(weights) != scenario.n_nodes:
-            raise ValueError(f"battery_j has {len(weights)} values for {scenario.n_nodes} nodes")
-    base = dict(scheme=scheme, config=scenario.config, lower_bound_j=scenario.lower_bound_j())
-    reason = scenario.infeasibility()
-    if not reason and scheme != "static":  # the UAV's limits and budget (issue 9)
-        optimised = scheme in ("optimized", "adaptive")
-        flight = scenario if optimised else _unbudgeted(scenario)
-        reason = flight_infeasibility(flight, scenario.config.planner.qcqp_solver)
+    weights = _weights(scenario, scheme, battery_j, objective)
+    reason = _up_front_reason(scenario, scheme)
     try:
         if reason:
             raise InfeasibleError(reason)
-        if scheme in ("optimized", "adaptive"):
-            d = optimize(scenario, start_m, progress=progress, weights=weights)
-        else:
-            try:
-                d = _lp_on(scenario, trajectories[scheme]())
-            except InfeasibleError:
-                raise InfeasibleError(f"(P2) is infeasible on the {scheme} trajectory") from None
+        d = _design(scenario, scheme, start_m, progress, weights)
         _check_battery(scenario, d.trajectory_m)
         rates = scenario.rates(d.trajectory_m)
         blocks = block_schedule(
@@ -545,12 +485,12 @@ def plan_scheme(
             weights=scenario.slot_energy_j * (1.0 if weights is None else weights),
         )
     except PlanningError as err:
-        return _failed(scenario, scheme, base, str(err), t0)
+        return _failed(scenario, scheme, str(err), t0)
     except Exception as err:  # one scheme's failure must not take the others down
-        return _failed(scenario, scheme, base, f"planner error ({type(err).__name__}: {err})", t0)
+        return _failed(scenario, scheme, f"planner error ({type(err).__name__}: {err})", t0)
     energy = scenario.slot_energy_j * blocks.sum(axis=1) / scenario.blocks_per_slot
     return Plan(
-        **base,
+        **_base(scenario, scheme),
         feasible=True,
         reason="",
         trajectory_m=d.trajectory_m,
@@ -572,13 +512,67 @@ def plan_scheme(
     )
 
 
-def _failed(scenario: Scenario, scheme: str, base: dict, reason: str, t0: float) -> Plan:
+_BASELINES = ("straight", "static")
+
+
+def _weights(
+    scenario: Scenario, scheme: str, battery_j: np.ndarray | None, objective: str | None
+) -> np.ndarray | None:
+    """The (P2) weights of the scheme's objective (`plan_scheme`), None for the paper's."""
+    objective = objective or scenario.config.planner.objective
+    if not (scheme == "adaptive" or (scheme == "optimized" and objective == "lifetime")):
+        return None
+    if battery_j is None:  # the stored energy at the start: capacity x initial charge
+        bat, k = scenario.config.battery, scenario.n_nodes
+        battery_j = bat.per_node("capacity_j", k) * bat.per_node("initial_soc", k)
+    weights = lifetime_weights(np.asarray(battery_j, float).reshape(-1))
+    if len(weights) != scenario.n_nodes:
+        raise ValueError(f"battery_j has {len(weights)} values for {scenario.n_nodes} nodes")
+    return weights
+
+
+def _up_front_reason(scenario: Scenario, scheme: str) -> str | None:
+    """Why the scheme is infeasible before any design: the nodes' hover times, or no
+    flight within the UAV's limits (and, for the optimised schemes, its budget)."""
+    reason = scenario.infeasibility()
+    if not reason and scheme != "static":
+        flight = scenario if scheme not in _BASELINES else _unbudgeted(scenario)
+        reason = flight_infeasibility(flight, scenario.config.planner.qcqp_solver)
+    return reason
+
+
+def _design(
+    scenario: Scenario,
+    scheme: str,
+    start_m: np.ndarray | None,
+    progress: Progress | None,
+    weights: np.ndarray | None,
+) -> Design:
+    """The scheme's design; InfeasibleError where (P2) is infeasible on a baseline."""
+    if scheme not in _BASELINES:
+        return optimize(scenario, start_m, progress=progress, weights=weights)
+    try:
+        return _lp_on(scenario, _baseline_trajectory(scenario, scheme))
+    except InfeasibleError:
+        raise InfeasibleError(f"(P2) is infeasible on the {scheme} trajectory") from None
+
+
+def _baseline_trajectory(scenario: Scenario, scheme: str) -> np.ndarray:
+    """The static hover for "static", the straight flight otherwise, (M, 2) m."""
+    return scenario.static_trajectory() if scheme == "static" else scenario.straight_trajectory()
+
+
+def _base(scenario: Scenario, scheme: str) -> dict[str, Any]:
+    """The Plan fields every outcome shares."""
+    return {"scheme": scheme, "config": scenario.config, "lower_bound_j": scenario.lower_bound_j()}
+
+
+def _failed(scenario: Scenario, scheme: str, reason: str, t0: float) -> Plan:
     """The Plan of a scheme that could not be designed: feasible=False and the reason."""
     k, m = scenario.n_nodes, scenario.slots
-    trajectories = {"straight": scenario.straight_trajectory, "static": scenario.static_trajectory}
-    fallback = trajectories.get(scheme, scenario.straight_trajectory)()
+    fallback = _baseline_trajectory(scenario, scheme)
     return Plan(
-        **base,
+        **_base(scenario, scheme),
         feasible=False,
         reason=reason,
         trajectory_m=fallback,

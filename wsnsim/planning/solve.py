@@ -5,19 +5,21 @@ matrix form handed to the solvers' own interfaces (no modelling layer: the
 (P2) LPs are small and solved hundreds of times, where cvxpy's compilation
 costs twenty times the solve). Neither lets a solver write to stdout: every
 call runs with file descriptor 1 pointed at /dev/null (HiGHS prints its
-banner there from C, past Python's sys.stdout).
+banner there from C, past Python's sys.stdout). Every solver call is
+`interruptible`: Ctrl-C and SIGTERM are honoured while it runs.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import sys
 import threading
 import time
 import warnings
-from collections.abc import Iterator, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -27,7 +29,9 @@ from wsnsim.planning.errors import InfeasibleError, SolverError
 if TYPE_CHECKING:  # imported by `solve` only: the LPs and the paper's (P4) need no cvxpy
     import cvxpy as cp
 
-__all__ = ["QCQP_SOLVERS", "lp_order", "no_stdout", "solve", "solve_lp"]
+__all__ = ["QCQP_SOLVERS", "interruptible", "lp_order", "no_stdout", "solve", "solve_lp"]
+
+T = TypeVar("T")
 
 # config name -> cvxpy solver name, then the fallbacks tried in order (the LPs go to
 # the solvers' own interfaces: `_LP` below)
@@ -67,6 +71,44 @@ def no_stdout() -> Iterator[None]:
                 _saved_fd = None
 
 
+def interruptible(call: Callable[[threading.Event], T]) -> T:
+    """`call(stop)`, a native solver call, run so that a signal is honoured while it runs.
+
+    A signal's Python handler (Ctrl-C's KeyboardInterrupt, `progress.Terminated` for
+    SIGTERM) runs only in the main thread and only between bytecodes: never during a
+    solver's native call, which can last seconds at a thousand nodes. So, in the main
+    thread, the call runs in a worker thread (the solvers release the GIL) while the main
+    thread waits, where the handler runs at once; its exception sets `stop`, which the
+    solver's own callback polls (HiGHS's interrupt callbacks, Clarabel's termination
+    callback) to return within an iteration; the worker gets a second to do so (one
+    without such a callback is left to finish on its own), and the exception goes on.
+    Off the main thread (no handler runs there) `call` runs directly.
+    """
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        return call(stop)
+    out: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            out["value"] = call(stop)
+        except BaseException as err:  # handed to the main thread
+            out["error"] = err
+
+    worker = threading.Thread(target=work, name="wsnsim-solver", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.1)
+    except BaseException:
+        stop.set()
+        worker.join(1.0)
+        raise
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
+
+
 def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
     """Solve `problem` with the first solver that succeeds; return seconds inside the solvers.
 
@@ -87,7 +129,7 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
         try:
             with warnings.catch_warnings(), no_stdout():  # an inaccurate answer is handled here
                 warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=name, warm_start=True)
+                interruptible(functools.partial(_solve_cvxpy, problem, name))
         except cp.error.SolverError as err:
             failures.append(f"{name}: {err}")
             continue
@@ -102,6 +144,11 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
             return seconds
         failures.append(f"{name}: status {status}")
     raise SolverError("; ".join(failures) or "no solver given")
+
+
+def _solve_cvxpy(problem: cp.Problem, name: str, stop: threading.Event) -> None:
+    # cvxpy passes no callback to its solvers: an interrupted one finishes on its own
+    problem.solve(solver=name, warm_start=True)
 
 
 def lp_order(preferred: str) -> list[str]:
@@ -138,13 +185,15 @@ def solve_lp(
             seconds += time.perf_counter() - t0
         if status == "infeasible":
             raise InfeasibleError(f"{name} reports the LP infeasible")
-        if status == "optimal" and np.all(np.isfinite(x)):
+        if status == "optimal" and x is not None and u is not None and np.all(np.isfinite(x)):
             return x, np.maximum(u, 0.0), seconds
         failures.append(f"{name}: status {status}")
     raise SolverError("; ".join(failures) or "no solver given")
 
 
-def _highs(c, a_ub, b_ub, lower):
+def _highs(
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray
+) -> tuple[str, np.ndarray | None, np.ndarray | None]:
     # highspy itself, not scipy's linprog: its argument checks cost four times the solve
     import highspy
 
@@ -165,7 +214,7 @@ def _highs(c, a_ub, b_ub, lower):
     h.setOptionValue("output_flag", False)
     h.setOptionValue("solver", "simplex")
     h.passModel(lp)
-    h.run()
+    interruptible(lambda stop: _run_highs(h, stop))
     status = h.getModelStatus()
     if status in (  # our LPs are bounded below: "unbounded or infeasible" is infeasible
         highspy.HighsModelStatus.kInfeasible,
@@ -178,7 +227,21 @@ def _highs(c, a_ub, b_ub, lower):
     return "optimal", np.asarray(sol.col_value), -np.asarray(sol.row_dual)
 
 
-def _piqp(c, a_ub, b_ub, lower):
+def _run_highs(h: Any, stop: threading.Event) -> None:
+    """`h.run()`, interrupted (status kInterrupt) within an iteration once `stop` is set."""
+
+    def poll(event: Any) -> None:
+        if stop.is_set():
+            event.interrupt()
+
+    h.cbSimplexInterrupt += poll
+    h.cbIpmInterrupt += poll
+    h.run()
+
+
+def _piqp(
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray
+) -> tuple[str, np.ndarray | None, np.ndarray | None]:
     import piqp
 
     n = len(c)
@@ -195,7 +258,7 @@ def _piqp(c, a_ub, b_ub, lower):
         lower,
         np.full(n, np.inf),
     )
-    status = solver.solve()
+    status = interruptible(lambda _: solver.solve())  # PIQP has no callback: it finishes
     if status == piqp.PIQP_PRIMAL_INFEASIBLE:
         return "infeasible", None, None
     if status != piqp.PIQP_SOLVED:
@@ -203,7 +266,9 @@ def _piqp(c, a_ub, b_ub, lower):
     return "optimal", np.asarray(solver.result.x), np.asarray(solver.result.z_u)
 
 
-def _clarabel(c, a_ub, b_ub, lower):
+def _clarabel(
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray
+) -> tuple[str, np.ndarray | None, np.ndarray | None]:
     import clarabel
 
     n = len(c)
@@ -215,15 +280,27 @@ def _clarabel(c, a_ub, b_ub, lower):
     b = np.r_[b_ub, -lower[bounded]]
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    sol = clarabel.DefaultSolver(
+    solver = clarabel.DefaultSolver(
         sp.csc_matrix((n, n)), c, a, b, [clarabel.NonnegativeConeT(a.shape[0])], settings
-    ).solve()
+    )
+    sol = clarabel_solve(solver)
     status = str(sol.status)
     if status == "PrimalInfeasible":
         return "infeasible", None, None
     if status != "Solved":
         return status, np.full(n, np.nan), None
     return "optimal", np.asarray(sol.x), np.asarray(sol.z)[: a_ub.shape[0]]
+
+
+def clarabel_solve(solver: Any) -> Any:
+    """`solver.solve()` for a clarabel.DefaultSolver, `interruptible` (through Clarabel's
+    termination callback, polled every iteration)."""
+
+    def run(stop: threading.Event) -> Any:
+        solver.set_termination_callback(lambda info: stop.is_set())
+        return solver.solve()
+
+    return interruptible(run)
 
 
 _LP = {"highs": _highs, "piqp": _piqp, "clarabel": _clarabel}

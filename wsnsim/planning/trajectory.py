@@ -1,31 +1,16 @@
-"""Trajectory for a given schedule: the QCQP (P4) and Algorithm 1 (successive convex optimisation).
+"""The UAV's flight: its limits (speed, acceleration, energy budget), the propulsion-energy
+bound, the least-energy flight, flyable starting points, and the terms of (14)-(15).
 
-With the lower bound (13)-(16) at the local point Q^l, node k's throughput is
-
-    sum_m x_k[m] R^lb_k[m] = g_k + sum_m c_k[m] (2 w_k . q[m] - ||q[m]||^2)
-
-where c_k[m] = x_k[m] I_k[m] >= 0 and g_k = sum_m x_k[m] (A_k[m] + I_k[m]
-(||q^l[m] - w_k||^2 - ||w_k||^2)). Only the (k, m) with x_k[m] > 0 enter, so
-(P4) is built on that support (a few per slot) with ||q[m]||^2 as an epigraph
-variable: its size grows with M, not K M. Lengths are in km inside the solver.
-
-(P4) is rebuilt at each step from constants: the support changes with x, and
-cvxpy's DPP compilation of K x M parameter products costs more than a fresh
-build (it runs out of memory at K=50, M=2000). With a UAV energy budget and
-Clarabel, (P4) with the budget and the least-energy flight are assembled as
-sparse conic programs for Clarabel's own interface (`budgeted`): cvxpy's
-compilation cost more than the solve, and its "inaccurate" answers sent whole
-steps to the slow fallback solver (minutes at K = 20, M = 800); cvxpy remains
-the fallback.
+The trajectory step (P4) itself is in `step`; these are what it and Algorithm 2 need
+of the flight. Lengths are in km inside the solvers.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 
 from wsnsim.energy.propulsion import RotaryWing, uav_energy_j
 from wsnsim.planning.errors import PlanningError, SolverError
@@ -36,8 +21,11 @@ if TYPE_CHECKING:  # cvxpy is imported where a model is built: the paper's (P4) 
     import cvxpy as cp
 
 __all__ = [
+    "MARGIN",
+    "EnergyLinearisation",
     "accel_steps_m",
     "energy_bound_j",
+    "energy_linearisation",
     "flight_constraints",
     "flight_infeasibility",
     "flyable",
@@ -45,16 +33,14 @@ __all__ = [
     "flyable_start",
     "least_energy_trajectory",
     "limited",
-    "sca_step",
+    "solver_order",
     "taylor_terms",
-    "throughput_ratio",
     "toward_straight",
     "within_limits",
 ]
 
 _KM = 1000.0
-_MARGIN = 1e-6  # constraints are posed this much (relative) tighter than the limits they keep
-_BINDING = 1e-3  # a local point within this (relative) of the energy budget: the budget binds
+MARGIN = 1e-6  # constraints are posed this much (relative) tighter than the limits they keep
 
 
 def accel_steps_m(trajectory_m: np.ndarray) -> np.ndarray:
@@ -122,7 +108,7 @@ def flight_constraints(scenario: Scenario, q: cp.Variable) -> list[cp.Constraint
     if s.max_accel_step_m is not None:
         padded = cp.vstack([q[:1], q, q[-1:]])
         second = padded[2:] - 2 * padded[1:-1] + padded[:-2]
-        cons.append(cp.norm(second, 2, axis=1) <= s.max_accel_step_m * (1 - _MARGIN) / _KM)
+        cons.append(cp.norm(second, 2, axis=1) <= s.max_accel_step_m * (1 - MARGIN) / _KM)
     return cons
 
 
@@ -139,10 +125,49 @@ def flyable_projection(
     problem = cp.Problem(
         cp.Minimize(cp.sum_squares(q - trajectory_m / _KM)), flight_constraints(scenario, q)
     )
-    solve(problem, _order(solver))
-    q_new = q.value * _KM
+    solve(problem, solver_order(solver))
+    return solved_trajectory(scenario, q)
+
+
+def solved_trajectory(scenario: Scenario, q: cp.Variable) -> np.ndarray:
+    """The trajectory (M, 2) m of a solved (M, 2) km variable, with the exact end points
+    (not to solver tolerance)."""
+    q_new = np.asarray(q.value) * _KM
     q_new[0], q_new[-1] = scenario.start_m, scenario.end_m
     return q_new
+
+
+class EnergyLinearisation(NamedTuple):
+    """The local point of the propulsion-energy bound: what both its forms share."""
+
+    model: RotaryWing
+    v0_mps: float  # hover induced velocity
+    u_l: np.ndarray  # (M-1, 2) the speeds at Q^l, in units of `unit` m/s
+    u2_l: np.ndarray  # (M-1,) their squares
+    y_l: np.ndarray  # (M-1,) the true induced factor at Q^l
+
+
+def energy_linearisation(
+    scenario: Scenario, local_m: np.ndarray, unit: float = 1.0
+) -> EnergyLinearisation:
+    """The propulsion model and the speeds and induced factors of trajectory `local_m`
+    (M, 2) m, speeds in units of `unit` m/s.
+
+    The induced factor of a slot at speed V is (sqrt(1 + V^4 / (4 v0^4)) - V^2 / (2 v0^2))
+    ^(1/2) = (sqrt(1 + X^2) + X)^(-1/2) with X = V^2 / (2 v0^2). The bound is written twice
+    on this one local point: as cvxpy atoms in m/s (`energy_bound_j`) and as the cones of
+    Clarabel's own interface in units of 10 m/s (`budgeted`). The two stay separate forms:
+    cvxpy's power atoms compile to cones of its own choosing, and one rewritten as the
+    other would move every budgeted design at rounding level; the speeds are divided by
+    `dt * unit` so that unit 1 is exactly the m/s form.
+    """
+    model = RotaryWing(**scenario.config.uav.propulsion.model_dump())
+    v0 = model.hover_induced_velocity_mps
+    u_l = np.diff(local_m, axis=0) / (scenario.slot_s * unit)
+    u2_l = np.sum(u_l**2, axis=1)
+    x = u2_l * unit**2 / (2 * v0**2)
+    y_l = np.sqrt(1.0 / (np.sqrt(1.0 + x * x) + x))
+    return EnergyLinearisation(model, v0, u_l, u2_l, y_l)
 
 
 def energy_bound_j(
@@ -162,14 +187,9 @@ def energy_bound_j(
     """
     import cvxpy as cp
 
-    model = RotaryWing(**scenario.config.uav.propulsion.model_dump())
+    model, v0, v_l, v2_l, y_l = energy_linearisation(scenario, local_m)
     dt, n = scenario.slot_s, scenario.slots - 1
-    v0 = model.hover_induced_velocity_mps
     v = (q[1:] - q[:-1]) * (_KM / dt)  # (M-1, 2), m/s
-    v_l = np.diff(local_m, axis=0) / dt
-    v2_l = np.sum(v_l**2, axis=1)
-    x = v2_l / (2 * v0**2)
-    y_l = np.sqrt(1.0 / (np.sqrt(1.0 + x * x) + x))  # the true induced factor at Q^l
     v2 = cp.sum(cp.square(v), axis=1)
     v2_lin = 2 * cp.sum(cp.multiply(v_l, v), axis=1) - v2_l  # <= ||v||^2, tight at Q^l
     y = cp.Variable(n, name="induced")
@@ -187,14 +207,6 @@ def energy_bound_j(
     )
     hover_w = float(model.power_w(0.0))  # the last slot, over q_F
     return dt * (cp.sum(power) + hover_w) + cp.sum(e), cons
-
-
-def _energy_budget(scenario: Scenario, q: cp.Variable, local_m: np.ndarray) -> list[cp.Constraint]:
-    budget = scenario.config.planner.uav_energy_budget_j
-    if budget is None:
-        return []
-    energy, cons = energy_bound_j(scenario, q, local_m)
-    return [*cons, energy / _KM <= budget * (1 - _MARGIN) / _KM]  # in kJ, for the solver
 
 
 @functools.lru_cache(maxsize=8)
@@ -244,10 +256,8 @@ def _least_energy_step(scenario: Scenario, local_m: np.ndarray, solver: str) -> 
     q = cp.Variable((scenario.slots, 2), name="q_km")
     bound, cons = energy_bound_j(scenario, q, local_m)
     problem = cp.Problem(cp.Minimize(bound / _KM), [*cons, *flight_constraints(scenario, q)])
-    solve(problem, _order(solver))
-    q_new = q.value * _KM
-    q_new[0], q_new[-1] = scenario.start_m, scenario.end_m
-    return q_new
+    solve(problem, solver_order(solver))
+    return solved_trajectory(scenario, q)
 
 
 def flight_infeasibility(scenario: Scenario, solver: str = "clarabel") -> str | None:
@@ -273,12 +283,13 @@ def flyable_start(
     when that needs more than `planner.uav_energy_budget_j`."""
     q = flyable_projection(scenario, np.asarray(trajectory_m, float), solver)
     budget = scenario.config.planner.uav_energy_budget_j
-    if budget is not None and uav_energy_j(scenario.config, q) > budget * (1 - _MARGIN):
+    if budget is not None and uav_energy_j(scenario.config, q) > budget * (1 - MARGIN):
         q = np.array(least_energy_trajectory(scenario, solver)[0])
     return q
 
 
-def _order(solver: str) -> list:
+def solver_order(solver: str) -> list[str]:
+    """The cvxpy solvers for `planner.qcqp_solver` = `solver`: it first, then the others."""
     return [QCQP_SOLVERS[solver], *(v for n, v in QCQP_SOLVERS.items() if n != solver)]
 
 
@@ -292,78 +303,6 @@ def taylor_terms(scenario: Scenario, trajectory_m: np.ndarray) -> tuple[np.ndarr
     a = np.log2(1.0 + gamma / j**half)
     i = gamma * half * np.log2(np.e) / (j * (j**half + gamma))
     return a, i
-
-
-def throughput_ratio(scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray) -> float:
-    """min_k sum_m x_k[m] R_k[m] / r_k along a trajectory: the objective eta of (P3)."""
-    return float(
-        np.min(np.sum(x * scenario.rates(trajectory_m), axis=1) / scenario.required_bps_hz)
-    )
-
-
-def sca_step(
-    scenario: Scenario, x: np.ndarray, trajectory_m: np.ndarray, solver: str = "clarabel"
-) -> tuple[float, np.ndarray, float]:
-    """Solve (P4) at Q^l = trajectory_m for schedule x: (eta_lb, Q^{l+1} (M, 2) m, seconds).
-
-    With `planner.uav_energy_budget_j`, (P4) without the budget is solved first
-    and its answer kept when it is within the budget (so a budget that does not
-    bind changes nothing); otherwise (P4) with the budget (`energy_bound_j`),
-    directly when Q^l already uses the budget to within 0.1 %. With a budget and
-    Clarabel, both go to Clarabel's own interface (`budgeted`), cvxpy with the
-    fallback solvers if it fails.
-    """
-    s = scenario
-    k_idx, m_idx = np.nonzero(x > 0)
-    a, i = taylor_terms(s, trajectory_m)
-    a, i, xs = a[k_idx, m_idx], i[k_idx, m_idx], x[k_idx, m_idx]
-    w = s.nodes_m[k_idx]
-    d2 = np.sum((trajectory_m[m_idx] - w) ** 2, axis=1)
-    g = np.bincount(k_idx, xs * (a + i * (d2 - np.sum(w**2, axis=1))), minlength=s.n_nodes)
-    c = xs * i * _KM**2 / s.required_bps_hz[k_idx]  # per unit of (2 w . q - ||q||^2), km^2
-    budget = s.config.planner.uav_energy_budget_j
-    limits: tuple[float | None, ...] = (None,)
-    if budget is not None:
-        # a budget already (nearly) reached at Q^l binds: skip the unbudgeted attempt
-        binding = uav_energy_j(s.config, trajectory_m) > budget * (1 - _BINDING)
-        limits = (budget,) if binding else (None, budget)
-    if budget is not None and solver == "clarabel":
-        from wsnsim.planning import budgeted
-
-        try:
-            seconds = 0.0
-            for limit in limits:
-                eta, q_new, t = budgeted.sca_step(
-                    s, g / s.required_bps_hz, k_idx, m_idx, c, trajectory_m, limit
-                )
-                seconds += t
-                if uav_energy_j(s.config, q_new) <= budget * (1 - _MARGIN):
-                    break
-            return eta, q_new, seconds
-        except SolverError:
-            pass
-    import cvxpy as cp
-
-    # per-node sums of c_j u_j as one sparse (K x support) matrix, scaled by 1/r_k
-    agg = sp.csr_array((c, (k_idx, np.arange(len(k_idx)))), shape=(s.n_nodes, len(k_idx)))
-    q = cp.Variable((s.slots, 2), name="q_km")
-    sq = cp.Variable(s.slots, name="sq_km2")  # >= ||q[m]||^2, tight where it matters
-    eta = cp.Variable(name="eta_lb")
-    u = 2.0 * cp.sum(cp.multiply(w / _KM, q[m_idx]), axis=1) - sq[m_idx]
-    p4 = [
-        g / s.required_bps_hz + agg @ u >= eta,  # (17)
-        cp.sum(cp.square(q), axis=1) <= sq,
-        *flight_constraints(s, q),
-    ]
-    seconds = 0.0
-    for limit in limits:
-        extra = [] if limit is None else _energy_budget(s, q, trajectory_m)
-        seconds += solve(cp.Problem(cp.Maximize(eta), p4 + extra), _order(solver))
-        q_new = q.value * _KM
-        q_new[0], q_new[-1] = s.start_m, s.end_m  # exact end points, not to solver tolerance
-        if budget is None or uav_energy_j(s.config, q_new) <= budget * (1 - _MARGIN):
-            break
-    return float(eta.value), q_new, seconds
 
 
 def limited(scenario: Scenario) -> bool:
