@@ -448,7 +448,7 @@ def test_best_start_keeps_a_further_start_that_needs_the_feasibility_phase() -> 
 
 _LARGE = [
     "--set",
-    "sensors.random={count: 400, side_m: 2000, seed: 1}",
+    "sensors.random={count: 1000, side_m: 2000, seed: 1}",
     "--set",
     "sensors.data_bits=1e5",
     "--set",
@@ -463,8 +463,9 @@ _LARGE = [
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_inside_a_large_design_ends_it_at_once(tmp_path, sig: int) -> None:
-    # at 400 nodes and 2000 slots one LP or trajectory step runs for seconds inside HiGHS
-    # or Clarabel, where Python runs no signal handler: the solvers run in a worker thread
+    # the first outer iteration's spread LP over every (node, slot) pair runs for minutes
+    # inside HiGHS, where Python runs no signal handler: the solvers run in a worker
+    # thread, and HiGHS polls for the stop the handler's exception sets
     root = Path(__file__).resolve().parents[2]
     cmd = [sys.executable, "-m", "wsnsim.cli", "plan", "configs/paper.yaml", *_LARGE]
     env = {**os.environ, "PYTHONPATH": str(root), "WSNSIM_PROGRESS_S": "0"}
@@ -476,22 +477,30 @@ def test_a_signal_inside_a_large_design_ends_it_at_once(tmp_path, sig: int) -> N
         stderr=subprocess.PIPE,
         text=True,
     )
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    stderr = proc.stderr
+    assert stderr is not None
+    lines: list[tuple[float, str]] = []
+
+    def read() -> None:
+        lines.extend((time.monotonic(), line) for line in stderr)
+
+    reader = threading.Thread(target=read, daemon=True)
     reader.start()
     deadline = time.monotonic() + 120
-    while not any(" 0 it" in line for line in lines):  # Algorithm 2 has begun
-        assert proc.poll() is None and time.monotonic() < deadline, "".join(lines)
+    while not any(" 0 it" in line for _, line in lines):  # Algorithm 2 has begun
+        assert proc.poll() is None and time.monotonic() < deadline, lines
         time.sleep(0.05)
-    time.sleep(1.5)  # inside the first outer iteration's LPs and trajectory step
-    assert proc.poll() is None, "".join(lines)
+    time.sleep(2.0)  # inside the first outer iteration's spread LP
+    assert proc.poll() is None, lines
     t0 = time.monotonic()
     proc.send_signal(sig)
-    code = proc.wait(timeout=60)
-    latency = time.monotonic() - t0
+    try:
+        code = proc.wait(timeout=10)
+    finally:
+        proc.kill()
     reader.join(5)
-    err = "".join(line for line in lines if "plan optimized" not in line)
-    assert code == 128 + sig, err
-    assert err == f"wsnsim: interrupted ({signal.Signals(sig).name})\n", err
-    assert latency < 3.0, f"{latency:.1f} s from the signal to the exit"
+    said = [(t - t0, line) for t, line in lines if "plan optimized" not in line]
+    assert code == 128 + sig, said
+    assert [line for _, line in said] == [f"wsnsim: interrupted ({signal.Signals(sig).name})\n"]
+    assert said[0][0] < 2.5, f"{said[0][0]:.1f} s from the signal to its message"
     assert not (tmp_path / "o").exists()

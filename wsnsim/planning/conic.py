@@ -7,6 +7,7 @@ Every constraint is written as s = b - A z in a cone (zero, nonnegative or secon
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -16,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from wsnsim.planning.errors import InfeasibleError, SolverError
-from wsnsim.planning.solve import clarabel_solve, no_stdout
+from wsnsim.planning.solve import clarabel_solve, interruptible, no_stdout
 
 __all__ = ["Program", "Terms"]
 
@@ -93,11 +94,9 @@ class Program:
             settings.verbose = False
             settings.iterative_refinement_enable = refine
             t0 = time.perf_counter()
+            problem = (sp.csc_matrix((self.n, self.n)), c, a, b, self.cones, settings)
             with no_stdout():
-                solver = clarabel.DefaultSolver(
-                    sp.csc_matrix((self.n, self.n)), c, a, b, self.cones, settings
-                )
-                sol = clarabel_solve(solver)
+                sol = interruptible(functools.partial(clarabel_solve, problem), a.nnz)
             seconds += time.perf_counter() - t0
             status = str(sol.status)
             if status in ("Solved", "AlmostSolved"):

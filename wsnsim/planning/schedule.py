@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from wsnsim.planning.errors import InfeasibleError, PlanningError
-from wsnsim.planning.solve import lp_order, no_stdout, solve_lp
+from wsnsim.planning.solve import interruptible, lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
 __all__ = ["block_schedule", "solve_schedule", "solve_throughput", "spread_schedule"]
@@ -239,17 +239,21 @@ def _exact_blocks(
     )
     from scipy.optimize import Bounds, LinearConstraint, milp  # only when greedy fails
 
-    with no_stdout():
-        res = milp(
-            np.r_[np.zeros(n), 1.0],
-            integrality=np.r_[np.ones(n), 0.0],
-            bounds=Bounds(0.0, np.r_[np.full(n, float(blocks)), np.inf]),
-            constraints=[
-                LinearConstraint(data, np.asarray(required, float) * blocks * (1 - 1e-9), np.inf),
-                LinearConstraint(slot, -np.inf, float(blocks)),
-                LinearConstraint(energy, -np.inf, 0.0),
-            ],
-            options={"time_limit": limit_s, "mip_rel_gap": 1e-3, "disp": False},
+    constraints = [
+        LinearConstraint(data, np.asarray(required, float) * blocks * (1 - 1e-9), np.inf),
+        LinearConstraint(slot, -np.inf, float(blocks)),
+        LinearConstraint(energy, -np.inf, 0.0),
+    ]
+    with no_stdout():  # scipy's HiGHS takes no callback: an interrupted one runs to its limit
+        res = interruptible(
+            lambda _: milp(
+                np.r_[np.zeros(n), 1.0],
+                integrality=np.r_[np.ones(n), 0.0],
+                bounds=Bounds(0.0, np.r_[np.full(n, float(blocks)), np.inf]),
+                constraints=constraints,
+                options={"time_limit": limit_s, "mip_rel_gap": 1e-3, "disp": False},
+            ),
+            3 * n,
         )
     if res.x is None:
         return None

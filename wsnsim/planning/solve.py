@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 import sys
 import threading
@@ -32,6 +33,10 @@ if TYPE_CHECKING:  # imported by `solve` only: the LPs and the paper's (P4) need
 __all__ = ["QCQP_SOLVERS", "interruptible", "lp_order", "no_stdout", "solve", "solve_lp"]
 
 T = TypeVar("T")
+# problems with fewer constraint entries are solved in milliseconds, where a signal can wait:
+# a worker thread's two hand-offs per call would cost more (a fifth more CPU at K = 10,
+# more wall time on a loaded machine), and the small (P2) LPs are solved hundreds of times
+_SMALL = 20_000
 
 # config name -> cvxpy solver name, then the fallbacks tried in order (the LPs go to
 # the solvers' own interfaces: `_LP` below)
@@ -71,21 +76,23 @@ def no_stdout() -> Iterator[None]:
                 _saved_fd = None
 
 
-def interruptible(call: Callable[[threading.Event], T]) -> T:
-    """`call(stop)`, a native solver call, run so that a signal is honoured while it runs.
+def interruptible(call: Callable[[threading.Event], T], nonzeros: float) -> T:
+    """`call(stop)`, a native solver call on a problem of `nonzeros` constraint entries,
+    run so that a signal is honoured while it runs.
 
     A signal's Python handler (Ctrl-C's KeyboardInterrupt, `progress.Terminated` for
     SIGTERM) runs only in the main thread and only between bytecodes: never during a
-    solver's native call, which can last seconds at a thousand nodes. So, in the main
-    thread, the call runs in a worker thread (the solvers release the GIL) while the main
-    thread waits, where the handler runs at once; its exception sets `stop`, which the
-    solver's own callback polls (HiGHS's interrupt callbacks, Clarabel's termination
-    callback) to return within an iteration; the worker gets a second to do so (one
-    without such a callback is left to finish on its own), and the exception goes on.
-    Off the main thread (no handler runs there) `call` runs directly.
+    solver's native call, which can last minutes at a thousand nodes. So, in the main
+    thread, a call on a large problem runs in a worker thread (the solvers release the
+    GIL) while the main thread waits, where the handler runs at once; its exception sets
+    `stop`, which the solver's own callback polls (HiGHS's interrupt callbacks, Clarabel's
+    termination callback) to return within an iteration; the worker gets a second to do
+    so (one without such a callback is left to finish on its own), and the exception goes
+    on. A small problem, done in milliseconds, runs directly, as does every call off the
+    main thread (no handler runs there).
     """
     stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
+    if nonzeros < _SMALL or threading.current_thread() is not threading.main_thread():
         return call(stop)
     out: dict[str, Any] = {}
 
@@ -129,7 +136,7 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
         try:
             with warnings.catch_warnings(), no_stdout():  # an inaccurate answer is handled here
                 warnings.simplefilter("ignore", UserWarning)
-                interruptible(functools.partial(_solve_cvxpy, problem, name))
+                interruptible(functools.partial(_solve_cvxpy, problem, name), math.inf)
         except cp.error.SolverError as err:
             failures.append(f"{name}: {err}")
             continue
@@ -177,7 +184,8 @@ def solve_lp(
         t0 = time.perf_counter()
         try:
             with no_stdout():
-                status, x, u = _LP[name](c, a_ub, b_ub, lower)
+                call = functools.partial(_LP[name], c, a_ub, b_ub, lower)
+                status, x, u = interruptible(call, a_ub.nnz)
         except Exception as err:  # a solver's own exception: try the next one
             failures.append(f"{name}: {type(err).__name__}: {err}")
             continue
@@ -191,11 +199,18 @@ def solve_lp(
     raise SolverError("; ".join(failures) or "no solver given")
 
 
+_Answer = tuple[str, np.ndarray | None, np.ndarray | None]  # (status, x, u) of an LP solver
+
+
 def _highs(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray
-) -> tuple[str, np.ndarray | None, np.ndarray | None]:
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+) -> _Answer:
     # highspy itself, not scipy's linprog: its argument checks cost four times the solve
     import highspy
+
+    def poll(event: Any) -> None:  # HiGHS returns (status kInterrupt) within an iteration
+        if stop.is_set():
+            event.interrupt()
 
     n, m = len(c), len(b_ub)
     inf = highspy.kHighsInf
@@ -214,7 +229,9 @@ def _highs(
     h.setOptionValue("output_flag", False)
     h.setOptionValue("solver", "simplex")
     h.passModel(lp)
-    interruptible(lambda stop: _run_highs(h, stop))
+    h.cbSimplexInterrupt += poll
+    h.cbIpmInterrupt += poll
+    h.run()
     status = h.getModelStatus()
     if status in (  # our LPs are bounded below: "unbounded or infeasible" is infeasible
         highspy.HighsModelStatus.kInfeasible,
@@ -227,22 +244,10 @@ def _highs(
     return "optimal", np.asarray(sol.col_value), -np.asarray(sol.row_dual)
 
 
-def _run_highs(h: Any, stop: threading.Event) -> None:
-    """`h.run()`, interrupted (status kInterrupt) within an iteration once `stop` is set."""
-
-    def poll(event: Any) -> None:
-        if stop.is_set():
-            event.interrupt()
-
-    h.cbSimplexInterrupt += poll
-    h.cbIpmInterrupt += poll
-    h.run()
-
-
 def _piqp(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray
-) -> tuple[str, np.ndarray | None, np.ndarray | None]:
-    import piqp
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+) -> _Answer:
+    import piqp  # no callback: an interrupted PIQP finishes on its own
 
     n = len(c)
     solver = piqp.SparseSolver()
@@ -258,7 +263,7 @@ def _piqp(
         lower,
         np.full(n, np.inf),
     )
-    status = interruptible(lambda _: solver.solve())  # PIQP has no callback: it finishes
+    status = solver.solve()
     if status == piqp.PIQP_PRIMAL_INFEASIBLE:
         return "infeasible", None, None
     if status != piqp.PIQP_SOLVED:
@@ -267,8 +272,8 @@ def _piqp(
 
 
 def _clarabel(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray
-) -> tuple[str, np.ndarray | None, np.ndarray | None]:
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+) -> _Answer:
     import clarabel
 
     n = len(c)
@@ -280,10 +285,8 @@ def _clarabel(
     b = np.r_[b_ub, -lower[bounded]]
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    solver = clarabel.DefaultSolver(
-        sp.csc_matrix((n, n)), c, a, b, [clarabel.NonnegativeConeT(a.shape[0])], settings
-    )
-    sol = clarabel_solve(solver)
+    cones = [clarabel.NonnegativeConeT(a.shape[0])]
+    sol = clarabel_solve((sp.csc_matrix((n, n)), c, a, b, cones, settings), stop)
     status = str(sol.status)
     if status == "PrimalInfeasible":
         return "infeasible", None, None
@@ -292,15 +295,15 @@ def _clarabel(
     return "optimal", np.asarray(sol.x), np.asarray(sol.z)[: a_ub.shape[0]]
 
 
-def clarabel_solve(solver: Any) -> Any:
-    """`solver.solve()` for a clarabel.DefaultSolver, `interruptible` (through Clarabel's
-    termination callback, polled every iteration)."""
+def clarabel_solve(problem: tuple, stop: threading.Event) -> Any:
+    """clarabel.DefaultSolver(*problem).solve(), problem = (P, q, A, b, cones, settings),
+    returning (status CallbackTerminated) within an iteration once `stop` is set: a call
+    for `interruptible`."""
+    import clarabel
 
-    def run(stop: threading.Event) -> Any:
-        solver.set_termination_callback(lambda info: stop.is_set())
-        return solver.solve()
-
-    return interruptible(run)
+    solver = clarabel.DefaultSolver(*problem)
+    solver.set_termination_callback(lambda info: stop.is_set())
+    return solver.solve()
 
 
 _LP = {"highs": _highs, "piqp": _piqp, "clarabel": _clarabel}
