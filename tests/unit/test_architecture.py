@@ -45,3 +45,31 @@ def test_commands_import_only_what_they_need(tmp_path) -> None:
     }
     bad = loaded("plan", paper, "--out", str(tmp_path / "bad"), "--set", "uav.altitude_m=-1")
     assert bad == set()
+
+
+def test_planner_functions_and_modules_stay_short() -> None:
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "wsnsim" / "planning"
+    for path in sorted(root.glob("*.py")):
+        text = path.read_text()
+        assert text.count("\n") <= 600, f"{path.name}: over 600 lines"
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                length = (node.end_lineno or node.lineno) - node.lineno + 1
+                assert length <= 80, f"{path.name}: {node.name} has {length} lines"
+
+
+def test_the_trajectory_step_has_one_entry_point() -> None:
+    # the backends of (P4) are chosen in planning/step.py alone
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "wsnsim"
+    callers = {
+        path.relative_to(root).as_posix()
+        for path in root.rglob("*.py")
+        for backend in ("fast.sca_step", "budgeted.sca_step")
+        if backend + "(" in path.read_text()
+    }
+    assert callers == {"planning/step.py"}

@@ -103,8 +103,8 @@ def interruptible(call: Callable[[threading.Event], T], nonzeros: float) -> T:
             out["error"] = err
 
     worker = threading.Thread(target=work, name="wsnsim-solver", daemon=True)
-    worker.start()
     try:
+        worker.start()
         while worker.is_alive():
             worker.join(0.1)
     except BaseException:
