@@ -5,19 +5,22 @@ matrix form handed to the solvers' own interfaces (no modelling layer: the
 (P2) LPs are small and solved hundreds of times, where cvxpy's compilation
 costs twenty times the solve). Neither lets a solver write to stdout: every
 call runs with file descriptor 1 pointed at /dev/null (HiGHS prints its
-banner there from C, past Python's sys.stdout).
+banner there from C, past Python's sys.stdout). Every solver call is
+`interruptible`: Ctrl-C and SIGTERM are honoured while it runs.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import math
 import os
 import sys
 import threading
 import time
 import warnings
-from collections.abc import Iterator, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -27,7 +30,13 @@ from wsnsim.planning.errors import InfeasibleError, SolverError
 if TYPE_CHECKING:  # imported by `solve` only: the LPs and the paper's (P4) need no cvxpy
     import cvxpy as cp
 
-__all__ = ["QCQP_SOLVERS", "lp_order", "no_stdout", "solve", "solve_lp"]
+__all__ = ["QCQP_SOLVERS", "interruptible", "lp_order", "no_stdout", "solve", "solve_lp"]
+
+T = TypeVar("T")
+# problems with fewer constraint entries are solved in milliseconds, where a signal can wait:
+# a worker thread's two hand-offs per call would cost more (a fifth more CPU at K = 10,
+# more wall time on a loaded machine), and the small (P2) LPs are solved hundreds of times
+_SMALL = 20_000
 
 # config name -> cvxpy solver name, then the fallbacks tried in order (the LPs go to
 # the solvers' own interfaces: `_LP` below)
@@ -67,6 +76,46 @@ def no_stdout() -> Iterator[None]:
                 _saved_fd = None
 
 
+def interruptible(call: Callable[[threading.Event], T], nonzeros: float) -> T:
+    """`call(stop)`, a native solver call on a problem of `nonzeros` constraint entries,
+    run so that a signal is honoured while it runs.
+
+    A signal's Python handler (Ctrl-C's KeyboardInterrupt, `progress.Terminated` for
+    SIGTERM) runs only in the main thread and only between bytecodes: never during a
+    solver's native call, which can last minutes at a thousand nodes. So, in the main
+    thread, a call on a large problem runs in a worker thread (the solvers release the
+    GIL) while the main thread waits, where the handler runs at once; its exception sets
+    `stop`, which the solver's own callback polls (HiGHS's interrupt callbacks, Clarabel's
+    termination callback) to return within an iteration; the worker gets a second to do
+    so (one without such a callback is left to finish on its own), and the exception goes
+    on. A small problem, done in milliseconds, runs directly, as does every call off the
+    main thread (no handler runs there).
+    """
+    stop = threading.Event()
+    if nonzeros < _SMALL or threading.current_thread() is not threading.main_thread():
+        return call(stop)
+    out: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            out["value"] = call(stop)
+        except BaseException as err:  # handed to the main thread
+            out["error"] = err
+
+    worker = threading.Thread(target=work, name="wsnsim-solver", daemon=True)
+    try:
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.1)
+    except BaseException:
+        stop.set()
+        worker.join(1.0)
+        raise
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
+
+
 def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
     """Solve `problem` with the first solver that succeeds; return seconds inside the solvers.
 
@@ -87,7 +136,7 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
         try:
             with warnings.catch_warnings(), no_stdout():  # an inaccurate answer is handled here
                 warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=name, warm_start=True)
+                interruptible(functools.partial(_solve_cvxpy, problem, name), math.inf)
         except cp.error.SolverError as err:
             failures.append(f"{name}: {err}")
             continue
@@ -102,6 +151,11 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
             return seconds
         failures.append(f"{name}: status {status}")
     raise SolverError("; ".join(failures) or "no solver given")
+
+
+def _solve_cvxpy(problem: cp.Problem, name: str, stop: threading.Event) -> None:
+    # cvxpy passes no callback to its solvers: an interrupted one finishes on its own
+    problem.solve(solver=name, warm_start=True)
 
 
 def lp_order(preferred: str) -> list[str]:
@@ -130,7 +184,8 @@ def solve_lp(
         t0 = time.perf_counter()
         try:
             with no_stdout():
-                status, x, u = _LP[name](c, a_ub, b_ub, lower)
+                call = functools.partial(_LP[name], c, a_ub, b_ub, lower)
+                status, x, u = interruptible(call, a_ub.nnz)
         except Exception as err:  # a solver's own exception: try the next one
             failures.append(f"{name}: {type(err).__name__}: {err}")
             continue
@@ -138,15 +193,24 @@ def solve_lp(
             seconds += time.perf_counter() - t0
         if status == "infeasible":
             raise InfeasibleError(f"{name} reports the LP infeasible")
-        if status == "optimal" and np.all(np.isfinite(x)):
+        if status == "optimal" and x is not None and u is not None and np.all(np.isfinite(x)):
             return x, np.maximum(u, 0.0), seconds
         failures.append(f"{name}: status {status}")
     raise SolverError("; ".join(failures) or "no solver given")
 
 
-def _highs(c, a_ub, b_ub, lower):
+_Answer = tuple[str, np.ndarray | None, np.ndarray | None]  # (status, x, u) of an LP solver
+
+
+def _highs(
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+) -> _Answer:
     # highspy itself, not scipy's linprog: its argument checks cost four times the solve
     import highspy
+
+    def poll(event: Any) -> None:  # HiGHS returns (status kInterrupt) within an iteration
+        if stop.is_set():
+            event.interrupt()
 
     n, m = len(c), len(b_ub)
     inf = highspy.kHighsInf
@@ -165,6 +229,8 @@ def _highs(c, a_ub, b_ub, lower):
     h.setOptionValue("output_flag", False)
     h.setOptionValue("solver", "simplex")
     h.passModel(lp)
+    h.cbSimplexInterrupt += poll
+    h.cbIpmInterrupt += poll
     h.run()
     status = h.getModelStatus()
     if status in (  # our LPs are bounded below: "unbounded or infeasible" is infeasible
@@ -178,8 +244,10 @@ def _highs(c, a_ub, b_ub, lower):
     return "optimal", np.asarray(sol.col_value), -np.asarray(sol.row_dual)
 
 
-def _piqp(c, a_ub, b_ub, lower):
-    import piqp
+def _piqp(
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+) -> _Answer:
+    import piqp  # no callback: an interrupted PIQP finishes on its own
 
     n = len(c)
     solver = piqp.SparseSolver()
@@ -203,7 +271,9 @@ def _piqp(c, a_ub, b_ub, lower):
     return "optimal", np.asarray(solver.result.x), np.asarray(solver.result.z_u)
 
 
-def _clarabel(c, a_ub, b_ub, lower):
+def _clarabel(
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+) -> _Answer:
     import clarabel
 
     n = len(c)
@@ -215,15 +285,25 @@ def _clarabel(c, a_ub, b_ub, lower):
     b = np.r_[b_ub, -lower[bounded]]
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    sol = clarabel.DefaultSolver(
-        sp.csc_matrix((n, n)), c, a, b, [clarabel.NonnegativeConeT(a.shape[0])], settings
-    ).solve()
+    cones = [clarabel.NonnegativeConeT(a.shape[0])]
+    sol = clarabel_solve((sp.csc_matrix((n, n)), c, a, b, cones, settings), stop)
     status = str(sol.status)
     if status == "PrimalInfeasible":
         return "infeasible", None, None
     if status != "Solved":
         return status, np.full(n, np.nan), None
     return "optimal", np.asarray(sol.x), np.asarray(sol.z)[: a_ub.shape[0]]
+
+
+def clarabel_solve(problem: tuple, stop: threading.Event) -> Any:
+    """clarabel.DefaultSolver(*problem).solve(), problem = (P, q, A, b, cones, settings),
+    returning (status CallbackTerminated) within an iteration once `stop` is set: a call
+    for `interruptible`."""
+    import clarabel
+
+    solver = clarabel.DefaultSolver(*problem)
+    solver.set_termination_callback(lambda info: stop.is_set())
+    return solver.solve()
 
 
 _LP = {"highs": _highs, "piqp": _piqp, "clarabel": _clarabel}
