@@ -46,9 +46,9 @@ def _plan(config: Config, folder: Path, figures: bool = True) -> list[Plan]:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     config = _config(args)  # before the heavy imports: a bad config fails fast
-    from wsnsim.pipeline import staged_output
+    from wsnsim.outputs import staged_output
 
-    with staged_output(args.out, config, "plan", args.force) as tmp:
+    with staged_output(args.out, config, "plan", args.force, argv=args.argv) as tmp:
         _plan(config, tmp, args.figures)
     _print_outputs(args.out)
     return 0
@@ -67,20 +67,19 @@ def _say(text: str) -> None:
 
 
 def _simulate(config: Config, plans, out: Path) -> None:
+    from wsnsim.pipeline import run
     from wsnsim.progress import mission_progress
-    from wsnsim.sim import simulate, write_simulation
+    from wsnsim.sim import write_simulation
 
     missions = config.simulation.missions
     feasible = sum(p.feasible for p in plans)
     total = missions * feasible if missions and not config.simulation.until else None
     with mission_progress(total) as bar:
-        if any(p.scheme == "adaptive" for p in plans):  # the closed loop (traffic helper)
-            from wsnsim.adaptive import save_flown_plans, simulate_closed_loop
+        result, loops = run(config, plans, progress=bar.update)
+    if loops:  # the adaptive scheme's closed loop: every plan it flew
+        from wsnsim.adaptive import save_flown_plans
 
-            result, loops = simulate_closed_loop(config, plans, progress=bar.update)
-            save_flown_plans(loops, out)
-        else:
-            result = simulate(config, plans, progress=bar.update)
+        save_flown_plans(loops, out)
     write_simulation(result, out)
     # like with like: the design theta is a max over nodes of the radiated (TX) energy
     cols = [
@@ -108,11 +107,12 @@ def _simulate(config: Config, plans, out: Path) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     config = _config(args)
-    from wsnsim.pipeline import load_plans, staged_output
+    from wsnsim.outputs import staged_output
+    from wsnsim.pipeline import load_plans
 
     saved = load_plans(args.plan, config) if args.plan else None
     inputs = [args.plan] if args.plan else []
-    with staged_output(args.out, config, "simulate", args.force, inputs) as tmp:
+    with staged_output(args.out, config, "simulate", args.force, inputs, args.argv) as tmp:
         _simulate(config, saved or _plan(config, tmp), tmp)
     _print_outputs(args.out)
     return 0
@@ -120,9 +120,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     config = _config(args)
-    from wsnsim.pipeline import staged_output
+    from wsnsim.outputs import staged_output
 
-    with staged_output(args.out, config, "run", args.force) as tmp:
+    with staged_output(args.out, config, "run", args.force, argv=args.argv) as tmp:
         _simulate(config, _plan(config, tmp), tmp)
     _print_outputs(args.out)
     return 0
@@ -146,6 +146,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             dask=args.dask,
             progress=progress,
             force=args.force,
+            argv=args.argv,
         )
     cols = [
         c
@@ -238,7 +239,7 @@ _SCHEME_FILES = {
 
 def _print_outputs(out: Path, listed: bool = True) -> None:
     """Where each output is, with what it holds (columns: docs/outputs.md)."""
-    from wsnsim.pipeline import owned_files
+    from wsnsim.outputs import owned_files
 
     files = (owned_files(out) if listed else None) or sorted(
         p.name for p in Path(out).iterdir() if not p.name.startswith(".") and p.is_file()
@@ -408,7 +409,13 @@ def build_parser() -> argparse.ArgumentParser:
         "times replicates); finished cells are kept, so a stopped sweep resumes.",
     )
     common(p)
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="worker processes (default 1); never more than the cells left to compute, and "
+        "refused beyond 4 per CPU core",
+    )
     p.add_argument("--dask", action="store_true", help="run on a local Dask cluster of --workers")
     p.add_argument(
         "--scheduler", metavar="ADDRESS", help="run on a running Dask cluster, e.g. tcp://host:8786"
@@ -454,13 +461,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as stop:  # --help, --version, bad arguments
         return stop.code if isinstance(stop.code, int) else 2
     from wsnsim.config import ConfigError
+    from wsnsim.outputs import OutputError
     from wsnsim.progress import set_verbosity, terminate_like_interrupt
 
+    args.argv = ["wsnsim", *(sys.argv[1:] if argv is None else argv)]  # for the manifests
     set_verbosity(0 if args.quiet else 2 if args.verbose else 1)
     try:
         with terminate_like_interrupt():
             return args.func(args)
-    except ConfigError as err:
+    except (ConfigError, OutputError) as err:
         print(f"wsnsim: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as err:

@@ -148,11 +148,18 @@ class Progress:
     def _log(self, text: str) -> None:
         print(f"wsnsim: {text}", file=self.stream, flush=True)
 
-    def close(self) -> None:
+    def close(self, finished: bool = True) -> None:
+        """End the bar; the closing log line says `done` only if `finished` (not on an error
+        or an interrupt, whose own message follows)."""
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        elif self.enabled and self.done and time.monotonic() - self.start >= _interval_s():
+        elif (
+            finished
+            and self.enabled
+            and self.done
+            and time.monotonic() - self.start >= _interval_s()
+        ):
             units = _plural(self.unit)
             elapsed = duration(time.monotonic() - self.start)
             note = f", {self.note}" if self.note else ""
@@ -162,8 +169,8 @@ class Progress:
     def __enter__(self) -> Progress:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        self.close(finished=exc_type is None)
 
 
 def _plural(unit: str) -> str:

@@ -3,11 +3,14 @@
 Each figure is written as `<name>.png` next to `<name>.csv`, the data it shows.
 The figures are the sweep's `figures` (see `wsnsim.config.SweepFigure`), or by
 default theta (and, for simulated sweeps, the lifetime) against each swept key.
+Like every writer of an output folder (`wsnsim.outputs`), `report` draws into a staging
+folder and moves the figures in only over files the manifest lists, never through a link,
+then lists them in the manifest.
 """
 
 from __future__ import annotations
 
-import json
+import shutil
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -16,6 +19,16 @@ import numpy as np
 import pandas as pd
 
 from wsnsim.config import Config, ConfigError, Range, Sweep, SweepFigure, validate
+from wsnsim.grid import WALL_TIME_COLUMNS, column_value, read_sweep
+from wsnsim.outputs import (
+    add_files,
+    output_lock,
+    owned_files,
+    read_manifest,
+    refuse_links,
+    staging_folder,
+    write_manifest,
+)
 from wsnsim.pipeline import load_plans
 from wsnsim.plan import load_plan
 from wsnsim.plots import (
@@ -26,7 +39,6 @@ from wsnsim.plots import (
     plot_trajectory_overlay,
 )
 from wsnsim.plots_sweep import legend_label, plot_front, plot_lifetime, plot_theta
-from wsnsim.sweep import WALL_TIME_COLUMNS, _column_value, read_sweep
 
 __all__ = ["figure_name", "figures", "report"]
 
@@ -60,7 +72,7 @@ def _select(table: pd.DataFrame, where: Mapping[str, Any]) -> pd.DataFrame:
         if isinstance(value, int | float) and pd.api.types.is_numeric_dtype(column):
             keep &= np.isclose(column.astype(float), value, rtol=1e-9, atol=0.0)
         else:
-            keep &= column == _column_value(value)
+            keep &= column == column_value(value)
     return table[keep]
 
 
@@ -72,9 +84,13 @@ def _labels(data: pd.DataFrame, keys: list[str]) -> pd.Series:
     return data.apply(lambda row: ", ".join(legend_label(k, row[k]) for k in varying), axis=1)
 
 
-def _cell_config(folder: Path, cell_id: str) -> Config:
-    text = (folder / "cells" / cell_id / "manifest.json").read_text()
-    return validate(json.loads(text)["config"])
+def _config_of(folder: Path) -> Config:
+    """The config recorded in `folder`'s manifest (ConfigError when there is none)."""
+    record = read_manifest(folder)
+    config = record.get("config") if record else None
+    if not isinstance(config, dict):
+        raise ConfigError(f"{folder}: not a wsnsim output folder (no readable manifest.json)")
+    return validate(config)
 
 
 def _log_axis(axis: Range | tuple[Any, ...]) -> bool:
@@ -85,7 +101,9 @@ def _log_axis(axis: Range | tuple[Any, ...]) -> bool:
     return len(numbers) == len(axis) and min(numbers) > 0 and max(numbers) >= 100 * min(numbers)
 
 
-def _against(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) -> list[Path]:
+def _against(
+    fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
+) -> list[Path]:
     """Theta or lifetime per scheme against one swept key (Fig. 2(a), 2(b))."""
     x, name = _x(fig, sweep), figure_name(fig, sweep)
     data = _select(table, fig.where)
@@ -95,20 +113,22 @@ def _against(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) 
     scale = dict(
         log_x=_log_axis(axis), reverse_x=isinstance(axis, Range) and axis.start > axis.stop
     )
-    csv, png = folder / f"{name}.csv", folder / f"{name}.png"
+    csv, png = dest / f"{name}.csv", dest / f"{name}.png"
     data.to_csv(csv, index=False)
     (plot_theta if fig.kind == "theta" else plot_lifetime)(data, x, png, **scale, title=fig.title)
     return [png, csv]
 
 
-def _front(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) -> list[Path]:
+def _front(
+    fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
+) -> list[Path]:
     """Theta against the UAV's energy per mission, swept over key `x` (the budget), one
     line per value of the other keys (issue 9)."""
     x, name = _x(fig, sweep), figure_name(fig, sweep)
     data = _select(table, fig.where)
     data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
     data = data.drop(columns=[c for c in WALL_TIME_COLUMNS if c in data])
-    csv, png = folder / f"{name}.csv", folder / f"{name}.png"
+    csv, png = dest / f"{name}.csv", dest / f"{name}.png"
     data.to_csv(csv, index=False)
     plot_front(data, png, title=fig.title)
     return [png, csv]
@@ -120,7 +140,9 @@ def _chosen(fig: SweepFigure, table: pd.DataFrame) -> pd.DataFrame:
     return data[(data["scheme"] == fig.scheme) & data["feasible"].astype(bool)]
 
 
-def _trajectories(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) -> list[Path]:
+def _trajectories(
+    fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
+) -> list[Path]:
     """One scheme's trajectories of the chosen cells overlaid (Fig. 1(a) for several T)."""
     name = figure_name(fig, sweep)
     cells = _chosen(fig, table)
@@ -136,9 +158,9 @@ def _trajectories(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: P
         ],
         ignore_index=True,
     )
-    csv, png = folder / f"{name}.csv", folder / f"{name}.png"
+    csv, png = dest / f"{name}.csv", dest / f"{name}.png"
     tracks.to_csv(csv, index=False)
-    config = _cell_config(folder, cells["cell_id"].iloc[0])
+    config = _config_of(folder / "cells" / cells["cell_id"].iloc[0])
     title = fig.title or f"UAV trajectories ({fig.scheme})"
     plot_trajectory_overlay(
         tracks, config.sensor_positions_m(), config.uav.start_m, config.uav.end_m, png, title
@@ -146,7 +168,9 @@ def _trajectories(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: P
     return [png, csv]
 
 
-def _schedules(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path) -> list[Path]:
+def _schedules(
+    fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
+) -> list[Path]:
     """One scheme's wake-up schedule in each chosen cell (Fig. 1(b)), cell id added if several."""
     cells = _chosen(fig, table)
     paths = []
@@ -154,11 +178,11 @@ def _schedules(fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path
         name = figure_name(fig, sweep) + (f"_{row.cell_id}" if len(cells) > 1 else "")
         d = folder / "cells" / row.cell_id / fig.scheme
         pd.read_csv(d / "schedule.csv").assign(cell=row.cell, cell_id=row.cell_id).to_csv(
-            folder / f"{name}.csv", index=False
+            dest / f"{name}.csv", index=False
         )
         paths += [
-            plot_schedule(load_plan(d / "plan.npz"), folder / f"{name}.png"),
-            folder / f"{name}.csv",
+            plot_schedule(load_plan(d / "plan.npz"), dest / f"{name}.png"),
+            dest / f"{name}.csv",
         ]
     return paths
 
@@ -172,31 +196,51 @@ _DRAW = {
 }
 
 
-def report(folder: Path) -> list[Path]:
+def report(folder: Path, lock: bool = True) -> list[Path]:
     """Redraw the figures of a sweep, run, plan or simulate folder from its saved tables.
 
-    Nothing is planned or simulated again; returns the files written.
+    Nothing is planned or simulated again; returns the files written. Refused (OutputError)
+    before drawing: a folder that is or holds a symbolic link, or another writer's; and,
+    after drawing, a figure whose file there the manifest does not list. `lock=False`: the
+    caller holds the folder's `output_lock` (a sweep, at its end).
     """
     folder = Path(folder)
+    config = _config_of(folder)
+    refuse_links(folder, "report")
+    if not lock:
+        return _report(folder, config)
+    with output_lock(folder):
+        return _report(folder, config)
+
+
+def _report(folder: Path, config: Config) -> list[Path]:
+    """Draw into a staging folder beside `folder`, then move the figures in."""
+    tmp = staging_folder(folder)
     try:
-        config = validate(json.loads((folder / "manifest.json").read_text())["config"])
-    except (OSError, ValueError, KeyError):
-        raise ConfigError(
-            f"{folder}: not a wsnsim output folder (no readable manifest.json)"
-        ) from None
-    if config.sweep is None:
-        return _run_figures(folder)
-    table = read_sweep(folder)
-    return [
-        p
-        for fig in figures(config.sweep)
-        for p in _DRAW[fig.kind](fig, config.sweep, table, folder)
-    ]
+        if config.sweep is None:
+            drawn = _run_figures(folder, tmp)
+        else:
+            table = read_sweep(folder)
+            drawn = [
+                p
+                for fig in figures(config.sweep)
+                for p in _DRAW[fig.kind](fig, config.sweep, table, folder, tmp)
+            ]
+        names = [p.relative_to(tmp).as_posix() for p in drawn]
+        owned = owned_files(folder) or []
+        add_files(tmp, folder, owned)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    record = read_manifest(folder)
+    if record is not None:  # the figures are wsnsim's files from now on
+        record["files"] = sorted(set(owned) | set(names))
+        write_manifest(folder, record)
+    return [folder / name for name in names]
 
 
-def _run_figures(folder: Path) -> list[Path]:
+def _run_figures(folder: Path, dest: Path) -> list[Path]:
     """The figures `wsnsim plan --figures`/`simulate`/`run` draw, from the saved plans and
-    rounds table."""
+    rounds table of `folder`, into `dest`."""
     paths = []
     # every input read before the first figure is drawn: a broken one leaves nothing new
     plans = load_plans(folder) if any(folder.glob("*/plan.npz")) else None
@@ -204,11 +248,14 @@ def _run_figures(folder: Path) -> list[Path]:
     if (folder / "rounds.parquet").exists():
         rounds = pd.read_parquet(folder / "rounds.parquet")
     if plans is not None:
-        paths.append(plot_trajectories(plans, folder / "trajectories.png"))
-        paths += [plot_schedule(p, folder / p.scheme / "schedule.png") for p in plans if p.feasible]
+        paths.append(plot_trajectories(plans, dest / "trajectories.png"))
+        for plan in plans:
+            if plan.feasible:
+                (dest / plan.scheme).mkdir(exist_ok=True)
+                paths.append(plot_schedule(plan, dest / plan.scheme / "schedule.png"))
     if rounds is not None:
         paths += [
-            plot_alive(rounds, folder / "alive.png"),
-            plot_energy_by_state(rounds, folder / "energy_by_state.png"),
+            plot_alive(rounds, dest / "alive.png"),
+            plot_energy_by_state(rounds, dest / "energy_by_state.png"),
         ]
     return paths

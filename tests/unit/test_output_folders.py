@@ -12,8 +12,13 @@ import pytest
 
 from tests.conftest import PAPER, paper_config
 from wsnsim.cli import main
-from wsnsim.config import ConfigError
-from wsnsim.pipeline import output_lock, owned_files, remove_stale_staging, staged_output
+from wsnsim.outputs import (
+    OutputError,
+    output_lock,
+    owned_files,
+    remove_stale_staging,
+    staged_output,
+)
 
 PLAN = ["--set", "planner.schemes=[static]", "--set", "mission.duration_s=40"]
 
@@ -105,7 +110,7 @@ def test_a_second_writer_is_refused_and_a_dead_writers_lock_is_free(tmp_path) ->
     out = tmp_path / "o"
     config = paper_config()
     with output_lock(out):
-        with pytest.raises(ConfigError, match=r"another wsnsim run is writing .*pid \d+ on"):
+        with pytest.raises(OutputError, match=r"another wsnsim run is writing .*pid \d+ on"):
             with staged_output(out, config, "plan"):
                 pass
     # a lock file left by a killed process holds no flock: taken over
@@ -169,14 +174,14 @@ def test_read_only_parent_is_one_line(tmp_path, capsys) -> None:
 
 
 def test_refuse_foreign_for_writers_that_delete(tmp_path) -> None:
-    from wsnsim.pipeline import refuse_foreign
+    from wsnsim.outputs import refuse_foreign
 
     refuse_foreign(tmp_path / "missing", "sweep")
     (tmp_path / "thesis").mkdir()
     (tmp_path / "thesis" / "a.tex").write_text("x")
-    with pytest.raises(ConfigError, match="not written by wsnsim"):
+    with pytest.raises(OutputError, match="not written by wsnsim"):
         refuse_foreign(tmp_path / "thesis", "sweep")
     assert _plan(tmp_path / "p") == 0
-    with pytest.raises(ConfigError, match="holds the results of `wsnsim plan`"):
+    with pytest.raises(OutputError, match="holds the results of `wsnsim plan`"):
         refuse_foreign(tmp_path / "p", "sweep")
     refuse_foreign(tmp_path / "p", "plan")

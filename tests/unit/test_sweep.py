@@ -12,6 +12,7 @@ import pytest
 import wsnsim.sweep as sweep_mod
 from tests.conftest import PAPER
 from wsnsim.config import ConfigError, Range, apply_overrides, load_config, read_yaml, validate
+from wsnsim.outputs import OutputError
 from wsnsim.pipeline import make_plans
 from wsnsim.report import report
 from wsnsim.sweep import deterministic, expand, read_sweep, run_sweep
@@ -270,16 +271,16 @@ def test_folder_of_another_config_needs_force(tmp_path: Path) -> None:
     run_sweep(tiny(2), out)
     kept = {d.name: d.stat().st_mtime_ns for d in (out / "cells").iterdir()}
     bigger = tiny(3)
-    with pytest.raises(ConfigError, match="different config"):
+    with pytest.raises(OutputError, match="different config"):
         run_sweep(bigger, out)
     (out / "stray.txt").write_text("not ours")
     table = run_sweep(bigger, out, force=True)
-    assert len(table) == 6 and not (out / "stray.txt").exists()
+    assert len(table) == 6 and (out / "stray.txt").read_text() == "not ours"  # not wsnsim's
     now = {d.name: d.stat().st_mtime_ns for d in (out / "cells").iterdir()}
     assert len(now) == 3 and all(now[k] == v for k, v in kept.items())  # shared cells kept
     run_sweep(tiny(1), out, force=True)
     assert len(list((out / "cells").iterdir())) == 1  # cells of the old grid removed
-    with pytest.raises(ConfigError, match="different config"):
+    with pytest.raises(OutputError, match="not written by wsnsim"):
         run_sweep(tiny(1), tmp_path)  # a folder with other things in it
 
 
@@ -330,13 +331,13 @@ STOP_AFTER_HALF_A_RESULT = """
 import os, struct
 from concurrent.futures import ProcessPoolExecutor
 import multiprocessing
-from wsnsim.sweep import _stop_workers
+from wsnsim.workers import stop_workers
 
 pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
 assert pool.submit(pow, 2, 3).result() == 8
 # what a worker killed while sending its result leaves: a header for 1000 bytes, then 10
 os.write(pool._result_queue._writer.fileno(), struct.pack("!i", 1000) + b"x" * 10)
-_stop_workers(pool)
+stop_workers(pool)
 pool.shutdown(wait=True, cancel_futures=True)
 print("stopped")
 """

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import PAPER
-from wsnsim.config import ConfigError, load_config
+from wsnsim.config import load_config
+from wsnsim.outputs import OutputError
 from wsnsim.sweep import run_sweep
 
 QUICK = [
@@ -24,7 +25,7 @@ def test_force_never_deletes_a_folder_wsnsim_did_not_write(tmp_path: Path) -> No
     out = tmp_path / "thesis"
     out.mkdir()
     (out / "chapter1.tex").write_text("years of work")
-    with pytest.raises(ConfigError, match="not written by wsnsim"):
+    with pytest.raises(OutputError, match="not written by wsnsim"):
         run_sweep(load_config(PAPER, QUICK), out, force=True)
     assert (out / "chapter1.tex").read_text() == "years of work"
     assert sorted(p.name for p in out.iterdir()) == ["chapter1.tex"]
@@ -36,7 +37,7 @@ def test_a_second_writer_is_refused(tmp_path: Path) -> None:
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another run holding the folder
-        with pytest.raises(ConfigError, match="another wsnsim run is writing"):
+        with pytest.raises(OutputError, match="another wsnsim run is writing"):
             run_sweep(load_config(PAPER, QUICK), out)
     finally:
         os.close(fd)
