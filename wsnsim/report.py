@@ -13,7 +13,7 @@ from __future__ import annotations
 import shutil
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -47,7 +47,9 @@ def figures(sweep: Sweep) -> list[SweepFigure]:
     """The sweep's figures: as configured, or theta (and lifetime) against each swept key."""
     if sweep.figures is not None:
         return list(sweep.figures)
-    kinds = ("theta", "lifetime") if sweep.simulate else ("theta",)
+    kinds: tuple[Literal["theta", "lifetime"], ...] = ("theta",)
+    if sweep.simulate:
+        kinds = ("theta", "lifetime")
     return [SweepFigure(kind=kind, x=key) for key in sweep.axes for kind in kinds]
 
 
@@ -110,12 +112,11 @@ def _against(
     data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
     data = data.drop(columns=[c for c in WALL_TIME_COLUMNS if c in data])
     axis = sweep.axes[x]
-    scale = dict(
-        log_x=_log_axis(axis), reverse_x=isinstance(axis, Range) and axis.start > axis.stop
-    )
+    log_x, reverse_x = _log_axis(axis), isinstance(axis, Range) and axis.start > axis.stop
     csv, png = dest / f"{name}.csv", dest / f"{name}.png"
     data.to_csv(csv, index=False)
-    (plot_theta if fig.kind == "theta" else plot_lifetime)(data, x, png, **scale, title=fig.title)
+    draw = plot_theta if fig.kind == "theta" else plot_lifetime
+    draw(data, x, png, log_x=log_x, reverse_x=reverse_x, title=fig.title)
     return [png, csv]
 
 

@@ -144,9 +144,7 @@ def test_report_never_writes_through_a_link(tmp_path: Path, elsewhere: Path, cap
     assert snapshot(tmp_path) == before
 
 
-def test_report_never_overwrites_a_file_the_manifest_does_not_list(
-    tmp_path: Path, capsys
-) -> None:
+def test_report_never_overwrites_a_file_the_manifest_does_not_list(tmp_path: Path, capsys) -> None:
     out = tmp_path / "o"
     assert cli("plan", out, *PLAN, "-q") == 0  # no figures: trajectories.png is not listed
     (out / "trajectories.png").write_text("my own figure")

@@ -288,3 +288,82 @@ def test_sigterm_swallowed_by_a_finaliser_is_raised_at_the_next_progress_update(
     assert caught.value.signum == signal.SIGTERM
     bar.update()  # the block is left: nothing pending
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_manifest_records_the_full_command_line(tmp_path) -> None:
+    import json
+
+    args = ["plan", str(PAPER), "--out", str(tmp_path / "o"), "--set", "planner.schemes=[static]"]
+    assert main([*args, "-q"]) == 0
+    record = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    assert record["command"] == "plan" and record["argv"] == ["wsnsim", *args, "-q"]
+
+
+@pytest.mark.parametrize("content", ["[1, 2]", '{"config": [1]}', '"text"'])
+def test_report_of_a_manifest_that_is_no_record_is_one_line(tmp_path, capsys, content) -> None:
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "manifest.json").write_text(content)
+    assert main(["report", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a wsnsim output folder" in err
+
+
+def test_an_interrupted_step_never_says_done() -> None:
+    import io
+
+    from wsnsim import progress
+
+    for stop in (KeyboardInterrupt, ValueError):
+        stream = io.StringIO()
+        with pytest.raises(stop), progress.Progress("simulate", 10, "mission", stream) as bar:
+            bar.start -= 60.0  # long enough for the closing line
+            bar.update()
+            raise stop
+        assert "done" not in stream.getvalue()
+    stream = io.StringIO()
+    with progress.Progress("simulate", 10, "mission", stream) as bar:
+        bar.start -= 60.0
+        bar.update()
+    assert "simulate: done, 1 missions" in stream.getvalue()
+
+
+def test_ctrl_c_during_a_run_does_not_claim_done(tmp_path) -> None:
+    import os
+    import time
+
+    args = ["run", str(PAPER), "--out", str(tmp_path / "o"), "--set", "planner.schemes=[static]",
+            "--set", "simulation.missions=1000000", "--set", "simulation.until=null"]  # fmt: skip
+    env = {**os.environ, "WSNSIM_PROGRESS_S": "0"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wsnsim.cli", *args],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    lines = []
+    for line in proc.stderr:  # type: ignore[union-attr]
+        lines.append(line)
+        if line.startswith("wsnsim: simulate: ") and len(lines) > 5:
+            break
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    lines += proc.stderr.readlines()  # type: ignore[union-attr]
+    assert proc.wait(60) == 130
+    assert lines[-1] == "wsnsim: interrupted (SIGINT)\n"
+    assert not any("done" in line for line in lines)
+
+
+def test_run_picks_the_closed_loop_only_for_an_adaptive_plan(monkeypatch) -> None:
+    from types import SimpleNamespace
+
+    from wsnsim import pipeline
+
+    calls = []
+    monkeypatch.setattr("wsnsim.sim.simulate", lambda c, p, progress: calls.append("open"))
+    monkeypatch.setattr(
+        "wsnsim.adaptive.simulate_closed_loop",
+        lambda c, p, progress: (calls.append("closed"), {"adaptive": "loop"}),
+    )
+    plans = [SimpleNamespace(scheme="static")]
+    assert pipeline.run(None, plans) == (None, {})  # type: ignore[arg-type]
+    plans.append(SimpleNamespace(scheme="adaptive"))
+    assert pipeline.run(None, plans)[1] == {"adaptive": "loop"}  # type: ignore[arg-type]
+    assert calls == ["open", "closed"]

@@ -42,3 +42,75 @@ def test_a_second_writer_is_refused(tmp_path: Path) -> None:
     finally:
         os.close(fd)
     assert not out.exists()
+
+
+SWEEP = ["--set", "planner.schemes=[static]", "--set", "mission.duration_s=40",
+         "--set", "sweep.axes={sensors.data_bits: [1.0e6, 2.0e6]}"]  # fmt: skip
+
+
+@pytest.mark.parametrize("address", ["bogus://x", "tcp://127.0.0.1:9"])
+def test_a_bad_or_unreachable_scheduler_is_one_line_and_leaves_nothing(
+    tmp_path: Path, capsys, address: str
+) -> None:
+    from wsnsim.cli import main
+
+    out = tmp_path / "runs" / "sw"
+    args = ["sweep", str(PAPER), "--out", str(out), *SWEEP, "--scheduler", address]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"wsnsim: error: --scheduler {address}:")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_failing_before_its_first_cell_leaves_no_folder(
+    tmp_path: Path, monkeypatch
+) -> None:
+    import wsnsim.sweep as sweep_mod
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_mod, "make_plans", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_config(PAPER, QUICK), tmp_path / "sw")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_workers_are_capped_at_the_cells_and_refused_beyond_the_cores(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    import wsnsim.sweep as sweep_mod
+    from wsnsim.cli import main
+
+    started = []
+
+    class Pool(sweep_mod.ProcessPoolExecutor):
+        def __init__(self, max_workers: int, **kwargs: object) -> None:
+            started.append(max_workers)
+            super().__init__(max_workers, **kwargs)
+
+    monkeypatch.setattr(sweep_mod, "ProcessPoolExecutor", Pool)
+    out = tmp_path / "sw"
+    assert main(["sweep", str(PAPER), "--out", str(out), *SWEEP, "--workers", "8", "-q"]) == 0
+    assert started == [2]  # two cells: two workers, not eight
+    too_many = str(sweep_mod.max_workers() + 1)
+    assert main(["sweep", str(PAPER), "--out", str(out), *SWEEP, "--workers", too_many]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "per CPU core" in err
+    assert main(["sweep", "--help"]) == 0
+    assert "4 per CPU core" in " ".join(capsys.readouterr().out.split())
+
+
+def test_the_manifests_record_the_command_line(tmp_path: Path) -> None:
+    from wsnsim.cli import main
+    from wsnsim.outputs import read_manifest
+
+    out = tmp_path / "sw"
+    args = ["sweep", str(PAPER), "--out", str(out), *SWEEP, "-q"]
+    assert main(args) == 0
+    assert read_manifest(out)["argv"] == ["wsnsim", *args]
+    cell = next(p for p in (out / "cells").iterdir() if p.is_dir())
+    assert read_manifest(cell)["argv"] == ["wsnsim", *args]
+    assert sorted(read_manifest(out)["files"]) == [
+        "sweep.csv", "sweep.parquet", "theta_data_bits.csv", "theta_data_bits.png",
+    ]  # fmt: skip
