@@ -333,7 +333,7 @@ def test_ctrl_c_during_a_run_does_not_claim_done(tmp_path) -> None:
 
     args = ["run", str(PAPER), "--out", str(tmp_path / "o"), "--set", "planner.schemes=[static]",
             "--set", "simulation.missions=1000000", "--set", "simulation.until=null"]  # fmt: skip
-    env = {**os.environ, "WSNSIM_PROGRESS_S": "0"}
+    env = {**os.environ, "WSNSIM_PROGRESS_S": "0.2"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "wsnsim.cli", *args],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
@@ -341,13 +341,13 @@ def test_ctrl_c_during_a_run_does_not_claim_done(tmp_path) -> None:
     lines = []
     for line in proc.stderr:  # type: ignore[union-attr]
         lines.append(line)
-        if line.startswith("wsnsim: simulate: ") and len(lines) > 5:
+        if line.startswith("wsnsim: simulate: ") and len(lines) > 3:
             break
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     lines += proc.stderr.readlines()  # type: ignore[union-attr]
     assert proc.wait(60) == 130
-    assert lines[-1] == "wsnsim: interrupted (SIGINT)\n"
+    assert "".join(lines).endswith("wsnsim: interrupted (SIGINT)\n")
     assert not any("done" in line for line in lines)
 
 
