@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from wsnsim.config import ConfigError
-from wsnsim.pipeline import MANIFEST, output_lock, owned_files, read_manifest
+from wsnsim.outputs import MANIFEST, output_lock, owned_files, read_manifest
 from wsnsim.results import TABLES, Table
 
 __all__ = [

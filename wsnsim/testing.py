@@ -19,7 +19,8 @@ import pandas as pd
 
 from wsnsim.compare import ATOL, RTOL, compare_folders, compare_frames
 from wsnsim.config import Config, ConfigError, load_config
-from wsnsim.pipeline import make_plans, staged_output, write_plans
+from wsnsim.outputs import staged_output
+from wsnsim.pipeline import make_plans, write_plans
 from wsnsim.results import Table
 
 __all__ = ["assert_frame_matches", "assert_run_matches", "run_config"]
@@ -47,18 +48,14 @@ def run_config(
 
 
 def _plan_and_simulate(config: Config, out: Path) -> None:
+    from wsnsim.adaptive import save_flown_plans
+    from wsnsim.pipeline import run
     from wsnsim.sim import write_simulation
-    from wsnsim.world import simulate
 
     plans = make_plans(config)
     write_plans(plans, out)
-    if any(p.scheme == "adaptive" for p in plans):  # the closed loop, as `wsnsim run`
-        from wsnsim.adaptive import save_flown_plans, simulate_closed_loop
-
-        result, loops = simulate_closed_loop(config, plans)
-        save_flown_plans(loops, out)
-    else:
-        result = simulate(config, plans)
+    result, loops = run(config, plans)  # the closed loop for `adaptive`, as `wsnsim run`
+    save_flown_plans(loops, out)
     write_simulation(result, out)
 
 
