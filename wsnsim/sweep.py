@@ -343,9 +343,12 @@ def _claim(out: Path, config: Config, cells: list[Cell], force: bool) -> list[st
     """
     refuse_links(out)
     mine = config.model_dump(mode="json")
+    owned: list[str] = []
     if out.exists() and any(out.iterdir()):
         refuse_foreign(out, "sweep")
         record = read_manifest(out) or {}
+        owned = owned_files(out) or _legacy_files(out, record)
+        _refuse_foreign_targets(out, config, owned)
         if record.get("config") != mine:
             if not force:
                 raise OutputError(
@@ -353,7 +356,8 @@ def _claim(out: Path, config: Config, cells: list[Cell], force: bool) -> list[st
                     "(use --force)"
                 )
             keep = {c.id for c in cells}
-            remove_owned(out, owned_files(out) or [])
+            remove_owned(out, owned)
+            owned = []
             if (out / "cells").is_dir():
                 for cell in (out / "cells").iterdir():
                     if cell.name not in keep and cell.is_dir():
@@ -363,7 +367,40 @@ def _claim(out: Path, config: Config, cells: list[Cell], force: bool) -> list[st
     for leftover in cells_dir.glob(".*"):  # scratch and staging folders of killed runs
         if leftover.is_dir() and plain_file(leftover, STAGING_MARK):
             shutil.rmtree(leftover, ignore_errors=True)
-    return owned_files(out) or []
+    return owned_files(out) or owned
+
+
+def _top_names(config_json: object) -> list[str]:
+    """The files a sweep of this (dumped) config writes at its folder's top: the sweep
+    table and each configured figure's PNG and CSV."""
+    names = ["sweep.parquet", "sweep.csv"]
+    try:
+        from wsnsim.config import validate
+        from wsnsim.report import figure_name, figures
+
+        sweep = validate(config_json).sweep
+        if sweep is not None:
+            stems = [figure_name(f, sweep) for f in figures(sweep)]
+            names += [f"{stem}{suffix}" for stem in stems for suffix in (".png", ".csv")]
+    except (ConfigError, TypeError):
+        pass  # a config this release no longer reads: its tables are still known
+    return names
+
+
+def _legacy_files(out: Path, record: dict) -> list[str]:
+    """The top files of a sweep folder written before sweep manifests listed them, those
+    that are plain files there (so that folder is resumed, not refused as foreign)."""
+    if record.get("command") != "sweep" or "files" in record:
+        return []
+    return [n for n in _top_names(record.get("config")) if plain_file(out, n)]
+
+
+def _refuse_foreign_targets(out: Path, config: Config, owned: list[str]) -> None:
+    """Refuse, before computing, a folder holding a file this sweep would write at its top
+    that wsnsim did not write (it is found otherwise only when the results move in)."""
+    for name in _top_names(config.model_dump(mode="json")):
+        if (out / name).exists() and name not in owned:
+            raise OutputError(f"--out {out}: {name} there was not written by wsnsim; move it away")
 
 
 def _table(cells: list[Cell], out: Path, failed: dict[str, pd.DataFrame]) -> pd.DataFrame:

@@ -114,3 +114,48 @@ def test_the_manifests_record_the_command_line(tmp_path: Path) -> None:
     assert sorted(read_manifest(out)["files"]) == [
         "sweep.csv", "sweep.parquet", "theta_data_bits.csv", "theta_data_bits.png",
     ]  # fmt: skip
+
+
+def _as_previous_release(out: Path) -> None:
+    """Drop the manifest's file list, as sweeps before it was written left it."""
+    import json
+
+    record = json.loads((out / "manifest.json").read_text())
+    del record["files"]
+    (out / "manifest.json").write_text(json.dumps(record))
+
+
+def test_a_sweep_folder_of_the_previous_release_resumes_and_is_replaced(tmp_path: Path) -> None:
+    out = tmp_path / "old"
+    config = load_config(PAPER, QUICK)
+    run_sweep(config, out)
+    tops = sorted(p.name for p in out.iterdir() if p.is_file())
+    _as_previous_release(out)
+    run_sweep(config, out)  # same config: its cells reused, its tables and figures replaced
+    assert sorted(p.name for p in out.iterdir() if p.is_file()) == tops
+    _as_previous_release(out)
+    other = load_config(PAPER, [*QUICK, "mission.duration_s=50"])
+    run_sweep(other, out, force=True)
+    assert sorted(p.name for p in out.iterdir() if p.is_file()) == tops
+
+
+def test_a_foreign_file_where_the_sweep_writes_is_refused_before_computing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import wsnsim.sweep as sweep
+
+    out = tmp_path / "s"
+    config = load_config(PAPER, QUICK)
+    run_sweep(config, out)
+    import json
+
+    record = json.loads((out / "manifest.json").read_text())
+    record["files"].remove("sweep.csv")  # a file of the user's at a name the sweep writes
+    (out / "manifest.json").write_text(json.dumps(record))
+    (out / "sweep.csv").write_text("mine")
+    planned = []
+    monkeypatch.setattr(sweep, "make_plans", lambda *a, **k: planned.append(1) or [])
+    other = load_config(PAPER, [*QUICK, "mission.duration_s=50"])
+    with pytest.raises(OutputError, match=r"sweep\.csv there was not written by wsnsim"):
+        run_sweep(other, out, force=True)
+    assert planned == [] and (out / "sweep.csv").read_text() == "mine"
