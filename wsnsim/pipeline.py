@@ -48,11 +48,14 @@ def make_plans(
     return plans
 
 
-def write_plans(plans: Sequence[Plan], out: Path, figures: bool = True) -> None:
-    """`plan_summary.csv`, per scheme `trajectory.csv`, `schedule.csv`, `plan.npz`, and figures.
+def write_plans(plans: Sequence[Plan], out: str | Path, figures: bool = True) -> None:
+    """`plan_summary.csv`, per scheme `trajectory.csv`, `schedule.csv`, `plan.npz`, and figures,
+    into the folder `out` (made if missing).
 
     `figures=False` skips the PNGs (about 0.6 s for three schemes), as sweeps do by default.
     """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     if figures:  # matplotlib only when drawing: sweep cells and workers never import it
         from wsnsim.plots import plot_schedule, plot_trajectories
 
@@ -86,7 +89,7 @@ def _planned_scenario(config: Config) -> dict:
     }
 
 
-def load_plans(folder: Path, config: Config | None = None) -> list[Plan]:
+def load_plans(folder: str | Path, config: Config | None = None) -> list[Plan]:
     """Plans saved by `write_plans` (one sub-folder per scheme, summary order).
 
     Refuses (ConfigError, naming the file) a folder without plans, a broken manifest.json or

@@ -382,7 +382,7 @@ def _backlog_growth_bits(summary: pd.DataFrame) -> dict[str, float]:
     return dict(zip(summary["scheme"].astype(str), growth.astype(float), strict=True))
 
 
-def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
+def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path]:
     """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, alive.png,
     energy_by_state.png and (with delays tracked) delay.png.
 
