@@ -52,14 +52,28 @@ def _plan(config: Config, folder: Path, figures: bool = True) -> list[Plan]:
     return plans
 
 
+NO_FEASIBLE_SCHEME = 3  # exit code: the command ran, but no scheme has a feasible design
+
+
+def _done(plans: Sequence[Plan], out: Path, planned_in: Path | None = None) -> int:
+    """List the outputs; exit code 0, or NO_FEASIBLE_SCHEME with one line saying so."""
+    _print_outputs(out)
+    if any(p.feasible for p in plans):
+        return 0
+    where = Path(planned_in or out) / "plan_summary.csv"
+    print(
+        f"wsnsim: no scheme is feasible, nothing simulated (the reasons: {where})", file=sys.stderr
+    )
+    return NO_FEASIBLE_SCHEME
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     config = _config(args)  # before the heavy imports: a bad config fails fast
     from wsnsim.outputs import staged_output
 
     with staged_output(args.out, config, "plan", args.force, argv=args.argv) as tmp:
-        _plan(config, tmp, args.figures)
-    _print_outputs(args.out)
-    return 0
+        plans = _plan(config, tmp, args.figures)
+    return _done(plans, args.out)
 
 
 def _table(table) -> str:
@@ -81,6 +95,8 @@ def _simulate(config: Config, plans, out: Path) -> None:
 
     missions = config.simulation.missions
     feasible = sum(p.feasible for p in plans)
+    if not feasible:  # no table of NaN and no empty figure: plan_summary.csv says why
+        return
     total = missions * feasible if missions and not config.simulation.until else None
     with mission_progress(total) as bar:
         result, loops = run(config, plans, progress=bar.update)
@@ -121,9 +137,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     saved = load_plans(args.plan, config) if args.plan else None
     inputs = [args.plan] if args.plan else []
     with staged_output(args.out, config, "simulate", args.force, inputs, args.argv) as tmp:
-        _simulate(config, saved or _plan(config, tmp), tmp)
-    _print_outputs(args.out)
-    return 0
+        plans = saved or _plan(config, tmp)
+        _simulate(config, plans, tmp)
+    return _done(plans, args.out, args.plan)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -131,9 +147,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from wsnsim.outputs import staged_output
 
     with staged_output(args.out, config, "run", args.force, argv=args.argv) as tmp:
-        _simulate(config, _plan(config, tmp), tmp)
-    _print_outputs(args.out)
-    return 0
+        plans = _plan(config, tmp)
+        _simulate(config, plans, tmp)
+    return _done(plans, args.out)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -233,7 +249,9 @@ def _print_summary(table, reason: str | None) -> None:
         "solve_s",
     ]
     _say("design per scheme (theta: min-max energy per node and mission, J)")
-    _say(_table(table[cols]))
+    shown = table[cols].astype(object)
+    shown.loc[~table["feasible"].astype(bool), ["theta_j", "theta_block_j"]] = "infeasible"
+    _say(_table(shown))
     if not reason:
         for row in table.itertuples():
             if not row.feasible:

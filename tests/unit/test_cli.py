@@ -367,3 +367,22 @@ def test_run_picks_the_closed_loop_only_for_an_adaptive_plan(monkeypatch) -> Non
     plans.append(SimpleNamespace(scheme="adaptive"))
     assert pipeline.run(None, plans)[1] == {"adaptive": "loop"}  # type: ignore[arg-type]
     assert calls == ["open", "closed"]
+
+
+def test_no_feasible_scheme_exits_3_with_one_line_and_no_empty_figure(tmp_path) -> None:
+    out = tmp_path / "run"
+    r = subprocess.run(
+        [sys.executable, "-m", "wsnsim.cli", "run", str(PAPER), "--out", str(out),
+         "--set", "sensors.data_bits=500e6"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode == 3, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert lines[-1].startswith("wsnsim: no scheme is feasible, nothing simulated")
+    assert "Warning" not in r.stderr and "NaN" not in r.stdout and "Empty DataFrame" not in r.stdout
+    assert "infeasible" in r.stdout  # the design table says it, not NaN
+    made = {p.name for p in out.iterdir()}
+    assert "plan_summary.csv" in made and not made & {"alive.png", "energy_by_state.png"}
+    assert not (pd.read_csv(out / "plan_summary.csv")["feasible"]).any()
+    assert main(["simulate", str(PAPER), "--plan", str(out), "--out", str(tmp_path / "s"),
+                 "--set", "sensors.data_bits=500e6", "-q"]) == 3  # fmt: skip
