@@ -96,7 +96,7 @@ def test_infeasible_straight_is_a_row_not_a_crash(tmp_path) -> None:
                 "planner.schemes=[straight, static]",
             ]
         )
-        == 0
+        == 3  # both infeasible: a row each, and the exit code says no scheme is feasible
     )
     summary = pd.read_csv(out / "plan_summary.csv")
     assert not summary.feasible.any()
@@ -357,7 +357,7 @@ def test_run_picks_the_closed_loop_only_for_an_adaptive_plan(monkeypatch) -> Non
     from wsnsim import pipeline
 
     calls = []
-    monkeypatch.setattr("wsnsim.sim.simulate", lambda c, p, progress: calls.append("open"))
+    monkeypatch.setattr("wsnsim.world.simulate", lambda c, p, progress: calls.append("open"))
     monkeypatch.setattr(
         "wsnsim.adaptive.simulate_closed_loop",
         lambda c, p, progress: (calls.append("closed"), {"adaptive": "loop"}),
