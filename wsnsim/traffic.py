@@ -29,15 +29,41 @@ if TYPE_CHECKING:  # for the annotations only: the config's own checks use this 
     from wsnsim.config import Config
     from wsnsim.scenario import Scenario
 
-__all__ = ["design_bits", "per_period_bits", "poisson_quantile", "target_bits"]
+__all__ = [
+    "design_bits",
+    "mission_packets",
+    "per_period_bits",
+    "poisson_quantile",
+    "target_bits",
+]
 
 
 def poisson_quantile(q: float, mean: float) -> int:
-    """Least n with P(N <= n) >= q for N ~ Poisson(mean)."""
+    """Least n with P(N <= n) >= q for N ~ Poisson(mean), by bisection (O(log mean) steps,
+    so a huge mean costs no memory)."""
     sd = math.sqrt(mean)
-    lo = max(0, int(mean - 10 * sd - 10))
-    n = np.arange(lo, int(mean + 10 * sd + 20))
-    return int(n[np.searchsorted(pdtr(n, mean), q)])
+    lo, hi = max(0, int(mean - 10 * sd - 10)), int(mean + 10 * sd + 19)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if pdtr(mid, mean) >= q:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def mission_packets(config: Config, tail: float = 1e-9) -> np.ndarray:
+    """Packets each node generates in one period (the most, but for probability `tail` for
+    Poisson traffic), (K,): fixed traffic cuts what its buffer admits of sensors.data_bits
+    into traffic.packet_bits; Poisson traffic draws every packet, admitted or not."""
+    t = config.traffic
+    if t.model == "fixed":
+        data = config.per_node("data_bits")
+        if t.buffer_bits is not None:
+            data = np.minimum(data, t.buffer_bits)
+        return np.ceil(data / t.packet_bits)
+    mean = t.rate_hz * config.simulation.period_s
+    return np.full(config.sensors.count, float(poisson_quantile(1.0 - tail, mean)))
 
 
 def per_period_bits(config: Config) -> np.ndarray:

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from tests.conftest import PAPER, ROOT, paper_config
-from wsnsim.config import ConfigError, load_config, parse_overrides
+from wsnsim.config import ConfigError, check_simulation, load_config, parse_overrides
 
 
 def test_paper_config_holds_section_iv(paper) -> None:
@@ -160,11 +160,13 @@ def test_resource_limits_name_the_key_and_the_limit() -> None:
         ConfigError, match=r"mission.duration_s / mission.slot_s is 1e\+07 slots; at most 100000"
     ):
         load_config(PAPER, ["mission.duration_s=5e6", "simulation.period_s=1e7"])
+    # a run that may never end is a simulation's problem: planning it is fine
+    endless = load_config(PAPER, ["battery.capacity_j=1e12"])
     with pytest.raises(ConfigError, match=r"simulation.until: all_dead can take up to .* missions"):
-        load_config(PAPER, ["battery.capacity_j=1e12"])
+        check_simulation(endless)
     # the shipped until-deaths configs stay within the bound
     for name in ("lifetime.yaml", "lifetime_battery.yaml", "paper.yaml"):
-        load_config(PAPER.parent / name)
+        check_simulation(load_config(PAPER.parent / name))
 
 
 def test_error_lines_are_bounded() -> None:
@@ -353,7 +355,7 @@ def test_docs_config_md_is_generated_from_the_models() -> None:
     assert text == config_reference(), (
         "docs/config.md is out of date: run `python -m wsnsim.config docs/config.md`"
     )
-    assert "| `uav.altitude_m` | number | `100.0` | m | > 0 | H: flight altitude, m |" in text
+    assert "| `uav.altitude_m` | number | `100.0` | m | ≥ 1, ≤ 100000 |" in text
     assert "`battery.k_per_s` | number | `4.5e-05` | 1/s | ≥ 0 |" in text
 
 

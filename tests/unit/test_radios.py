@@ -154,6 +154,17 @@ def test_datasheet_tables_interpolate_in_dbm_between_levels_only():
     assert nrf.wakeup_energy_j == pytest.approx(3.0 * (1.5e-3 * 400e-6 + 130e-6 * 8e-3))
 
 
+def test_a_power_within_the_tolerance_of_a_level_draws_exactly_that_level():
+    esp = RADIOS["esp8266"]
+    # 0.0708 W is 18.5003 dBm, the configs' 18.5 dBm: 197 mA, not 197.005 mA interpolated
+    assert esp.tx_current(0.0708) == 197e-3
+    np.testing.assert_array_equal(esp.tx_current(np.array([0.0708, 0.0891])), [197e-3, 215e-3])
+    cc = RADIOS["cc2420"]
+    assert cc.tx_current(1e-3 * 10 ** (-0.0005)) == 17.4e-3  # -0.005 dBm: the 0 dBm level
+    assert cc.tx_current(1e-3 * 10 ** (-0.2)) == pytest.approx((15.2e-3 + 16.5e-3) / 2)
+    assert 15.2e-3 < cc.tx_current(1e-3 * 10 ** (-0.102)) < 16.5e-3  # -1.02 dBm: not snapped
+
+
 @pytest.mark.parametrize(
     ("overrides", "key", "what"),
     [

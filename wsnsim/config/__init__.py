@@ -7,6 +7,7 @@ docs/config.md, generated from the models (`python -m wsnsim.config docs/config.
 
 Modules: `base` (the error, limits and the frozen base model), `sections`, `sweep`,
 `simulation` (the sections), `root` (`Config` and the checks across sections),
+`checks` (`check_simulation`: what only a simulation needs, not `wsnsim plan`),
 `errors` (one-line messages), `loading` (YAML, overrides, dump) and `reference`
 (docs/config.md; imported only by its generator and tests).
 """
@@ -17,19 +18,25 @@ from wsnsim.config.base import (
     MAX_DB,
     MAX_ITERATIONS,
     MAX_MAGNITUDE,
+    MAX_MISSION_PACKETS,
     MAX_NODE_MISSIONS,
     MAX_NODE_SLOTS,
     MAX_NODES,
     MAX_PERIOD_SLOTS,
+    MAX_POISSON_MEAN,
     MAX_SLOT_BLOCKS,
     MAX_SLOTS,
     MAX_SWEEP_CELLS,
+    MIN_DATA_BITS,
+    MIN_SNR_DB,
+    MIN_TX_POWER_W,
     ConfigError,
     NonNegative,
     PerNode,
     Point,
     Positive,
 )
+from wsnsim.config.checks import check_simulation
 from wsnsim.config.errors import MAX_ERROR_CHARS
 from wsnsim.config.loading import (
     MAX_FILE_BYTES,
@@ -85,15 +92,20 @@ __all__ = [
     "MAX_FILE_BYTES",
     "MAX_ITERATIONS",
     "MAX_MAGNITUDE",
+    "MAX_MISSION_PACKETS",
     "MAX_NODES",
     "MAX_NODE_MISSIONS",
     "MAX_NODE_SLOTS",
     "MAX_PERIOD_SLOTS",
+    "MAX_POISSON_MEAN",
     "MAX_SLOTS",
     "MAX_SLOT_BLOCKS",
     "MAX_SWEEP_CELLS",
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
+    "MIN_DATA_BITS",
+    "MIN_SNR_DB",
+    "MIN_TX_POWER_W",
     "RADIO_KEYS",
     "RADIO_PROFILES",
     "Battery",
@@ -130,6 +142,7 @@ __all__ = [
     "Traffic",
     "Uav",
     "apply_overrides",
+    "check_simulation",
     "dump_yaml",
     "load_config",
     "parse_overrides",

@@ -28,6 +28,17 @@ MAX_NODE_MISSIONS = 5_000_000  # K x missions: rows of the rounds table
 MAX_SWEEP_CELLS = 100_000  # axes combinations x replicates
 MAX_AXIS_VALUES = 10_000  # values of one sweep axis (list or Range num)
 MAX_ITERATIONS = 1_000_000  # planner iteration caps
+MIN_DATA_BITS = 1.0  # sensors.data_bits: a bit
+MIN_TX_POWER_W = 1.0e-9  # sensors.tx_power_w: -60 dBm, below any radio's lowest output level
+# packets generated in one mission by all nodes when their delays are tracked: each has an
+# end and a generation time, drawn, sorted and queued (measured 43-59 B each at the peak), so
+# about 0.6 GB, like the M L fading draws of MAX_SLOT_BLOCKS
+MAX_MISSION_PACKETS = 10_000_000
+MAX_POISSON_MEAN = 1.0e18  # packets per node and mission: numpy's Poisson sampler (9.2e18)
+# an SNR (in the rate (4), from directly above) below this is refused: far under what any
+# receiver decodes (GPS tracks at about -30 dB in its band); log2(1 + SNR) would lose its
+# digits to rounding
+MIN_SNR_DB = -100.0
 
 
 def _numeric(annotation: Any) -> bool:

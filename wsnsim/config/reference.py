@@ -15,6 +15,12 @@ import yaml
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
+from wsnsim.config.base import (
+    MAX_MISSION_PACKETS,
+    MAX_NODE_MISSIONS,
+    MAX_POISSON_MEAN,
+    MIN_SNR_DB,
+)
 from wsnsim.config.errors import _models_in, _union_tag
 from wsnsim.config.root import Config
 
@@ -39,7 +45,7 @@ _UNITS = (
 )
 _BOUNDS = ((at.Gt, "gt", ">"), (at.Ge, "ge", "≥"), (at.Lt, "lt", "<"), (at.Le, "le", "≤"))
 
-_PREAMBLE = """\
+_PREAMBLE = f"""\
 # Config reference
 
 Every key of a wsnsim config: its type, default, unit, allowed values and meaning.
@@ -49,7 +55,19 @@ a test keeps both in step. A key is written in its YAML section or as a dotted
 config with its resolved value. Units are in the key names (SI; dB values stay in dB).
 Numbers must be finite, at most 1e15 in magnitude (dB keys: 400), and not booleans;
 unknown keys are refused. Checks across keys (a whole number of slots, an end point in
-reach, a radio that can run the link, bounded runs) are in the descriptions.
+reach, a radio that can run the link, bounded runs) are in the descriptions; two more: each
+node's SNR from directly above, P_k beta_0 F^-1(eps) / (sigma^2 Gamma H^alpha), must be at
+least {MIN_SNR_DB:g} dB (below what any receiver decodes), and a node no trajectory can fly
+over (|w_k - q_0| + |w_k - q_F| > V_max (T - delta_t)) must be able to send its data for the
+whole mission from the closest point a trajectory reaches, else the layout is refused with
+the least T that flies over it.
+
+`wsnsim simulate`, `run` and a simulating sweep also check what only a simulation needs
+(`wsnsim.config.check_simulation`; `wsnsim plan` does not): a run bounded only by deaths
+must end within {MAX_NODE_MISSIONS:.0e} node-missions; with `simulation.delay` the packets
+one mission generates, all nodes together (Poisson: the 1 - 1e-9 quantile of the count),
+are at most {MAX_MISSION_PACKETS:.0e} (each is held in memory, about 60 B); a Poisson mean
+is at most {MAX_POISSON_MEAN:.0e} packets per node and mission.
 """
 
 

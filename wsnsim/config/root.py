@@ -17,6 +17,7 @@ from wsnsim.config.base import (
     MAX_NODE_SLOTS,
     MAX_PERIOD_SLOTS,
     MAX_SLOT_BLOCKS,
+    MIN_SNR_DB,
     _Frozen,
 )
 from wsnsim.config.sections import Link, Mission, Planner, Sensors, Uav
@@ -119,23 +120,6 @@ class Config(_Frozen):
         return self
 
     @model_validator(mode="after")
-    def _ends(self) -> Config:
-        """A run bounded only by deaths must end within MAX_NODE_MISSIONS node-rounds."""
-        sim = self.simulation
-        if sim.until is None or sim.missions is not None or sim.duration_s is not None:
-            return self
-        missions = self.missions_to_deaths()
-        k = self.sensors.count
-        if missions * k > MAX_NODE_MISSIONS:
-            raise ValueError(
-                f"simulation.until: {sim.until} can take up to {missions:.3g} missions (battery "
-                "capacity over the least energy a node can spend per mission), more than "
-                f"{MAX_NODE_MISSIONS // k} for {k} nodes: bound the run with simulation.missions "
-                "or simulation.duration_s"
-            )
-        return self
-
-    @model_validator(mode="after")
     def _reachable(self) -> Config:
         uav, mission = self.uav, self.mission
         reach = uav.max_speed_mps * (mission.duration_s - mission.slot_s)
@@ -148,10 +132,60 @@ class Config(_Frozen):
             )
         return self
 
-    def least_duration_s(self) -> float:
-        """The least whole-slot mission time T (s) in which q_0 -> q_F can be flown at V_max."""
+    @model_validator(mode="after")
+    def _link_budget(self) -> Config:
+        """Each node's best SNR (from directly above, after the fading margin and the gap)
+        must be one a receiver could use: below MIN_SNR_DB the rate (4) is lost to rounding."""
+        import numpy as np
+
+        snr_db = self.peak_snr_db()
+        bad = ~(snr_db >= MIN_SNR_DB)  # NaN too
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(
+                f"sensors.tx_power_w, link and uav.altitude_m give node {k} an SNR of "
+                f"{snr_db[k]:.4g} dB even from directly above (P_k beta_0 F^-1(eps) / (sigma^2 "
+                f"Gamma H^alpha)); at least {MIN_SNR_DB:g} dB, below what any receiver decodes"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _nodes_in_reach(self) -> Config:
+        """A node no trajectory can fly over and that could not send its data for the whole
+        mission even from the closest point a trajectory reaches: no mission can serve it."""
+        import numpy as np
+
+        from wsnsim.traffic import target_bits
+
+        uav, mission = self.uav, self.mission
+        nodes = self.sensor_positions_m()
+        tour = np.hypot(*(nodes - uav.start_m).T) + np.hypot(*(nodes - uav.end_m).T)
+        reach = uav.max_speed_mps * (mission.duration_s - mission.slot_s)
+        # every point q of a trajectory has |q - q_0| + |q - q_F| <= reach, so by the
+        # triangle inequality it is at least (tour - reach) / 2 from the node
+        closest_m = np.maximum(tour - reach, 0.0) / 2
+        if not np.any(closest_m > 0):
+            return self
+        bits = self.link.bandwidth_hz * mission.duration_s * self._rates_bps_hz(closest_m)
+        need = target_bits(self, self.peak_rates_bps_hz())
+        out = (closest_m > 0) & (bits * (1 + 1e-9) < need)
+        if not out.any():
+            return self
+        k = int(np.argmax(np.where(out, tour, -np.inf)))
+        where = "sensors.positions_m" if self.sensors.positions_m else "sensors.random"
+        raise ValueError(
+            f"{where}: node {k} at [{nodes[k, 0]:.4g}, {nodes[k, 1]:.4g}] m is out of reach: "
+            f"|w - start_m| + |w - end_m| = {tour[k]:.4g} m > {reach:.4g} m = uav.max_speed_mps"
+            f" (mission.duration_s - mission.slot_s), so the UAV stays {closest_m[k]:.4g} m "
+            f"away, too far to send its {need[k]:.3g} bits (at most {bits[k]:.3g}); "
+            f"mission.duration_s: {self.least_duration_s(float(tour[k])):.6g} would reach it"
+        )
+
+    def least_duration_s(self, distance_m: float | None = None) -> float:
+        """The least whole-slot mission time T (s) in which a path of `distance_m` (default
+        q_0 -> q_F) can be flown at V_max."""
         uav, slot_s = self.uav, self.mission.slot_s
-        distance = math.dist(uav.start_m, uav.end_m)
+        distance = math.dist(uav.start_m, uav.end_m) if distance_m is None else distance_m
         steps = max(1, math.ceil(distance / (uav.max_speed_mps * slot_s)))
         while distance > uav.max_speed_mps * steps * slot_s * (1 + 1e-12):
             steps += 1  # rounding of the division above
@@ -161,12 +195,18 @@ class Config(_Frozen):
         """R_k(d = H): the best rate (4) each node can have, from straight below, bps/Hz, (K,)."""
         import numpy as np
 
+        return self._rates_bps_hz(np.zeros(self.sensors.count))
+
+    def _rates_bps_hz(self, ground_m: np.ndarray) -> np.ndarray:
+        """The rate (4) of each node at ground distance `ground_m` (m, (K,)) from it, bps/Hz."""
+        import numpy as np
+
         from wsnsim.channel import db_to_linear, dbm_to_w, fading_law, rate_bps_hz
 
         link = self.link
         return rate_bps_hz(
             np.zeros(2),
-            np.zeros(2),
+            np.column_stack([ground_m, np.zeros_like(ground_m)]),
             tx_power_w=self.per_node("tx_power_w"),
             altitude_m=self.uav.altitude_m,
             ref_gain=float(db_to_linear(link.ref_gain_db)),
@@ -175,6 +215,21 @@ class Config(_Frozen):
             snr_gap=float(db_to_linear(link.snr_gap_db)),
             outage_quantile=float(fading_law(link.fading).ppf(link.outage_target)),
         )
+
+    def peak_snr_db(self) -> np.ndarray:
+        """P_k beta_0 F^-1(eps) / (sigma^2 Gamma H^alpha): each node's SNR in the rate (4)
+        from directly above, dB, (K,), summed in dB so that no product underflows."""
+        import numpy as np
+
+        from wsnsim.channel import fading_law
+
+        link = self.link
+        with np.errstate(divide="ignore"):  # a quantile of 0 is -inf dB, refused
+            margin_db = 10 * np.log10(fading_law(link.fading).ppf(link.outage_target))
+            power_db = 10 * np.log10(self.per_node("tx_power_w"))
+        path_db = 10 * link.pathloss_exponent * math.log10(self.uav.altitude_m)
+        noise_db = link.noise_dbm - 30.0
+        return power_db + link.ref_gain_db + margin_db - noise_db - link.snr_gap_db - path_db
 
     def missions_to_deaths(self) -> float:
         """Upper bound on the missions until `simulation.until` deaths (inf when none is

@@ -12,6 +12,8 @@ from wsnsim.config.base import (
     MAX_ITERATIONS,
     MAX_NODES,
     MAX_SLOTS,
+    MIN_DATA_BITS,
+    MIN_TX_POWER_W,
     PerNode,
     Point,
     _Frozen,
@@ -41,10 +43,13 @@ class Sensors(_Frozen):
     )
     data_bits: PerNode = Field(
         default=10.0e6,
-        description="S_k: bits each node sends per mission, one value or one per node, > 0",
+        description="S_k: bits each node sends per mission, one value or one per node, >= 1 "
+        "(a bit)",
     )
     tx_power_w: PerNode = Field(
-        default=0.1, description="P_k: radiated transmit power, W, one value or one per node, > 0"
+        default=0.1,
+        description="P_k: radiated transmit power, W, one value or one per node, >= 1e-9 W "
+        "(-60 dBm, below any radio's lowest level: the CC2420's is -25 dBm)",
     )
 
     @model_validator(mode="after")
@@ -58,13 +63,15 @@ class Sensors(_Frozen):
                 f"sensors.positions_m has {len(self.positions_m)} nodes; at most {MAX_NODES}"
             )
         n = self.count
-        for key in ("data_bits", "tx_power_w"):
+        for key, least in (("data_bits", MIN_DATA_BITS), ("tx_power_w", MIN_TX_POWER_W)):
             v = getattr(self, key)
             vals = v if isinstance(v, tuple) else (v,)
             if isinstance(v, tuple) and len(v) != n:
                 raise ValueError(f"sensors.{key} has {len(v)} values for {n} nodes")
             if any(not (x > 0 and math.isfinite(x)) for x in vals):
                 raise ValueError(f"sensors.{key} must be positive and finite")
+            if min(vals) < least:
+                raise ValueError(f"sensors.{key} must be at least {least:g} (got {min(vals):g})")
         return self
 
     @property
@@ -134,7 +141,13 @@ class Propulsion(_Frozen):
 class Uav(_Frozen):
     """The UAV: flight limits, end points, propulsion and on-board energy."""
 
-    altitude_m: PositiveFloat = Field(default=100.0, description="H: flight altitude, m")
+    altitude_m: float = Field(
+        default=100.0,
+        ge=1.0,
+        le=1.0e5,
+        description="H: flight altitude, m, from 1 m (beta_0's reference distance: the path "
+        "loss (1) holds from there on) to 100 km (the edge of space: nothing flies higher)",
+    )
     max_speed_mps: PositiveFloat = Field(
         default=50.0, description="V_max: top horizontal speed, m/s"
     )
@@ -227,10 +240,26 @@ class Link(_Frozen):
     noise_dbm: float = Field(
         default=-110.0, description="sigma^2: noise power at the receiver, dBm"
     )
-    snr_gap_db: float = Field(default=7.0, ge=0, description="Gamma: SNR gap to capacity, dB")
-    pathloss_exponent: float = Field(default=2.0, ge=2.0, description="alpha: path-loss exponent")
+    snr_gap_db: float = Field(
+        default=7.0,
+        ge=0,
+        le=20.0,
+        description="Gamma: SNR gap to capacity, dB, 0 to 20 (uncoded QAM at a symbol error "
+        "rate of 1e-9 needs 11 dB; coding only lowers it)",
+    )
+    pathloss_exponent: float = Field(
+        default=2.0,
+        ge=2.0,
+        le=6.0,
+        description="alpha: path-loss exponent, 2 (free space) to 6 (the highest measured, "
+        "obstructed in buildings)",
+    )
     outage_target: float = Field(
-        default=1.0e-2, gt=0, lt=1, description="epsilon: outage probability of each fading block"
+        default=1.0e-2,
+        ge=1.0e-9,
+        lt=1,
+        description="epsilon: outage probability of each fading block, in [1e-9, 1) (1e-9: "
+        "beyond the strictest reliability targets, ultra-reliable links' 1e-5 to 1e-9)",
     )
     fading: Fading = Field(
         default_factory=lambda: Rician(),

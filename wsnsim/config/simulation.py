@@ -194,8 +194,10 @@ class BatteryPeukert(_Battery):
 
     kind: Literal["peukert"] = Field(default="peukert", description="the battery model")
     chemistry: Chemistry = Field(default="alkaline", description=_CHEMISTRY)
-    exponent: Annotated[float, Field(ge=1, allow_inf_nan=False)] = Field(
-        default=defaults.PEUKERT_EXPONENT, description="Peukert exponent k (1 is linear)"
+    exponent: Annotated[float, Field(ge=1, le=2, allow_inf_nan=False)] = Field(
+        default=defaults.PEUKERT_EXPONENT,
+        description="Peukert exponent k, 1 (linear) to 2 (measured cells lie between 1.0 and "
+        "about 1.5: lithium 1.05, lead-acid 1.1-1.4)",
     )
     rated_power_w: Positive = Field(
         default=defaults.PEUKERT_RATED_POWER_W,

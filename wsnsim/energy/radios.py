@@ -67,7 +67,13 @@ class Datasheet:
         lo, hi = self.tx_dbm[0], self.tx_dbm[-1]
         if np.any((dbm < lo - _TOL_DB) | (dbm > hi + _TOL_DB)):
             raise ValueError(f"{self.name} transmits from {lo:g} to {hi:g} dBm")
-        return np.interp(np.clip(dbm, lo, hi), self.tx_dbm, self.tx_current_a)
+        return np.interp(self._snapped(dbm), self.tx_dbm, self.tx_current_a)
+
+    def _snapped(self, dbm: np.ndarray) -> np.ndarray:
+        """`dbm` with each value within _TOL_DB of a tabulated level set to that level, dBm."""
+        levels = np.asarray(self.tx_dbm)
+        nearest = levels[np.abs(dbm[..., None] - levels).argmin(axis=-1)]
+        return np.where(np.abs(dbm - nearest) <= _TOL_DB, nearest, dbm)
 
     def tx_power_w(self, radiated_w: np.ndarray | float) -> np.ndarray:
         """Power drawn while transmitting `radiated_w` (W): V I_tx, W."""

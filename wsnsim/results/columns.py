@@ -393,7 +393,7 @@ TABLES: dict[str, Table] = {
                 ),
                 Column(
                     "uav_depleted_missions",
-                    "int",
+                    "Int64",
                     "",
                     "missions in which `uav.battery_j` ran out before the mission's end "
                     "(0 without a UAV battery)",
