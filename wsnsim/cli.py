@@ -130,7 +130,9 @@ def _simulate(config: Config, plans, out: Path) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    config = _config(args)
+    from wsnsim.config import check_simulation
+
+    config = check_simulation(_config(args))  # what only simulating needs, before any work
     from wsnsim.outputs import staged_output
     from wsnsim.pipeline import load_plans
 
@@ -143,7 +145,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    config = _config(args)
+    from wsnsim.config import check_simulation
+
+    config = check_simulation(_config(args))
     from wsnsim.outputs import staged_output
 
     with staged_output(args.out, config, "run", args.force, argv=args.argv) as tmp:

@@ -14,7 +14,7 @@ from typing import Any
 
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, validate
+from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, check_simulation, validate
 
 __all__ = [
     "CELL_COLUMNS",
@@ -80,6 +80,8 @@ def expand(config: Config) -> list[Cell]:
             overrides.append(("seed", config.seed + replicate))
         try:
             cell_config = validate(apply_overrides(base, overrides))
+            if sweep.simulate:
+                check_simulation(cell_config)
         except ConfigError as err:
             where = ", ".join(f"{k}={v!r}" for k, v in overrides)
             raise ConfigError(f"sweep cell {where}: {err}") from None

@@ -50,6 +50,14 @@ def _plan_cmd(*sets: str, config: str = "paper.yaml") -> Callable[[Path], list[s
     return argv
 
 
+def _run_cmd(*sets: str) -> Callable[[Path], list[str]]:
+    def argv(d: Path) -> list[str]:
+        extra = [a for s in sets for a in ("--set", s)]
+        return ["run", str(d / "paper.yaml"), "--out", str(d / "out"), *BASE, *extra]
+
+    return argv
+
+
 def _sim_cmd(plans: str = "plans", *sets: str) -> Callable[[Path], list[str]]:
     def argv(d: Path) -> list[str]:
         extra = [a for s in sets for a in ("--set", s)]
@@ -252,7 +260,7 @@ CASES: list[Case] = [
     Case("missions-1e7", _plan_cmd("simulation.missions=1e7"), "simulation.missions"),
     Case("sim-duration-huge", _plan_cmd("simulation.duration_s=1e14"), "simulation"),
     Case("period-over-slot", _plan_cmd("simulation.period_s=1e12"), "simulation.period_s / mission.slot_s"),
-    Case("until-never-ends", _plan_cmd("simulation.missions=null", "simulation.until=first_dead", "battery.capacity_j=1e12"), "simulation.until"),
+    Case("until-never-ends", _run_cmd("simulation.missions=null", "simulation.until=first_dead", "battery.capacity_j=1e12"), "simulation.until"),
     Case("iterations-1e9", _plan_cmd("planner.max_outer_iterations=1e9"), "planner.max_outer_iterations"),
     Case("replicates-1e8", _plan_cmd("sweep.replicates=1e8"), "sweep.replicates"),
     Case("range-num-1e7", _plan_cmd("sweep.axes={seed: {start: 0, stop: 1, num: 10000000}}"), "sweep.axes.seed.num"),
