@@ -176,18 +176,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             force=args.force,
             argv=args.argv,
         )
-    cols = [
-        c
-        for c in (
-            "cell",
-            *(config.sweep.axes if config.sweep else ()),
-            "scheme",
-            "feasible",
-            "theta_j",
-        )
-        if c in table
-    ]
-    _say(_table(table[cols]))
+    axes = list(config.sweep.axes) if config.sweep else []
+    replicated = config.sweep is not None and config.sweep.replicates > 1
+    ids = ["replicate", "seed"] if replicated else []
+    cols = [c for c in ("cell", *axes, *ids, "scheme", "feasible", "theta_j") if c in table]
+    _say(_table(_infeasible_said(table, cols, ["theta_j"])))
+    if replicated and config.sweep is not None:
+        from wsnsim.sweep import statistics
+
+        stats = statistics(table, config.sweep)
+        stats_cols = [*axes, "scheme", "n", "n_feasible", "theta_j_mean", "theta_j_ci_low",
+                      "theta_j_ci_high"]  # fmt: skip
+        _say("over the replicates: theta's mean and 95 % interval, feasible replicates only")
+        _say(_table(stats[[c for c in stats_cols if c in stats]]))
     failed = table[~table["feasible"].astype(bool)] if "feasible" in table else table.iloc[:0]
     if len(failed):
         _say(
@@ -242,6 +243,14 @@ def _precheck(config: Config) -> str | None:
     return reason
 
 
+def _infeasible_said(table, cols: list[str], results: list[str]):
+    """`table[cols]` for printing, the `results` of infeasible rows saying so, not NaN."""
+    shown = table[cols].astype(object)
+    if "feasible" in table:
+        shown.loc[~table["feasible"].astype(bool), results] = "infeasible"
+    return shown
+
+
 def _print_summary(table, reason: str | None) -> None:
     cols = [
         "scheme",
@@ -253,9 +262,7 @@ def _print_summary(table, reason: str | None) -> None:
         "solve_s",
     ]
     _say("design per scheme (theta: min-max energy per node and mission, J)")
-    shown = table[cols].astype(object)
-    shown.loc[~table["feasible"].astype(bool), ["theta_j", "theta_block_j"]] = "infeasible"
-    _say(_table(shown))
+    _say(_table(_infeasible_said(table, cols, ["theta_j", "theta_block_j"])))
     if not reason:
         for row in table.itertuples():
             if not row.feasible:
@@ -274,6 +281,7 @@ _OUTPUTS = {
     "delay.png": "distribution of packet delays per scheme",
     "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
     "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
+    "statistics.csv": "per swept point and scheme: n, n_feasible, mean, std, 95 % interval",
     "manifest.json": "config, versions, seed, times and the files of this run",
 }
 _SCHEME_FILES = {

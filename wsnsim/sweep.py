@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError
+from wsnsim.config import Config, ConfigError, Sweep
 from wsnsim.grid import (
     CELL_COLUMNS,
     WALL_TIME_COLUMNS,
@@ -370,10 +370,13 @@ def _claim(out: Path, config: Config, cells: list[Cell], force: bool) -> list[st
     return owned_files(out) or owned
 
 
+STATISTICS_TABLE = "statistics.csv"  # written by sweeps with replicates
+
+
 def _top_names(config_json: object) -> list[str]:
     """The files a sweep of this (dumped) config writes at its folder's top: the sweep
     table and each configured figure's PNG and CSV."""
-    names = ["sweep.parquet", "sweep.csv"]
+    names = ["sweep.parquet", "sweep.csv", STATISTICS_TABLE]
     try:
         from wsnsim.config import validate
         from wsnsim.report import figure_name, figures
@@ -416,13 +419,24 @@ def _table(cells: list[Cell], out: Path, failed: dict[str, pd.DataFrame]) -> pd.
     return table[first + [c for c in table.columns if c not in first]]
 
 
-def _write_table(table: pd.DataFrame, out: Path, owned: list[str]) -> list[str]:
-    """Install sweep.parquet (and sweep.csv when small) in `out`; return the files owned now."""
+def statistics(table: pd.DataFrame, sweep: Sweep) -> pd.DataFrame:
+    """Per swept point and scheme, over the replicates: n, n_feasible and every metric's
+    mean, std and 95 % interval (`wsnsim.stats.replicate_statistics`; wall times left out)."""
+    from wsnsim.stats import replicate_statistics
+
+    return replicate_statistics(table, list(sweep.axes), skip=WALL_TIME_COLUMNS)
+
+
+def _write_table(table: pd.DataFrame, out: Path, owned: list[str], sweep: Sweep) -> list[str]:
+    """Install sweep.parquet (and sweep.csv when small; statistics.csv with replicates) in
+    `out`; return the files owned now."""
     tmp = staging_folder(out)
     try:
         table.to_parquet(tmp / "sweep.parquet", index=False)
         if len(table) <= SMALL_TABLE_ROWS:
             table.to_csv(tmp / "sweep.csv", index=False)
+        if sweep.replicates > 1:
+            statistics(table, sweep).to_csv(tmp / STATISTICS_TABLE, index=False)
         new = add_files(tmp, out, owned)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -523,7 +537,7 @@ def _run_sweep(
         if progress:
             progress(done, total, (time.perf_counter() - t0) / n * (total - done))
     table = _table(cells, out, failed)
-    owned = _write_table(table, out, owned)
+    owned = _write_table(table, out, owned, sweep)
     record(complete=False)  # the table's files listed before the figures are added
     from wsnsim.report import report
 

@@ -354,3 +354,30 @@ def test_a_worker_killed_mid_result_does_not_hang_the_sweep() -> None:
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "stopped"
+
+
+def test_replicates_write_statistics_over_their_feasible_replicates(tmp_path: Path) -> None:
+    config = load_config(
+        PAPER,
+        [
+            "planner.schemes=[straight]",
+            "sensors.positions_m=null",
+            "sensors.random={count: 4, side_m: 1600}",
+            "sweep.replicates=3",
+            "sweep.axes={mission.duration_s: [45, 100]}",
+        ],
+    )
+    table = run_sweep(config, tmp_path / "s")
+    stats = pd.read_csv(tmp_path / "s" / "statistics.csv")
+    assert list(stats["mission.duration_s"]) == [45, 100] and list(stats["n"]) == [3, 3]
+    for row in stats.itertuples():
+        cells = table[table["mission.duration_s"] == row[1]]
+        ok = cells[cells["feasible"].astype(bool)]["theta_j"].astype(float)
+        assert row.n_feasible == len(ok)
+        if len(ok):  # recomputed here with pandas: mean and t interval over the feasible ones
+            assert row.theta_j_mean == pytest.approx(ok.mean())
+            half = 4.302652729911275 * ok.std() / 3**0.5 if len(ok) == 3 else None
+            if half is not None:
+                assert row.theta_j_ci_high == pytest.approx(ok.mean() + half)
+    assert "solve_s_mean" not in stats and "seed_mean" not in stats
+    assert "statistics.csv" in json.loads((tmp_path / "s" / "manifest.json").read_text())["files"]

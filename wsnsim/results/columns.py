@@ -551,6 +551,48 @@ TABLES: dict[str, Table] = {
             "(and `label`, the legend entry).",
             keys=("cell", "scheme"),
         ),
+        Table(
+            "statistics",
+            "`statistics.csv`",
+            "`wsnsim sweep` with `sweep.replicates` > 1",
+            "per swept point and scheme, over its replicates",
+            (
+                Column(
+                    "<swept key>",
+                    "float",
+                    "the key's",
+                    "one column per key of `sweep.axes`, as in `sweep.csv`",
+                ),
+                Column("n", "int", "", "replicates run at this point"),
+                Column(
+                    "n_feasible",
+                    "int",
+                    "",
+                    "of them feasible: the statistics are over these only (an infeasible "
+                    "design has no energy or lifetime), so n_feasible < n says the mean "
+                    "leaves replicates out",
+                ),
+                Column(
+                    "<metric>_mean",
+                    "float",
+                    "the metric's",
+                    "mean over the feasible replicates, for every numeric column of "
+                    "`sweep.csv` but ids, seeds and wall times",
+                ),
+                Column("<metric>_std", "float", "the metric's", "sample standard deviation"),
+                Column(
+                    "<metric>_ci_low",
+                    "float",
+                    "the metric's",
+                    "95 % confidence interval of the mean, Student t with n_feasible - 1 "
+                    "degrees of freedom (NaN with one feasible replicate)",
+                ),
+                Column("<metric>_ci_high", "float", "the metric's", "its upper end"),
+            ),
+            "Sweep figures draw these means with their intervals and ring a mean that "
+            "leaves infeasible replicates out.",
+            keys=("scheme",),
+        ),
     )
 }
 
