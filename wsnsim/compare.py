@@ -441,6 +441,10 @@ def update_golden(run: Path, golden: Path) -> list[str]:
     command's, and symlinks are refused (ConfigError). Returns the files copied."""
     run, golden = Path(run), Path(golden)
     record = read_run(run, "RUN")
+    listed = record.get("files")
+    for f in listed if isinstance(listed, list) else []:  # a listed link: refused, not skipped
+        if isinstance(f, str):
+            _no_symlink(run, f)
     files = listed_files(run, record)
     where, src = golden.resolve(), run.resolve()
     if where == src or src in where.parents or where in src.parents:

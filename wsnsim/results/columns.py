@@ -563,6 +563,7 @@ TABLES: dict[str, Table] = {
                     "the key's",
                     "one column per key of `sweep.axes`, as in `sweep.csv`",
                 ),
+                Column("scheme", "str", "", "the scheme"),
                 Column("n", "int", "", "replicates run at this point"),
                 Column(
                     "n_feasible",
