@@ -84,7 +84,6 @@ __all__ = [
     "expand",
     "max_workers",
     "read_sweep",
-    "run_cell",
     "run_sweep",
     "store_cell",
 ]
@@ -195,20 +194,6 @@ def store_cell(
             path.write_bytes(data)
 
 
-def run_cell(
-    cell: Cell, folder: Path, simulate: bool = False, figures: bool = False
-) -> pd.DataFrame:
-    """Plan (and simulate) one cell into `folder`; return its rows of the sweep table.
-
-    An infeasible scheme is a row with the planner's reason. A cell that raises
-    becomes one row per scheme with the error as reason and leaves no folder,
-    so the next run of the sweep retries it.
-    """
-    output = compute_cell(cell, simulate, figures)
-    store_cell(cell, folder, output)
-    return output.rows
-
-
 # --------------------------------------------------------------------------- execution
 def _completed(
     tasks: list[tuple[Cell, Path]], simulate: bool, figures: bool,
@@ -316,7 +301,7 @@ def _completed_dask(
 
 # --------------------------------------------------------------------------- the folder
 def _finished(folder: Path, cell: Cell) -> bool:
-    """Written whole by `run_cell` for this very config."""
+    """Written whole by `store_cell` for this very config."""
     record = read_manifest(folder)
     config = record.get("config") if record else None
     return (folder / CELL_TABLE).is_file() and config == cell.config.model_dump(mode="json")

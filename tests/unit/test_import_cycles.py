@@ -11,6 +11,18 @@ PACKAGE = Path(wsnsim.__file__).parent
 MINE = {"pipeline", "outputs", "sweep", "grid", "workers", "report", "progress", "cli"}
 
 
+def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
+    """Every node but those under `if TYPE_CHECKING:` (imports for annotations never run)."""
+    skip = {
+        id(n)
+        for block in ast.walk(tree)
+        if isinstance(block, ast.If) and ast.unparse(block.test) == "TYPE_CHECKING"
+        for stmt in block.body
+        for n in ast.walk(stmt)
+    }
+    return [n for n in ast.walk(tree) if id(n) not in skip]
+
+
 def _imports() -> dict[str, set[str]]:
     modules = {
         ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__"): p
@@ -25,7 +37,7 @@ def _imports() -> dict[str, set[str]]:
     graph = {}
     for name, path in modules.items():
         deps = set()
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in _runtime_nodes(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("wsnsim"):
                 deps.add(owner(node.module))  # type: ignore[arg-type]
                 deps |= {f"{node.module}.{a.name}" for a in node.names} & set(modules)

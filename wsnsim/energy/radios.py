@@ -91,10 +91,6 @@ class Datasheet:
 
     # ------------------------------------------------------------------ other states
     @property
-    def rx_power_w(self) -> float:
-        return self.supply_v * self.rx_current_a
-
-    @property
     def idle_power_w(self) -> float:
         return self.supply_v * self.idle_current_a
 
