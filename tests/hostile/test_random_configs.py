@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import pandas as pd
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -122,8 +123,9 @@ def test_random_config_gives_results_or_a_one_line_error(values, raw, tmp_path_f
     code = main(argv)  # any exception other than SystemExit fails the test: a traceback
     event(f"exit {code}")
     err = capsys.readouterr().err
-    if code == 0:
+    if code in (0, 3):  # 3: planned, but no scheme feasible (plan_summary.csv says why)
         assert (out / "plan_summary.csv").is_file() and (out / "manifest.json").is_file()
+        assert (code == 3) == (not pd.read_csv(out / "plan_summary.csv")["feasible"].any())
     else:
         assert code == 2, err
         assert err.startswith("wsnsim: error: ") and err.count("\n") == 1, err
