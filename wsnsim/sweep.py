@@ -362,6 +362,8 @@ def _top_names(config_json: object) -> list[str]:
     """The files a sweep of this (dumped) config writes at its folder's top: the sweep
     table and each configured figure's PNG and CSV."""
     names = ["sweep.parquet", "sweep.csv", STATISTICS_TABLE]
+    if not isinstance(config_json, dict):
+        return names
     try:
         from wsnsim.config import validate
         from wsnsim.report import figure_name, figures

@@ -8,6 +8,7 @@ of the flight. Lengths are in km inside the solvers.
 from __future__ import annotations
 
 import functools
+import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -301,7 +302,7 @@ def taylor_terms(scenario: Scenario, trajectory_m: np.ndarray) -> tuple[np.ndarr
     half = scenario.exponent / 2.0
     gamma = scenario.snr_scale[:, None]  # F^{-1}(eps) P beta0 / (sigma^2 Gamma)
     a = np.log2(1.0 + gamma / j**half)
-    i = gamma * half * np.log2(np.e) / (j * (j**half + gamma))
+    i = gamma * half * math.log2(math.e) / (j * (j**half + gamma))
     return a, i
 
 
