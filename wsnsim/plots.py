@@ -41,7 +41,7 @@ SCHEME_STYLE: dict[str, dict[str, Any]] = {  # as in the public reproduction of 
     "static": dict(color="k", marker="+"),
     "straight": dict(color="tab:blue", marker="o", mfc="none"),
     "optimized": dict(color="tab:red", marker="x"),
-    "adaptive": dict(color="tab:green", marker="s", mfc="none"),  # the closed loop (issue 10)
+    "adaptive": dict(color="tab:green", marker="s", mfc="none"),  # the closed loop
 }
 DPI = 120
 

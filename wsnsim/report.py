@@ -124,7 +124,7 @@ def _front(
     fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
 ) -> list[Path]:
     """Theta against the UAV's energy per mission, swept over key `x` (the budget), one
-    line per value of the other keys (issue 9)."""
+    line per value of the other keys."""
     x, name = _x(fig, sweep), figure_name(fig, sweep)
     data = _select(table, fig.where)
     data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
