@@ -173,7 +173,7 @@ class Scenario:
         """
         order, here, left = [], self.start_m, list(range(self.n_nodes))
         while left:
-            k = min(left, key=lambda i: float(np.sum((self.nodes_m[i] - here) ** 2)))
+            k = left[int(np.argmin(np.sum((self.nodes_m[left] - here) ** 2, axis=1)))]
             order.append(k)
             left.remove(k)
             here = self.nodes_m[k]

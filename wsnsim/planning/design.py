@@ -304,16 +304,16 @@ def _iterate(
     if progress:
         progress(0, d.theta_j)
     floor_j = theta_floor_j(scenario, weights) * (1 + tol)
+    vertex = False  # whether this iteration steps from the (P2) optimum itself
     for r in range(1, cfg.max_outer_iterations + 1):
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
-        q_new, etas, rates_new, theta, x = _block_step(scenario, d, rates, weights, r)
+        q_new, step_gain, rates_new, theta, x = _block_step(scenario, d, rates, weights, r, vertex)
         if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
             d.theta_history_j.append(d.theta_j)
             d.converged = True
             break
-        step_gain = etas[-1] - 1.0 if etas else 0.0
         decrease = (d.theta_j - theta) / d.theta_j
         recent = [*recent[-7:], d.trajectory_m]  # the trajectories before the last 8 steps
         d.trajectory_m, d.x, d.theta_j, rates = q_new, x, theta, rates_new
@@ -323,30 +323,50 @@ def _iterate(
         d.theta_history_j.append(d.theta_j)
         if progress:
             progress(r, d.theta_j)
-        if decrease < tol and step_gain < tol:
+        stalled = decrease < tol and step_gain < tol
+        if stalled and vertex:
             d.converged = True
             break
+        # a stall of the step from the spread schedule is not yet a fixed point of
+        # Algorithm 2: the step from the (P2) optimum x can still move (its bottleneck
+        # nodes differ), so one such step decides
+        vertex = stalled
     return rates
 
 
 def _block_step(
-    scenario: Scenario, d: Design, rates: np.ndarray, weights: np.ndarray | None, r: int
-) -> tuple[np.ndarray, list[float], np.ndarray, float, np.ndarray]:
-    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule) and
-    (P2) after it: (trajectory, Algorithm 1's etas, rates along it, theta, x); `d` only
-    records the etas and the seconds."""
+    scenario: Scenario,
+    d: Design,
+    rates: np.ndarray,
+    weights: np.ndarray | None,
+    r: int,
+    vertex: bool = False,
+) -> tuple[np.ndarray, float, np.ndarray, float, np.ndarray]:
+    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule, or from
+    the (P2) optimum d.x where `vertex`) and (P2) after it: (trajectory, the step's gain,
+    rates along it, theta, x); `d` only records the etas and the seconds.
+
+    The gain is the step's own: its last eta over the schedule's eta before the step,
+    minus 1. The spread schedule starts above 1 by its theta margin, which is no gain.
+    """
     cfg = scenario.config.planner
-    try:
-        x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, _ITERATE_LP)
-    except PlanningError:
-        x_step, t0 = d.x, 0.0
+    x_step, t0 = d.x, 0.0
+    if not vertex:
+        try:
+            x_step, t0 = spread_schedule(
+                scenario, rates, d.theta_j, weights, _ITERATE_LP, support=d.x > 0
+            )
+        except PlanningError:
+            pass
     q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, cfg.tolerance, cfg.trajectory_steps)
     d.eta_history += etas
     d.eta_outer += [r] * len(etas)
+    eta0 = float(np.min((x_step * rates).sum(axis=1) / scenario.required_bps_hz))
+    gain = etas[-1] / eta0 - 1.0 if etas and eta0 > 0 else 0.0
     rates_new = scenario.rates(q_new)
     theta, x, t2 = solve_schedule(scenario, rates_new, _ITERATE_LP, weights, candidates=d.x > 0)
     d.solver_s += t + t0 + t2
-    return q_new, etas, rates_new, theta, x
+    return q_new, gain, rates_new, theta, x
 
 
 def _line_search(

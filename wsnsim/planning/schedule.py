@@ -319,6 +319,7 @@ def spread_schedule(
     theta_j: float,
     weights: np.ndarray | None = None,
     solver: str = "highs",
+    support: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """The schedule that gives every node the most data within energy theta: (x (K, M), s).
 
@@ -332,7 +333,9 @@ def spread_schedule(
     its target, the step can barely move and Algorithm 2 stops early (HiGHS
     after 2 to 4 outer iterations). Only each node's best slots, as many as
     could carry four times its data, enter (a pair elsewhere carries little
-    at this theta), or every pair where those cannot meet the targets.
+    at this theta); where those cannot meet the targets, they and `support` (K, M) bool,
+    the pairs of the (P2) optimum (feasible at this theta by construction), then every
+    pair (an LP over all K M pairs runs for minutes at K = 1000).
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -345,10 +348,13 @@ def spread_schedule(
     keep[np.arange(k_n)[:, None], order] = np.arange(m_n)[None, :] < count[:, None]
     keep &= rho > 0
     theta_j *= 1 + _MARGIN
-    try:
-        return _spread_lp(rho, weighted_j, theta_j, keep, solver)
-    except PlanningError:  # (P2) needs other pairs at this theta
-        return _spread_lp(rho, weighted_j, theta_j, rho > 0, solver)
+    masks = [keep] if support is None else [keep, keep | (support & (rho > 0))]
+    for mask in masks:
+        try:
+            return _spread_lp(rho, weighted_j, theta_j, mask, solver)
+        except PlanningError:  # (P2) needs other pairs at this theta
+            pass
+    return _spread_lp(rho, weighted_j, theta_j, rho > 0, solver)
 
 
 def _spread_lp(
