@@ -504,3 +504,52 @@ def test_a_signal_inside_a_large_design_ends_it_at_once(tmp_path, sig: int) -> N
     assert [line for _, line in said] == [f"wsnsim: interrupted ({signal.Signals(sig).name})\n"]
     assert said[0][0] < 2.5, f"{said[0][0]:.1f} s from the signal to its message"
     assert not (tmp_path / "o").exists()
+
+
+def test_a_stalled_spread_step_is_confirmed_from_the_p2_optimum(monkeypatch) -> None:
+    # Algorithm 2 stops only after a step from the (P2) optimum itself also stalls, and the
+    # gain it tests is the step's own: the spread schedule's eta before the step is
+    # 1 + its margin, which must not count
+    from wsnsim.planning import design
+
+    calls: list[tuple[bool, float, float]] = []
+    block_step = design._block_step
+
+    def recording(scenario, d, rates, weights, r, vertex=False):
+        out = block_step(scenario, d, rates, weights, r, vertex)
+        calls.append((vertex, out[1], d.eta_history[-1] if d.eta_history else np.nan))
+        return out
+
+    monkeypatch.setattr(design, "_block_step", recording)
+    s = build(paper_config(**{"mission.duration_s": 40.0}))
+    d = design.optimize(s)
+    assert d.converged and calls[-1][0] is True
+    tol = s.config.planner.tolerance
+    assert calls[-1][1] < tol and calls[-2][1] < tol
+    # a spread step's last eta is above 1 by about the margin, its gain is not
+    vertex, gain, eta_last = calls[-2]
+    assert not vertex and eta_last - 1.0 > gain
+
+
+def test_spread_schedule_falls_back_on_the_p2_support_before_every_pair(monkeypatch) -> None:
+    from wsnsim.planning import schedule
+    from wsnsim.planning.errors import PlanningError
+
+    s = build(paper_config())
+    rates = s.rates(s.straight_trajectory())
+    theta, x, _ = solve_schedule(s, rates)
+    masks: list[int] = []
+    spread_lp = schedule._spread_lp
+
+    def first_fails(rho, weighted_j, theta_j, keep, solver):
+        masks.append(int(keep.sum()))
+        if len(masks) == 1:
+            raise PlanningError("restricted pairs cannot meet the targets")
+        return spread_lp(rho, weighted_j, theta_j, keep, solver)
+
+    monkeypatch.setattr(schedule, "_spread_lp", first_fails)
+    xs, _ = schedule.spread_schedule(s, rates, theta, support=x > 0)
+    assert len(masks) == 2 and masks[1] < int((rates > 0).sum())
+    assert np.all((xs * rates).sum(axis=1) >= s.required_bps_hz * (1 - 1e-6))
+    assert np.all(s.slot_energy_j * xs.sum(axis=1) <= theta * (1 + 2e-6))
+    assert np.all(xs.sum(axis=0) <= 1 + 1e-9)

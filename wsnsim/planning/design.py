@@ -219,7 +219,8 @@ def optimize(
     eta of the current schedule by less than kappa. Since
     theta^{r+1} <= theta^r / eta^r, eta^r - 1 < kappa means no further
     block-coordinate step can lower theta by more than that fraction: the
-    design is at a fixed point of Algorithm 2, not stopped by a lull in theta.
+    design is at a fixed point of Algorithm 2, not stopped by a lull in theta; a
+    stall of the step from the spread schedule is confirmed by one from the (P2) x.
     It also stops once theta is within kappa of `theta_floor_j` (the lower
     bound): a global optimum, certified without another outer iteration.
 
@@ -327,28 +328,20 @@ def _iterate(
         if stalled and vertex:
             d.converged = True
             break
-        # a stall of the step from the spread schedule is not yet a fixed point of
-        # Algorithm 2: the step from the (P2) optimum x can still move (its bottleneck
-        # nodes differ), so one such step decides
+        # a stalled step from the spread schedule is not yet a fixed point of Algorithm 2:
+        # one step from the (P2) optimum x (other slots bind) decides
         vertex = stalled
     return rates
 
 
 def _block_step(
-    scenario: Scenario,
-    d: Design,
-    rates: np.ndarray,
-    weights: np.ndarray | None,
-    r: int,
+    scenario: Scenario, d: Design, rates: np.ndarray, weights: np.ndarray | None, r: int,
     vertex: bool = False,
-) -> tuple[np.ndarray, float, np.ndarray, float, np.ndarray]:
-    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule, or from
-    the (P2) optimum d.x where `vertex`) and (P2) after it: (trajectory, the step's gain,
-    rates along it, theta, x); `d` only records the etas and the seconds.
-
-    The gain is the step's own: its last eta over the schedule's eta before the step,
-    minus 1. The spread schedule starts above 1 by its theta margin, which is no gain.
-    """
+) -> tuple[np.ndarray, float, np.ndarray, float, np.ndarray]:  # fmt: skip
+    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule, from the
+    (P2) optimum d.x where `vertex`) and (P2) after it: (trajectory, the step's own gain:
+    last eta over eta before the step, less 1 (the spread schedule starts above 1 by its
+    margin, no gain), rates along it, theta, x); `d` records the etas and the seconds."""
     cfg = scenario.config.planner
     x_step, t0 = d.x, 0.0
     if not vertex:
