@@ -210,6 +210,28 @@ def _feasible(
     )
 
 
+def off_ends(x: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """The trajectory step's schedule (K, U, M): each share of a UAV's first and last slot
+    moved to the neighbouring slot, scaled to the same throughput there.
+
+    A UAV's first and last points are fixed, so a node served only there holds the step's
+    eta at its current ratio whatever the trajectory does (a node next to a start, at the
+    bottleneck theta, stalls Algorithm 2 at once); from the neighbouring slot the step can
+    fly to it. Only the step sees this x: the slot rows do not enter (P4).
+    """
+    if x.shape[-1] < 3:
+        return x
+    x = np.array(x, float)
+    for end, near in ((0, 1), (-1, -2)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            moved = np.where(
+                rates[..., near] > 0, x[..., end] * rates[..., end] / rates[..., near], 0
+            )
+        x[..., near] += moved
+        x[..., end] = 0.0
+    return x
+
+
 def optimize_multi(
     scenario: Scenario,
     start_m: np.ndarray,
@@ -246,6 +268,7 @@ def optimize_multi(
             x_step, t0 = multi_spread(s, rates, d.theta_j)
         except PlanningError:
             x_step, t0 = d.x, 0.0
+        x_step = off_ends(x_step, rates)
         q_new, etas, t = multi_sca(
             s, x_step, d.trajectories_m, ends, d_min, cfg.tolerance, cfg.trajectory_steps, per_uav
         )
