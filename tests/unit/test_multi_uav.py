@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from tests.conftest import paper_config
 from wsnsim.planning.design import optimize
 from wsnsim.planning.errors import InfeasibleError
-from wsnsim.planning.multi import plan_multi
+from wsnsim.planning.multi import multi_blocks, plan_multi
 from wsnsim.planning.multi_schedule import multi_schedule, multi_spread, multi_throughput
 from wsnsim.planning.multi_step import nearest_points, separation_m
 from wsnsim.planning.schedule import solve_schedule
@@ -145,6 +145,11 @@ def test_two_uavs_on_the_paper_layout_reach_the_bound_apart(paper40) -> None:
     served = [set(d.serving_uav[k][d.serving_uav[k] >= 0].tolist()) for k in range(4)]
     assert served == [{0}, {1}, {0}, {1}]
     assert np.all(np.diff(d.theta_history_j) <= 1e-12)
+    blocks = multi_blocks(s, d)  # whole blocks: every target met, every slot row kept
+    got = np.sum(blocks * d.rates_bps_hz(s), axis=(1, 2))
+    assert np.all(got >= s.required_bps_hz * s.blocks_per_slot * (1 - 1e-9))
+    assert blocks.sum(axis=0).max() <= s.blocks_per_slot
+    assert blocks.sum(axis=1).max() <= s.blocks_per_slot
 
 
 def test_one_uav_through_the_multi_code_is_todays_design(paper40) -> None:
@@ -183,3 +188,5 @@ def test_bad_starts_are_named(paper40) -> None:
         plan_multi(paper40, *PAIR, -1.0)
     with pytest.raises(ValueError, match=r"\(U, 2\)"):
         plan_multi(paper40, PAIR[0], PAIR[1][:1], 10.0)
+    with pytest.raises(ValueError, match="steps"):
+        plan_multi(paper40, *PAIR, 10.0, steps=("sideways",))

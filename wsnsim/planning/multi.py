@@ -13,7 +13,7 @@ part's UAV starting from today's single-UAV design of its part, and keeps the be
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -23,9 +23,17 @@ from wsnsim.planning.design import optimize
 from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.multi_schedule import multi_schedule, multi_spread, multi_throughput
 from wsnsim.planning.multi_step import multi_rates, multi_sca, separate, separation_m
+from wsnsim.planning.schedule import block_schedule
 from wsnsim.scenario import Scenario
 
-__all__ = ["MultiDesign", "kmeans_labels", "optimize_multi", "plan_multi", "sector_labels"]
+__all__ = [
+    "MultiDesign",
+    "kmeans_labels",
+    "multi_blocks",
+    "optimize_multi",
+    "plan_multi",
+    "sector_labels",
+]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
 Ends = tuple[np.ndarray, np.ndarray]  # (starts (U, 2), ends (U, 2)), m
@@ -73,6 +81,27 @@ class MultiDesign:
     def separation_m(self) -> float:
         """The least distance between two UAVs, flying linearly between slot points, m."""
         return separation_m(self.trajectories_m)
+
+
+def multi_blocks(scenario: Scenario, design: MultiDesign) -> np.ndarray:
+    """Whole fading blocks N_{k,u}[m] (K, U, M) int of a design, every data target met:
+    `block_schedule` over the U M (UAV, slot) pairs, each holding at most L blocks. Raises
+    InfeasibleError where that leaves a node more than L blocks in one slot over the UAVs
+    (it can only where a node's share of a slot is split between UAVs)."""
+    k_n, u_n, m_n = design.x.shape
+    rates = design.rates_bps_hz(scenario)
+    flat = block_schedule(
+        design.x.reshape(k_n, -1),
+        rates.reshape(k_n, -1),
+        scenario.required_bps_hz,
+        scenario.blocks_per_slot,
+    ).reshape(k_n, u_n, m_n)
+    if flat.sum(axis=1).max(initial=0) > scenario.blocks_per_slot:
+        raise InfeasibleError(
+            "the whole-block schedule gives a node more than "
+            f"{scenario.blocks_per_slot} blocks in one slot over the UAVs"
+        )
+    return flat
 
 
 def _checked_ends(
@@ -296,12 +325,14 @@ def plan_multi(
     starts_m: np.ndarray,
     ends_m: np.ndarray,
     min_separation_m: float,
-    per_uav: bool = False,
+    steps: tuple[str, ...] = ("joint", "per UAV"),
     progress: Progress | None = None,
 ) -> MultiDesign:
     """The best design of U UAVs (`optimize_multi`) from the straight flights and from the
     k-means and angular-sector partitions of the nodes (each part's UAV from its
-    single-UAV design); stops once one is on the lower bound.
+    single-UAV design), each with the trajectory steps in `steps` ("joint": all UAVs at
+    once, "per UAV": one after the other; neither is better on every scenario); stops
+    once one is on the lower bound.
 
     `starts_m`, `ends_m` (U, 2) m: each UAV's start and end, pairwise at least
     `min_separation_m` (m) apart. Raises ValueError on bad input, InfeasibleError
@@ -310,36 +341,47 @@ def plan_multi(
     t_wall = time.perf_counter()
     s = scenario
     ends = _checked_ends(s, starts_m, ends_m, min_separation_m)
+    if not steps or not set(steps) <= {"joint", "per UAV"}:
+        raise ValueError('steps must name one or both of "joint" and "per UAV"')
     reason = s.infeasibility()
     if reason:
         raise InfeasibleError(reason)
+    if len(ends[0]) == 1:  # one UAV: the two steps are the same
+        steps = steps[:1]
     bound = s.lower_bound_j() * (1 + 1e-4)
     designs: list[MultiDesign] = []
     failures: list[str] = []
-    seen: list[np.ndarray] = []
     seconds = 0.0
-    for name in ("straight", "k-means", "sectors"):
+    for name, q0, t in _starts(s, ends):
+        seconds += t
+        for step in steps:
+            try:
+                d = optimize_multi(s, q0, ends, min_separation_m, step == "per UAV", progress)
+            except PlanningError as err:
+                failures.append(f"from {name}, {step}: {err}")
+                continue
+            d.start = f"{name}, {step}"
+            designs.append(d)
+            if d.theta_j <= bound:
+                break
         if designs and min(d.theta_j for d in designs) <= bound:
             break
-        if name == "straight":
-            q0 = straight_flights(s, ends)
-        else:
-            labels = (kmeans_labels if name == "k-means" else sector_labels)(s, ends)
-            if any(np.array_equal(labels, other) for other in seen):
-                continue
-            seen.append(labels)
-            q0, t = partition_start(s, ends, labels)
-            seconds += t
-        try:
-            d = optimize_multi(s, q0, ends, min_separation_m, per_uav, progress)
-        except PlanningError as err:
-            failures.append(f"from {name}: {err}")
-            continue
-        d.start = name
-        designs.append(d)
     if not designs:
         raise InfeasibleError("no feasible design of the UAVs (" + "; ".join(failures) + ")")
     best = min(designs, key=lambda d: d.theta_j)
     best.solver_s = seconds + sum(d.solver_s for d in designs)
     best.solve_s = time.perf_counter() - t_wall
     return best
+
+
+def _starts(scenario: Scenario, ends: Ends) -> Iterator[tuple[str, np.ndarray, float]]:
+    """The starting trajectories of `plan_multi`, lazily: (name, (U, M, 2) m, seconds in
+    solvers to make it); a partition equal to an earlier one is skipped."""
+    yield "straight", straight_flights(scenario, ends), 0.0
+    seen: list[np.ndarray] = []
+    for name, split in (("k-means", kmeans_labels), ("sectors", sector_labels)):
+        labels = split(scenario, ends)
+        if any(np.array_equal(labels, other) for other in seen):
+            continue
+        seen.append(labels)
+        yield (name, *partition_start(scenario, ends, labels))
