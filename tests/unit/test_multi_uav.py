@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 from tests.conftest import paper_config
 from wsnsim.planning.design import optimize
 from wsnsim.planning.errors import InfeasibleError
-from wsnsim.planning.multi import multi_blocks, plan_multi
+from wsnsim.planning.multi import multi_blocks, plan_multi, straight_flights
 from wsnsim.planning.multi_schedule import multi_schedule, multi_spread, multi_throughput
-from wsnsim.planning.multi_step import nearest_points, separation_m
+from wsnsim.planning.multi_step import nearest_points, separate, separation_m
 from wsnsim.planning.schedule import solve_schedule
 from wsnsim.scenario import build
 
@@ -190,3 +190,17 @@ def test_bad_starts_are_named(paper40) -> None:
         plan_multi(paper40, PAIR[0], PAIR[1][:1], 10.0)
     with pytest.raises(ValueError, match="steps"):
         plan_multi(paper40, *PAIR, 10.0, steps=("sideways",))
+
+
+def test_crossing_flights_are_moved_apart_before_the_design() -> None:
+    # the straight flights meet at the origin half-way: the start is separated first
+    s = build(paper_config(**{"mission.duration_s": 60.0}))
+    ends = (np.array([[-800.0, 0.0], [0.0, -800.0]]), np.array([[800.0, 0.0], [0.0, 800.0]]))
+    q0 = straight_flights(s, ends)
+    assert separation_m(q0) == pytest.approx(0.0, abs=1e-9)
+    q = separate(s, q0, ends, 100.0)
+    assert _dense_separation(q) >= 100.0 * (1 - 1e-6)
+    assert np.linalg.norm(np.diff(q, axis=1), axis=-1).max() <= s.max_step_m * (1 + 1e-6)
+    d = plan_multi(s, *ends, 100.0)
+    assert _dense_separation(d.trajectories_m) >= 100.0 * (1 - 1e-6)
+    assert d.theta_j <= s.lower_bound_j() * 1.01

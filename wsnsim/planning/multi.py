@@ -31,8 +31,10 @@ __all__ = [
     "kmeans_labels",
     "multi_blocks",
     "optimize_multi",
+    "partition_start",
     "plan_multi",
     "sector_labels",
+    "straight_flights",
 ]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
