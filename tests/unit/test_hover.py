@@ -11,7 +11,7 @@ from tests.conftest import paper_config
 from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.planning.design import optimize
 from wsnsim.planning.errors import InfeasibleError
-from wsnsim.planning.hover import HoverDesign, plan_hover, tour_order
+from wsnsim.planning.hover import HoverDesign, hover_plan, plan_hover, tour_order
 from wsnsim.planning.trajectory import flyable
 from wsnsim.scenario import build
 
@@ -79,3 +79,14 @@ def test_two_uavs_hover_on_the_bound_and_apart(paper) -> None:
     assert d.uav_energy_j(s).shape == (2,)
     with pytest.raises(InfeasibleError, match=r"needs .* s"):
         plan_hover(build(paper_config(**{"mission.duration_s": 40.0})), *PAIR, 100.0)
+
+
+def test_hover_plan_is_a_single_uav_plan(paper) -> None:
+    plan = hover_plan(paper)
+    assert plan.feasible and plan.scheme == "hover"
+    assert plan.theta_j == pytest.approx(paper.lower_bound_j(), rel=1e-12)
+    np.testing.assert_allclose(plan.node_energy_j().max(), plan.theta_block_j)
+    failed = hover_plan(build(paper_config(**{"mission.duration_s": 40.0})))
+    assert not failed.feasible and "needs" in failed.reason and np.isnan(failed.theta_j)
+    accel = hover_plan(build(paper_config(**{"uav.max_accel_mps2": 5.0})))
+    assert not accel.feasible and "uav.max_accel_mps2" in accel.reason

@@ -20,13 +20,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from wsnsim.energy.propulsion import uav_energy_j
-from wsnsim.planning.errors import InfeasibleError
+from wsnsim.plan import Plan
+from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.multi import MultiDesign, kmeans_labels, sector_labels
 from wsnsim.planning.multi_step import separation_m
 from wsnsim.planning.schedule import block_schedule
+from wsnsim.planning.trajectory import flyable
 from wsnsim.scenario import Scenario
 
-__all__ = ["HoverDesign", "hover_flight", "plan_hover", "tour_order"]
+__all__ = ["HoverDesign", "hover_flight", "hover_plan", "plan_hover", "tour_order"]
 
 
 @dataclass(frozen=True)
@@ -211,3 +213,47 @@ def _several(
     best[1].theta_history_j.append(best[1].theta_j)
     best[1].solve_s = time.perf_counter() - t0
     return best[1]
+
+
+def hover_plan(scenario: Scenario) -> Plan:
+    """The Plan of scheme "hover" for the scenario's one UAV: feasible, or with the reason
+    it is not (the tour longer than T, a mission above `uav.battery_j`, or stops too
+    abrupt for `uav.max_accel_mps2`). Like the other baselines it is not designed for
+    `planner.uav_energy_budget_j`."""
+    t0 = time.perf_counter()
+    s = scenario
+    base = {"scheme": "hover", "config": s.config, "lower_bound_j": s.lower_bound_j()}
+    try:
+        h = plan_hover(s)
+        if not flyable(s, h.trajectory_m):
+            raise InfeasibleError(
+                "the fly-hover tour stops and starts above each node at once: not flyable "
+                "within uav.max_accel_mps2"
+            )
+        battery = s.config.uav.battery_j
+        if battery is not None and h.uav_energy_j > battery:
+            raise InfeasibleError(
+                f"the fly-hover tour needs {h.uav_energy_j:.6g} J of propulsion per mission, "
+                f"more than uav.battery_j = {battery:.6g} J"
+            )
+    except PlanningError as err:
+        fallback = s.straight_trajectory()
+        k, m = s.n_nodes, s.slots
+        return Plan(**base, feasible=False, reason=str(err), trajectory_m=fallback,
+                    x=np.zeros((k, m)), blocks=np.zeros((k, m), np.int64),
+                    rate_bps_hz=s.rates(fallback), theta_j=np.nan, theta_block_j=np.nan,
+                    converged=False, solve_s=time.perf_counter() - t0)  # fmt: skip
+    return Plan(
+        **base,
+        feasible=True,
+        reason="",
+        trajectory_m=h.trajectory_m,
+        x=h.x,
+        blocks=h.blocks,
+        rate_bps_hz=h.rate_bps_hz,
+        theta_j=h.theta_j,
+        theta_block_j=h.theta_block_j,
+        converged=True,
+        theta_history_j=np.array([h.theta_j]),
+        solve_s=time.perf_counter() - t0,
+    )
