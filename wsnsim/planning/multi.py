@@ -279,14 +279,13 @@ def optimize_multi(
     by the tolerance. Raises PlanningError."""
     s, cfg, d_min = scenario, scenario.config.planner, min_separation_m
     q = separate(s, start_m, ends, d_min)
-    seconds = 0.0
     try:
         theta, x, t = multi_schedule(s, multi_rates(s, q))
     except InfeasibleError:
         q, t0 = _feasible(s, q, ends, d_min)
         theta, x, t = multi_schedule(s, multi_rates(s, q))
         t += t0
-    d = MultiDesign(q, x, theta, d_min, theta_history_j=[theta], solver_s=seconds + t)
+    d = MultiDesign(q, x, theta, d_min, theta_history_j=[theta], solver_s=t)
     floor_j = s.lower_bound_j() * (1 + cfg.tolerance)
     if progress:
         progress(0, theta)
@@ -307,7 +306,9 @@ def optimize_multi(
         theta, x, t2 = multi_schedule(s, rates_new, candidates=d.x > 0)
         d.solver_s += t0 + t + t2
         d.eta_history += etas
-        if theta > d.theta_j:  # solver noise: the next iteration would repeat this one
+        # theta rose: solver noise, or the step's x (`off_ends`) was no (P2) schedule on the
+        # new trajectories; either way the last design is kept, so theta never rises
+        if theta > d.theta_j:
             d.converged = True
             break
         decrease = (d.theta_j - theta) / d.theta_j
