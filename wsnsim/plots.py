@@ -42,6 +42,7 @@ SCHEME_STYLE: dict[str, dict[str, Any]] = {  # as in the public reproduction of 
     "straight": dict(color="tab:blue", marker="o", mfc="none"),
     "optimized": dict(color="tab:red", marker="x"),
     "adaptive": dict(color="tab:green", marker="s", mfc="none"),  # the closed loop
+    "hover": dict(color="tab:purple", marker="D", mfc="none"),  # fly-hover-communicate
 }
 DPI = 120
 

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from tests.conftest import paper_config
+from tests.conftest import PAPER, paper_config
 from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.planning.design import optimize
 from wsnsim.planning.errors import InfeasibleError
@@ -90,3 +90,20 @@ def test_hover_plan_is_a_single_uav_plan(paper) -> None:
     assert not failed.feasible and "needs" in failed.reason and np.isnan(failed.theta_j)
     accel = hover_plan(build(paper_config(**{"uav.max_accel_mps2": 5.0})))
     assert not accel.feasible and "uav.max_accel_mps2" in accel.reason
+
+
+def test_hover_is_a_scheme_of_every_config_and_flies_in_the_simulator() -> None:
+    from wsnsim.config import load_config
+    from wsnsim.pipeline import make_plans, run
+
+    config = load_config(
+        PAPER,
+        ["planner.schemes=[hover, straight]", "simulation.missions=2", "simulation.until=null"],
+    )
+    hover, straight = make_plans(config)
+    assert hover.scheme == "hover" and hover.feasible
+    assert hover.theta_j == pytest.approx(hover.lower_bound_j, rel=1e-5)
+    assert hover.theta_j < straight.theta_j
+    result, _ = run(config, [hover, straight])
+    row = result.summary.set_index("scheme").loc["hover"]
+    assert row["energy_max_j"] == pytest.approx(hover.theta_block_j, rel=1e-12)  # paper radio

@@ -268,7 +268,8 @@ class Link(_Frozen):
 
 
 # --------------------------------------------------------------------------- planner
-Scheme = Literal["optimized", "straight", "static", "adaptive"]  # adaptive: wsnsim.adaptive
+# adaptive: wsnsim.adaptive; hover: fly-hover-communicate (wsnsim.planning.hover)
+Scheme = Literal["optimized", "straight", "static", "adaptive", "hover"]
 
 
 class Planner(_Frozen):

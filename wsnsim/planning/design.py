@@ -479,6 +479,10 @@ def plan_scheme(
     state's B_k). Straight and static keep the paper's objective whatever is asked.
     `start_m`: the optimised scheme's starting trajectory (default as `optimize`).
     """
+    if scheme == "hover":  # fly-hover-communicate: a tour, no optimisation
+        from wsnsim.planning.hover import hover_plan
+
+        return hover_plan(scenario)
     t0 = time.perf_counter()
     if scheme not in ("optimized", "adaptive", *_BASELINES):
         raise ValueError(f"unknown scheme {scheme!r}")
