@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -52,13 +53,14 @@ def tour_order(start_m: np.ndarray, points_m: np.ndarray, end_m: np.ndarray) -> 
     nearest neighbour, then 2-opt (each pass reverses the segment of largest gain) until
     no reversal shortens it. Returns (N,) indices."""
     n = len(points_m)
-    order, here, left = [], np.asarray(start_m, float), list(range(n))
+    visits: list[int] = []
+    here, left = np.asarray(start_m, float), list(range(n))
     while left:
         k = min(left, key=lambda i: float(np.sum((points_m[i] - here) ** 2)))
-        order.append(k)
+        visits.append(k)
         left.remove(k)
         here = points_m[k]
-    order = np.array(order, int)
+    order = np.array(visits, int)
     if n < 2:
         return order
     i, j = np.triu_indices(n, 1)  # reverse path positions i..j (1-based among the points)
@@ -222,9 +224,14 @@ def hover_plan(scenario: Scenario) -> Plan:
     `planner.uav_energy_budget_j`."""
     t0 = time.perf_counter()
     s = scenario
-    base = {"scheme": "hover", "config": s.config, "lower_bound_j": s.lower_bound_j()}
+    base: dict[str, Any] = {
+        "scheme": "hover",
+        "config": s.config,
+        "lower_bound_j": s.lower_bound_j(),
+    }
     try:
         h = plan_hover(s)
+        assert isinstance(h, HoverDesign)  # one UAV
         if not flyable(s, h.trajectory_m):
             raise InfeasibleError(
                 "the fly-hover tour stops and starts above each node at once: not flyable "

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -76,7 +77,7 @@ def _combined(
     s, m_n = scenario, scenario.slots
     parts = [linearise(s, x[:, u, :], trajectories_m[u]) for u in moving]
     fixed = [u for u in range(len(trajectories_m)) if u not in moving]
-    g = sum(p.g for p in parts)
+    g: np.ndarray = np.sum([p.g for p in parts], axis=0)
     for u in fixed:
         g = g + np.sum(x[:, u, :] * s.rates(trajectories_m[u]), axis=1) / s.required_bps_hz
     k_idx = np.concatenate([p.k_idx for p in parts])
@@ -157,7 +158,7 @@ def _separation_rows(
         for end in (0, 1):  # the segment's first and second point
             slots = np.arange(m_n - 1) + end
             const = np.full(m_n - 1, -target)
-            terms = []
+            terms: list[tuple[Any, ...]] = []
             for w, sign in ((u, 1.0), (v, -1.0)):
                 if w in where:
                     cols = q[where[w] * m_n + slots]
