@@ -161,14 +161,10 @@ def test_one_uav_through_the_multi_code_is_todays_design(paper40) -> None:
 
 
 def test_uavs_far_apart_are_two_single_designs() -> None:
-    base = build(
-        paper_config(
-            **{
-                "sensors.positions_m": [[-500, 3400], [400, 2650], [-400, -2600], [500, -3300]],
-                "mission.duration_s": 42.0,
-            }
-        )
-    )
+    # the config (one UAV from q_0 to q_F) could reach none of these nodes and is refused:
+    # the layout goes into the scenario, which is what the multi-UAV planner reads
+    far = np.array([[-500.0, 3400.0], [400.0, 2650.0], [-400.0, -2600.0], [500.0, -3300.0]])
+    base = replace(build(paper_config(**{"mission.duration_s": 42.0})), nodes_m=far)
     starts = np.array([[-1000.0, 3000.0], [-1000.0, -3000.0]])
     ends = np.array([[1000.0, 3000.0], [1000.0, -3000.0]])
     d = plan_multi(base, starts, ends, 100.0)
