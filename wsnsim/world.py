@@ -22,11 +22,12 @@ from wsnsim.sim.engine import Controller, SimulationResult
 from wsnsim.sim.engine import simulate as simulate_world
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.traffic import TrafficSource
-from wsnsim.sim.world import Link, Settings, UavSpec, World
+from wsnsim.sim.world import Link, Settings, Truth, UavSpec, World
 
 __all__ = [
     "build_world",
     "check_plan",
+    "draw_truth",
     "fading_label",
     "node_batteries",
     "plan_params",
@@ -34,6 +35,10 @@ __all__ = [
     "simulate",
     "traffic_source",
 ]
+
+TRUTH_SPAWN_KEY = (2,)  # the layout draws from (0,), the simulator's streams from (1,)
+CAPACITY_FACTOR_RANGE = (0.3, 1.7)  # the true capacity's factor is clipped to this
+SECONDS_PER_YEAR = 365.25 * 86400.0
 
 
 def simulate(
@@ -87,10 +92,40 @@ def plan_params(plans: Sequence[Plan]) -> dict[str, dict[str, object]]:
     return {p.scheme: {"fading_planned": fading_label(p.config.link.fading)} for p in plans}
 
 
+def draw_truth(config: Config) -> Truth:
+    """The world the planner is not told, per node: true capacity (battery.capacity_j times
+    a clipped normal factor, `simulation.capacity_spread`), traffic scale and hardware
+    failure time (exponential at `simulation.failures_per_year`), drawn once from the seed.
+
+    Its own streams (spawn key (2,)): no other draw moves, whatever these keys are.
+    """
+    sim, k = config.simulation, config.sensors.count
+    if isinstance(sim.traffic_scale, tuple) and len(sim.traffic_scale) != k:
+        raise ConfigError(
+            f"simulation.traffic_scale: {len(sim.traffic_scale)} values for {k} nodes "
+            "(give one value, or one per node)"
+        )
+    scale = np.broadcast_to(np.asarray(sim.traffic_scale, float), (k,)).copy()
+    capacity_seed, failure_seed = np.random.SeedSequence(
+        config.seed, spawn_key=TRUTH_SPAWN_KEY
+    ).spawn(2)
+    z = np.random.default_rng(capacity_seed).standard_normal(k)
+    factor = np.clip(1.0 + sim.capacity_spread * z, *CAPACITY_FACTOR_RANGE)
+    planned = config.battery.per_node("capacity_j", k)
+    failure = np.full(k, np.inf)
+    if sim.failures_per_year > 0:
+        mean_s = SECONDS_PER_YEAR / sim.failures_per_year
+        failure = np.random.default_rng(failure_seed).exponential(mean_s, k)
+    return Truth(planned, planned * factor, scale, failure)
+
+
 def build_world(config: Config) -> World:
     """Everything a simulation of `config` reads, built once (random streams are spawned
-    from `config.seed` per run, by the simulator)."""
+    from `config.seed` per run, by the simulator). The planner's nominal values meet the
+    truth here (`draw_truth`): the batteries hold the true capacities, the traffic is
+    scaled, failures are scheduled."""
     scenario = build(config)
+    truth = draw_truth(config)
     radio = radio_profile(config.radio)
     sim, u = config.simulation, config.uav
     link = Link(
@@ -111,8 +146,8 @@ def build_world(config: Config) -> World:
         link=link,
         radio=radio,
         tx_draw_w=radio.tx_power_w(scenario.tx_power_w),
-        batteries=tuple(node_batteries(config.battery, scenario.n_nodes)),
-        traffic=traffic_source(config),
+        batteries=tuple(node_batteries(config.battery, scenario.n_nodes, truth.capacity_true_j)),
+        traffic=traffic_source(config, truth.traffic_scale),
         fading=fading_law(sim.fading or config.link.fading),
         uav=UavSpec(
             RotaryWing(**u.propulsion.model_dump()),
@@ -130,6 +165,7 @@ def build_world(config: Config) -> World:
             duration_s=sim.duration_s,
         ),
         params=_params(config),
+        truth=truth,
     )
 
 
@@ -170,13 +206,18 @@ def radio_profile(section: Radio) -> RadioProfile:
     return RadioProfile(section.profile, **section.values(), datasheet=section.datasheet())
 
 
-def node_batteries(section: Battery, n_nodes: int) -> list[BatteryModel[Any]]:
+def node_batteries(
+    section: Battery, n_nodes: int, capacity_j: np.ndarray | None = None
+) -> list[BatteryModel[Any]]:
     """One battery model per node from a config `battery` section (per-node capacity_j and
-    initial_soc broadcast, chemistry resolved); equal nodes share one model object."""
+    initial_soc broadcast, chemistry resolved); equal nodes share one model object.
+    `capacity_j` (J, (n,)): the true capacities, in place of the section's."""
     models: dict[tuple, BatteryModel[Any]] = {}
     out = []
     for i in range(n_nodes):
         params = section.model_params(i)
+        if capacity_j is not None:
+            params["capacity_j"] = float(capacity_j[i])
         key = tuple(sorted(params.items()))
         if key not in models:
             models[key] = make_battery(**params)
@@ -184,12 +225,16 @@ def node_batteries(section: Battery, n_nodes: int) -> list[BatteryModel[Any]]:
     return out
 
 
-def traffic_source(config: Config) -> TrafficSource:
-    """The source a config's `traffic` section describes."""
+def traffic_source(config: Config, scale: np.ndarray | None = None) -> TrafficSource:
+    """The source a config's `traffic` section describes, its load times `scale` (K,)."""
     t = config.traffic
     buffer = math.inf if t.buffer_bits is None else t.buffer_bits
     period = config.simulation.period_s
+    scaled = scale is not None and bool(np.any(scale != 1.0))
     if t.model == "fixed":
-        return TrafficSource(config.per_node("data_bits"), None, buffer, t.packet_bits, period)
+        data = config.per_node("data_bits")
+        return TrafficSource(data * scale if scaled else data, None, buffer, t.packet_bits, period)
     packet = np.full(config.sensors.count, t.packet_bits)
-    return TrafficSource(packet, t.rate_hz * period, buffer, t.packet_bits, period)
+    mean = t.rate_hz * period
+    # a scalar mean unless scaled: the same draws as before the key existed
+    return TrafficSource(packet, mean * scale if scaled else mean, buffer, t.packet_bits, period)

@@ -359,6 +359,31 @@ class Simulation(_Frozen):
         default_factory=lambda: Replan(),
         description="the adaptive scheme's rule (other schemes never replan)",
     )
+    # the world unlike the plan: the planner and the open-loop schemes see the nominal
+    # battery.capacity_j and traffic, the simulator runs these (wsnsim.world)
+    capacity_spread: NonNegative = Field(
+        default=0.0,
+        description="each node's true capacity is battery.capacity_j times a factor drawn once "
+        "per node from the seed: normal, mean 1, this standard deviation, clipped to [0.3, 1.7]",
+    )
+    traffic_scale: PerNode = Field(
+        default=1.0,
+        description="the offered load is this multiple of what the traffic section says, > 0, "
+        "one value or one per node",
+    )
+    failures_per_year: NonNegative = Field(
+        default=0.0,
+        description="hardware failures per node and year, independent of the battery "
+        "(exponential, seeded): a failed node is dead",
+    )
+
+    @field_validator("traffic_scale")
+    @classmethod
+    def _scales(cls, v: Any) -> Any:
+        vals = v if isinstance(v, tuple) else (v,)
+        if not vals or not all(0 < x < math.inf for x in vals):
+            raise ValueError("give one positive finite value, or one per node")
+        return v
 
     @model_validator(mode="after")
     def _stops(self) -> Simulation:

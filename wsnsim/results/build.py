@@ -32,6 +32,7 @@ __all__ = [
     "backlog_growth",
     "delay_table",
     "lifetime_table",
+    "nodes_table",
     "plan_summary",
     "replans_table",
     "rounds_table",
@@ -119,6 +120,7 @@ class SimulationRecord:
     uav_depleted_s: float = float("nan")
     uav_warning: str = ""
     delays: Sequence[Any] | None = None  # per node, a wsnsim.sim.delay.LogHistogram
+    death_cause: Sequence[str] = ()  # per node: "battery", "failure" or "" (alive)
 
 
 def _energy_j(r: SimulationRecord) -> np.ndarray:
@@ -303,3 +305,27 @@ def delay_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
 def replans_table(rows: Iterable[dict[str, object]]) -> pd.DataFrame:
     """The closed loop's replans (wsnsim.adaptive), one row each."""
     return frame(TABLES["replans"], rows)
+
+
+def nodes_table(
+    records: Iterable[SimulationRecord], nodes_m: np.ndarray, truth: dict[str, np.ndarray]
+) -> pd.DataFrame:
+    """Per (scheme, node): position (m), the world's truth (`truth`: capacity_planned_j,
+    capacity_true_j, traffic_scale, failure_s, (K,) each) and the node's death."""
+    rows = []
+    failure = np.where(np.isfinite(truth["failure_s"]), truth["failure_s"], np.nan)
+    for r in records:
+        if not r.feasible:
+            continue
+        for k, (x, y) in enumerate(np.asarray(nodes_m, float).tolist()):
+            t = float(r.death_s[k])
+            row: dict[str, object] = {"scheme": r.scheme, "node": k, "x_m": x, "y_m": y}
+            row |= {c: float(truth[c][k]) for c in ("capacity_planned_j", "capacity_true_j")}
+            row |= {"traffic_scale": float(truth["traffic_scale"][k]), "failure_s": failure[k]}
+            row |= {
+                "death_round": _death_round(r, t),
+                "death_s": t if np.isfinite(t) else np.nan,
+                "death_cause": r.death_cause[k] if r.death_cause else "",
+            }
+            rows.append(row | r.params)
+    return frame(TABLES["nodes"], rows)

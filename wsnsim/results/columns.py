@@ -14,6 +14,7 @@ __all__ = [
     "DELAY_COLUMNS",
     "ENERGY_STATE_COLUMNS",
     "LIFETIME_COLUMNS",
+    "NODES_COLUMNS",
     "PLAN_SUMMARY_COLUMNS",
     "REPLANS_COLUMNS",
     "ROUNDS_COLUMNS",
@@ -524,6 +525,58 @@ TABLES: dict[str, Table] = {
             keys=("scheme", "round"),
         ),
         Table(
+            "nodes",
+            "`nodes.csv`",
+            "`wsnsim simulate`, `run`",
+            "per (feasible scheme, node): the world the node lived in and how it died",
+            (
+                _SCHEME,
+                _NODE,
+                Column("x_m", "float", "m", "the node's ground position, x"),
+                Column("y_m", "float", "m", "the node's ground position, y"),
+                Column(
+                    "capacity_planned_j",
+                    "float",
+                    "J",
+                    "battery capacity the planner is told (`battery.capacity_j`)",
+                ),
+                Column(
+                    "capacity_true_j",
+                    "float",
+                    "J",
+                    "the capacity the simulated battery has: planned times a factor drawn "
+                    "from the seed (`simulation.capacity_spread`)",
+                ),
+                Column(
+                    "traffic_scale",
+                    "float",
+                    "",
+                    "the offered load's multiple of the traffic section's (`simulation.traffic_scale`)",
+                ),
+                Column(
+                    "failure_s",
+                    "float",
+                    "s",
+                    "when the node's hardware fails (`simulation.failures_per_year`); empty: never",
+                ),
+                Column(
+                    "death_round",
+                    "Int64",
+                    "",
+                    "the round (from 1) in which the node died; empty: alive at the end",
+                ),
+                Column("death_s", "float", "s", "when it died; empty: alive at the end"),
+                Column(
+                    "death_cause",
+                    "str",
+                    "",
+                    "`battery` (it ran empty) or `failure` (hardware); empty while alive",
+                ),
+                *_PARAMETERS,
+            ),
+            keys=("scheme", "node"),
+        ),
+        Table(
             "sweep",
             "`sweep.parquet`, `sweep.csv`",
             "`wsnsim sweep`",
@@ -569,3 +622,4 @@ LIFETIME_COLUMNS = TABLES["lifetime"].names()
 SIMULATION_SUMMARY_COLUMNS = TABLES["summary"].names()
 DELAY_COLUMNS = TABLES["delay"].names()
 REPLANS_COLUMNS = TABLES["replans"].names()
+NODES_COLUMNS = TABLES["nodes"].names()

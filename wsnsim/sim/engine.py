@@ -25,12 +25,14 @@ import simpy
 from wsnsim.energy import mission_energy_j, reported_energy_j
 from wsnsim.plan import Plan
 from wsnsim.results import (
+    ENERGY_STATE_COLUMNS,
     ROUND_AOI,
     ROUND_SNAPSHOTS,
     ROUND_TALLIES,
     SimulationRecord,
     delay_table,
     lifetime_table,
+    nodes_table,
     rounds_table,
     simulation_summary,
 )
@@ -62,6 +64,7 @@ class SimulationResult:
     # per scheme, per node (LogHistogram; None without delays)
     delay_histograms: dict[str, Sequence[Any] | None] | None = None
     replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
+    nodes: pd.DataFrame | None = None  # per (scheme, node): the world's truth and the deaths
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,9 +74,16 @@ class NetworkReport:
     `wsnsim.energy.reported_energy_j`), J, its buffered bits, and whether it answers."""
 
     mission: int
-    energy_j: np.ndarray  # (K,), 0 for a dead node
+    energy_j: np.ndarray  # (K,), 0 for a dead node: the gauge's SoC x the rated capacity
     backlog_bits: np.ndarray  # (K,)
     alive: np.ndarray  # (K,) bool
+    # what else the nodes tell (None where a caller does not give it), (K,) each:
+    soc: np.ndarray | None = None  # the fuel gauge's state of charge, in its steps
+    used_j: np.ndarray | None = None  # drawn last round by the node's own metering, J
+    generated_bits: np.ndarray | None = None  # sensed for this mission (the offered load)
+    delivered_bits: np.ndarray | None = None  # delivered in the last mission
+    blocks_sent: np.ndarray | None = None  # in the last mission
+    blocks_outage: np.ndarray | None = None  # of those, in outage
 
 
 # A closed loop above the simulator: given the report, a new Plan to fly from this mission
@@ -112,12 +122,18 @@ def simulate(
             records.append(run.record(params))
         else:
             records.append(_skipped(plan, params))
+    truth = world.truth
+    nodes = None
+    if truth is not None:
+        columns = ("capacity_planned_j", "capacity_true_j", "traffic_scale", "failure_s")
+        nodes = nodes_table(records, world.link.nodes_m, {c: getattr(truth, c) for c in columns})
     return SimulationResult(
         rounds_table(records),
         lifetime_table(records),
         simulation_summary(records),
         delay_table(records),
         {r.scheme: r.delays for r in records if r.feasible},
+        nodes=nodes,
     )
 
 
@@ -249,6 +265,13 @@ class _Run:
             for i in range(k)
         ]
         self.book = _Book(self.nodes)
+        truth = world.truth
+        self.rated_j = (
+            np.array([b.capacity_j for b in world.batteries])
+            if truth is None
+            else truth.capacity_planned_j
+        )
+        self.failure_s = np.full(k, math.inf) if truth is None else truth.failure_s
         self.flown = _Commands(Uav.for_bursts(mission, depletion_s(world.uav, plan.trajectory_m)))
 
     # --------------------------------------------------------------- events
@@ -296,13 +319,24 @@ class _Run:
         """Ask the controller with the nodes' report; fly the plan it hands in, if any."""
         nodes = self.nodes
         alive = np.array([node.alive for node in nodes])
+        held = np.array(
+            [reported_energy_j(nd.battery, nd.state) if nd.alive else 0.0 for nd in nodes]
+        )
+        true = np.array([nd.battery.capacity_j for nd in nodes])
+        last = np.array(self.book.rows[-1]) if n else np.zeros((len(nodes), len(_BOOK_FLOATS)))
+        col = {c: last[:, i] for i, c in enumerate(_BOOK_FLOATS)}
         report = NetworkReport(
             mission=n,
-            energy_j=np.array(
-                [reported_energy_j(nd.battery, nd.state) if nd.alive else 0.0 for nd in nodes]
-            ),
+            # a node knows its SoC, not its true capacity: it reports SoC x its rated one
+            energy_j=held * (self.rated_j / true),
             backlog_bits=np.array([nd.queue.buffer_bits for nd in nodes]) + new.admitted * alive,
             alive=alive,
+            soc=held / true,
+            used_j=sum(col[c] for c in ENERGY_STATE_COLUMNS),
+            generated_bits=new.generated * alive,
+            delivered_bits=col["bits_delivered"],
+            blocks_sent=col["blocks_sent"],
+            blocks_outage=col["blocks_outage"],
         )
         assert self.controller is not None
         fresh = self.controller(report)
@@ -333,6 +367,9 @@ class _Run:
         )
         for node in nodes:
             node.start(env)
+            if self.failure_s[node.index] < math.inf:
+                failing = env.timeout(float(self.failure_s[node.index]))
+                failing.callbacks.append(lambda _, nd=node: nd.fail(env.now))
         if self.world.settings.duration_s is not None:
             env.process(_alarm(env, self.world.settings.duration_s, self.stop))
         env.run(until=self.stop)
@@ -371,6 +408,7 @@ class _Run:
             delays=[node.queue.delays for node in self.nodes]
             if self.world.settings.delay
             else None,
+            death_cause=[node.death_cause for node in self.nodes],
         )
 
 
@@ -383,7 +421,7 @@ def _backlog_growth_bits(summary: pd.DataFrame) -> dict[str, float]:
 
 
 def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
-    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, alive.png,
+    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv, alive.png,
     energy_by_state.png and (with delays tracked) delay.png.
 
     Each file is written under a temporary name and renamed, so none is left half-written.
@@ -406,6 +444,9 @@ def write_simulation(result: SimulationResult, out_dir: Path) -> list[Path]:
     writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
     if replans is not None:
         writers["replans.csv"] = lambda p: replans.to_csv(p, index=False)
+    if result.nodes is not None:
+        nodes = result.nodes
+        writers["nodes.csv"] = lambda p: nodes.to_csv(p, index=False)
     if histograms:
         writers["delay.png"] = lambda p: plot_delay(
             histograms, p, _backlog_growth_bits(result.summary)

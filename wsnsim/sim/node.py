@@ -168,6 +168,7 @@ class Node:
         # phases entered so far (each change counts one): a timer set in an earlier one is stale
         self._entries = 0
         self.death_s = math.inf
+        self.death_cause = ""  # "battery" or "failure" once dead
         self.t_last = 0.0  # battery and tallies are settled up to here, s
         self.tally = dict.fromkeys(TALLIES, 0.0)
         self.env: simpy.Environment  # set by `start`
@@ -400,10 +401,23 @@ class Node:
             tally["blocks_outage"] += done - int(np.count_nonzero(success))
         self.flight, self.t_last = None, now
 
-    def die(self, t: float) -> None:
-        """The battery is empty at `t`: buffered data is lost, the node is gone (once)."""
+    def fail(self, now: float) -> None:
+        """The hardware fails at `now` (not the battery): a burst under way stops there
+        (the blocks done count), and the node is dead."""
         if self.phase is Phase.DEAD:
             return
+        if self.flight is not None:
+            self.finish(now, now - self.flight.t_wake_s)
+        else:
+            self.settle(now)
+        self.die(now, "failure")
+
+    def die(self, t: float, cause: str = "battery") -> None:
+        """The node is gone at `t` (the battery is empty, or `cause`): buffered data is
+        lost (once)."""
+        if self.phase is Phase.DEAD:
+            return
+        self.death_cause = cause
         self.phase, self._entries = Phase.DEAD, self._entries + 1
         self.tally["bits_lost"] += self.queue.clear()
         self.death_s, self.t_last = t, t

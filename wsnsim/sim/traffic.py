@@ -40,7 +40,8 @@ class TrafficSource:
     """Per-round arrivals: fixed bits (`packets_per_round is None`) or Poisson packets."""
 
     data_bits: np.ndarray  # (K,) fixed bits per round, or the packet size (broadcast)
-    packets_per_round: float | None  # Poisson mean lambda * period_s; None for fixed traffic
+    # Poisson mean lambda * period_s, one for all or (K,) one per node; None: fixed traffic
+    packets_per_round: float | np.ndarray | None
     buffer_bits: float  # capacity of each node's buffer (inf: unbounded)
     packet_bits: float = 8000.0  # packet size (fixed traffic: for the delay statistics only)
     period_s: float = 3600.0

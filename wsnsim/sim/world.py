@@ -19,7 +19,7 @@ from wsnsim.energy import BatteryModel, PropulsionModel
 from wsnsim.sim.radio import RadioProfile
 from wsnsim.sim.traffic import TrafficSource
 
-__all__ = ["Link", "Settings", "UavSpec", "World"]
+__all__ = ["Link", "Settings", "Truth", "UavSpec", "World"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +69,18 @@ class Settings:
 
 
 @dataclass(frozen=True, eq=False)
+class Truth:
+    """Where the world differs from what the planner is told, per node (K,) each: the
+    rated capacity the planner assumes and the one the battery has, J, the traffic's
+    multiple of the configured load, and when the node's hardware fails, s (inf: never)."""
+
+    capacity_planned_j: np.ndarray
+    capacity_true_j: np.ndarray
+    traffic_scale: np.ndarray
+    failure_s: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class World:
     """What a simulation reads: K nodes, their radio, batteries and traffic, the channel's
     real fading law, the UAV, the settings, and `params` (column -> the value every row of
@@ -84,6 +96,8 @@ class World:
     uav: UavSpec
     settings: Settings
     params: Mapping[str, object]
+    # the truth the planner is not told (wsnsim.world.Truth): None, the world as planned
+    truth: Truth | None = None
 
     @property
     def n_nodes(self) -> int:
