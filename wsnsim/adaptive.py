@@ -45,6 +45,15 @@ from pathlib import Path
 import numpy as np
 
 from wsnsim.config import Config
+from wsnsim.estimators import (
+    FUEL_GAUGE_RESOLUTION,
+    GAUGE_STEPS,
+    MIN_ENERGY_J,
+    Estimates,
+    Knowledge,
+    csv_values,
+    margin_bits,
+)
 from wsnsim.plan import Plan, save_plan
 from wsnsim.planning import plan_scheme
 from wsnsim.results import replans_table
@@ -55,11 +64,8 @@ from wsnsim.world import build_world, simulate
 
 __all__ = ["AdaptiveLoop", "replan", "save_flown_plans", "simulate_closed_loop"]
 
-MIN_ENERGY_J = 1e-6  # a live node reporting an empty gauge still counts as this much
-FUEL_GAUGE_RESOLUTION = 0.01  # the SoC step nodes report in (wsnsim.energy.reported_energy_j)
-GAUGE_STEPS = 2  # a drift must exceed this many steps, J, besides `on_drift`: two readings
 
-
+# --------------------------------------------------------------------------- the design
 def _subset(value: object, idx: np.ndarray) -> object:
     """A per-node config value (scalar or one per node) for the nodes `idx`."""
     if isinstance(value, list | tuple):
@@ -82,7 +88,11 @@ def tx_draw_ratio(world: World) -> np.ndarray:
 
 
 def replan(
-    config: Config, report: NetworkReport, scheme: str = "adaptive", warm: Plan | None = None
+    config: Config,
+    report: NetworkReport,
+    scheme: str = "adaptive",
+    warm: Plan | None = None,
+    knowledge: Knowledge | None = None,
 ) -> Plan:
     """The adaptive design for the reported state: live nodes only, lifetime objective
     with B_k the reported energies, targets the backlogs (at least a period's data).
@@ -90,11 +100,20 @@ def replan(
     `warm`: the plan in force, whose trajectory the design starts from (a warm start:
     near the state it was made for, Algorithm 2 then needs an outer iteration or two);
     None starts as the first design (`planner.initial_trajectory`).
-    `scheme` another planner scheme on the same targets (the baselines ignore B_k)."""
+    `scheme` another planner scheme on the same targets (the baselines ignore B_k).
+    `knowledge`: the loop's corrections of B_k, a period's data and the outage rate the
+    ARQ margin is sized for (`traffic.arq_margin`, with each node's rate for epsilon)."""
+    know = knowledge or Knowledge()
     k = config.sensors.count
     idx = np.flatnonzero(report.alive)
     data = config.model_dump()
-    target = np.maximum(report.backlog_bits, per_period_bits(config))[idx]
+    period = per_period_bits(config) if know.period_bits is None else know.period_bits
+    target = np.maximum(report.backlog_bits, period)
+    if know.outage is not None:
+        peak = build(config).overhead_rates()
+        target = margin_bits(config, target, know.outage, peak)
+        data["traffic"]["arq_margin"] = "none"  # the margin is in the targets
+    target = target[idx]
     data["sensors"] = {
         "positions_m": [tuple(p) for p in config.sensor_positions_m()[idx]],
         "random": None,
@@ -106,7 +125,8 @@ def replan(
         if key in data["battery"]:
             data["battery"][key] = _subset(data["battery"][key], idx)
     sub = Config.model_validate(data)
-    energy = np.maximum(report.energy_j[idx], MIN_ENERGY_J)
+    reported = report.energy_j if know.energy_j is None else know.energy_j
+    energy = np.maximum(reported[idx], MIN_ENERGY_J)
     start = None if warm is None or not warm.feasible else warm.trajectory_m
     battery = energy if scheme == "adaptive" else None
     plan = plan_scheme(build(sub), scheme, battery_j=battery, start_m=start)
@@ -150,16 +170,18 @@ def drifted(
     return bool(np.any((off > limit * assumed_j) & (off > step_j)))
 
 
+# --------------------------------------------------------------------------- the loop
 @dataclass
 class AdaptiveLoop:
     """The controller of one adaptive run (`wsnsim.sim.Controller`)."""
 
     config: Config
     plan: Plan
-    planner: Callable[..., Plan] = replan  # (config, report, warm=plan in force or None)
+    planner: Callable[..., Plan] = replan  # (config, report, warm=..., knowledge=...)
     world: World | None = None  # the config's (`wsnsim.world.build_world`), built if not given
     rows: list[dict[str, object]] = field(default_factory=list)
     flown: list[tuple[int, Plan]] = field(default_factory=list)  # (first round, plan)
+    estimates: Estimates = field(init=False)
     _world: World = field(init=False, repr=False)
     _assumed: np.ndarray = field(init=False, repr=False)  # energies the plan was made for, J
     _drain: np.ndarray = field(init=False, repr=False)  # its expected drain per mission, J
@@ -179,9 +201,16 @@ class AdaptiveLoop:
         self._period = per_period_bits(self.config)
         self._assumed, self._alive = cap, np.ones(k, bool)
         self._drain = mission_drain_j(self._world, self.plan)
+        self.estimates = Estimates.nominal(self.config)
 
-    def trigger(self, report: NetworkReport) -> str | None:
-        """Why to replan at this report, or None."""
+    def _believed_j(self, report: NetworkReport) -> np.ndarray:
+        """The reported energies on the capacities the loop believes (the gauge's SoC x
+        the capacity in use; the rated one until corrected), J."""
+        est = self.estimates
+        return report.energy_j * (est.capacity_in_use / est.capacity_nominal)
+
+    def trigger(self, report: NetworkReport, tested: dict[str, np.ndarray]) -> str | None:
+        """Why to replan at this report, or None (`tested`: the estimators' rejections)."""
         rule = self.config.simulation.replan
         alive = report.alive
         if rule.on_death and (self._alive & ~alive).any():
@@ -190,10 +219,13 @@ class AdaptiveLoop:
             return "every_missions"
         if self._over and np.all(report.backlog_bits[alive] <= self._period[alive]):
             return "backlog"  # the queue it was made to flush is gone: back to a period's data
+        for name, nodes in tested.items():
+            if nodes.any():
+                return name
         if rule.on_drift is not None and alive.any():
             expected = self._assumed - (report.mission - self._since) * self._drain
             if drifted(
-                report.energy_j[alive],
+                self._believed_j(report)[alive],
                 expected[alive],
                 self._assumed[alive],
                 self._step_j[alive],
@@ -203,21 +235,37 @@ class AdaptiveLoop:
         return None
 
     def __call__(self, report: NetworkReport) -> Plan | None:
+        self.estimates.observe(report)
+        tested = self.estimates.rejected(report.alive)
         if not self._started:
             # the initial design assumed full batteries (plan_scheme): where the nodes
             # report otherwise (battery.initial_soc), replan before the first mission
             self._started, self._alive = True, report.alive.copy()
-            why = "start" if self.trigger(report) == "drift" else None
+            why = self.trigger(report, tested)
+            why = "start" if why == "drift" else why
             if why is None:
-                self._assumed = report.energy_j.copy()
+                self._assumed = self._believed_j(report)
         else:
-            why = self.trigger(report)
+            why = self.trigger(report, tested)
         self._alive = report.alive.copy()
         if why is None or not report.alive.any():
             return None
+        return self._replan(report, why, tested)
+
+    def _replan(
+        self, report: NetworkReport, why: str, tested: dict[str, np.ndarray]
+    ) -> Plan | None:
+        """Replan for `why`, the estimates the evidence rejected corrected first."""
+        est = self.estimates
+        evidence = est.evidence(tested)
+        est.accept(tested)
+        know = est.knowledge(report, self.config)
         t0 = time.perf_counter()
         warm = self.flown[-1][1] if self.config.simulation.replan.warm_start else None
-        plan = self.planner(self.config, report, warm=warm)
+        if know.empty:  # nothing corrected: the planner as without estimators
+            plan = self.planner(self.config, report, warm=warm)
+        else:
+            plan = self.planner(self.config, report, warm=warm, knowledge=know)
         self._since = report.mission
         self.rows.append(
             {
@@ -230,12 +278,19 @@ class AdaptiveLoop:
                 "theta_block_j": plan.theta_block_j,
                 "solve_s": time.perf_counter() - t0,
                 "reason": plan.reason,
+                "evidence": evidence,
+                **est.columns(),
+                "energy_est_j": csv_values(
+                    self._believed_j(report) if know.energy_j is None else know.energy_j
+                ),
             }
         )
         if not plan.feasible:  # keep flying the plan in force
             return None
-        self._assumed = report.energy_j.copy()
+        self._assumed = self._believed_j(report) if know.energy_j is None else know.energy_j.copy()
         self._drain = mission_drain_j(self._world, plan)
+        if know.period_bits is not None:
+            self._period = know.period_bits
         alive = report.alive
         self._over = bool(np.any(report.backlog_bits[alive] > self._period[alive]))
         if report.mission == 0:  # replaces the initial design, which never flew

@@ -510,8 +510,10 @@ TABLES: dict[str, Table] = {
                     "",
                     "why it replanned (`simulation.replan`): `every_missions`, `death`, "
                     "`drift`, `start` (before the first mission: the nodes reported "
-                    "other than the full batteries the first design assumed) or `backlog` "
-                    "(the queue the plan in force was sized to flush is delivered)",
+                    "other than the full batteries the first design assumed), `backlog` "
+                    "(the queue the plan in force was sized to flush is delivered), or an "
+                    "estimator's test rejected a value the plan assumed (wsnsim.estimators): "
+                    "`capacity`, `load` or `outage`",
                 ),
                 _FEASIBLE,
                 Column("nodes_alive", "Int64", "", "nodes alive, and designed for, at the replan"),
@@ -519,6 +521,76 @@ TABLES: dict[str, Table] = {
                 Column("theta_block_j", "float", "J", "the new block schedule's max_k E_k"),
                 timing("solve_s", "wall time of the replan"),
                 _REASON,
+                Column(
+                    "evidence",
+                    "str",
+                    "",
+                    "what each rejection rests on: the node, the estimate with its bounds and "
+                    "the value assumed; empty when no estimator rejected (`death`, `drift`...)",
+                ),
+                Column(
+                    "capacity_est_j",
+                    "str",
+                    "J",
+                    "battery capacity the new plan assumes per node (one value per node, comma-separated; the rated "
+                    "`battery.capacity_j` until the gauge's bounds reject it)",
+                ),
+                Column(
+                    "capacity_low_j",
+                    "str",
+                    "J",
+                    "lower bound on the capacity from metered energy and fuel gauge (one value per node, comma-separated)",
+                ),
+                Column(
+                    "capacity_high_j",
+                    "str",
+                    "J",
+                    "upper bound on the capacity (one value per node, comma-separated; inf until the gauge has moved a step)",
+                ),
+                Column(
+                    "energy_est_j",
+                    "str",
+                    "J",
+                    "B_k the new plan is made for: the reported energy, or the corrected "
+                    "capacity less the metered drain (one value per node, comma-separated)",
+                ),
+                Column(
+                    "load_est_bits",
+                    "str",
+                    "bit",
+                    "mean bits generated per period so far (one value per node, comma-separated)",
+                ),
+                Column(
+                    "load_ci_bits",
+                    "str",
+                    "bit",
+                    "half-width of its interval at `confidence`'s run-wide level (one value per node, comma-separated)",
+                ),
+                Column(
+                    "outage_est",
+                    "str",
+                    "",
+                    "blocks in outage / blocks sent so far (one value per node, comma-separated)",
+                ),
+                Column(
+                    "outage_low",
+                    "str",
+                    "",
+                    "Clopper-Pearson lower bound on the outage rate at this test's level (one value per node, comma-separated)",
+                ),
+                Column(
+                    "outage_high",
+                    "str",
+                    "",
+                    "its upper bound (one value per node, comma-separated)",
+                ),
+                Column(
+                    "confidence",
+                    "float",
+                    "",
+                    "this test's level: the run-wide 0.99 spent over missions, "
+                    "1 - 0.01 / (n (n + 1)) at the n-th",
+                ),
             ),
             "An infeasible replan keeps the plan in force. Each plan flown is saved as "
             "`adaptive_plans/round_<r>/plan.npz`.",

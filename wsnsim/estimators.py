@@ -1,0 +1,315 @@
+"""What the closed loop learns from the nodes' reports, and the tests that say when to act.
+
+Pure numpy over (K,) arrays, one value per node; `wsnsim.adaptive` asks them at every
+mission start. Each estimator checks a value the plan assumes (nominal until rejected)
+against the evidence:
+
+- capacity: a linear battery's capacity from the energy the node meters (time in each
+  radio state x its power, as Contiki's Energest) against its fuel gauge's SoC, rounded
+  down to whole steps: sure bounds (`capacity_bounds`), no statistics. Only for linear
+  batteries: a Peukert or KiBaM gauge reads the nominal or available charge, which the
+  metered drain does not predict (rate effects; KiBaM's wells level out slower than an
+  hour), so there the drift trigger alone watches the energies;
+- offered load: the mean bits per period, a z test with the assumed model's variance
+  (Poisson packets; fixed traffic has none) (`load_rejects`);
+- outage: blocks in outage over blocks sent, Clopper-Pearson bounds (`outage_bounds`).
+
+The load and outage tests run every mission, so each spends its error as
+(1 - CONFIDENCE) / (n (n + 1)) at the n-th (`test_confidence`): over a whole run a true
+value is rejected with probability at most 1 - CONFIDENCE per node and estimator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.special import betaincinv, ndtri
+
+from wsnsim.traffic import per_period_bits, poisson_quantile
+
+if TYPE_CHECKING:
+    from wsnsim.config import Config
+    from wsnsim.sim import NetworkReport
+
+__all__ = [
+    "CONFIDENCE",
+    "Estimates",
+    "Knowledge",
+    "capacity_bounds",
+    "csv_values",
+    "load_rejects",
+    "margin_bits",
+    "outage_bounds",
+    "period_bits",
+    "test_confidence",
+]
+
+MIN_ENERGY_J = 1e-6  # a live node reporting an empty gauge still counts as this much
+FUEL_GAUGE_RESOLUTION = 0.01  # the SoC step nodes report in (wsnsim.energy.reported_energy_j)
+GAUGE_STEPS = 2  # a drift must exceed this many steps, J, besides `on_drift`: two readings
+CONFIDENCE = 0.99  # that a test of a node's load or outage never rejects a true value, per run
+# a capacity is corrected only when it lies this far (relative) outside the gauge's bounds:
+# self-discharge and the rate effects of non-linear batteries are not in the metered energy
+CAPACITY_TOLERANCE = 0.03
+LOAD_TOL = 1e-9  # relative: a deterministic load differs from the assumed one beyond rounding
+
+
+def test_confidence(n: int | np.ndarray, confidence: float = CONFIDENCE) -> np.ndarray:
+    """The confidence of the n-th test (n >= 1) of a sequence repeated every mission: the
+    error 1 - confidence spent as (1 - confidence) / (n (n + 1)), which sums to it, so the
+    whole sequence rejects a true value with probability at most 1 - confidence."""
+    n = np.maximum(np.asarray(n, float), 1.0)
+    return 1.0 - (1.0 - confidence) / (n * (n + 1.0))
+
+
+def capacity_bounds(
+    used_j: np.ndarray, soc0: np.ndarray, soc: np.ndarray, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on a linear battery's capacity, J, from the energy drawn since it held `soc0`
+    (`used_j`, J, the node's own metering) and a fuel-gauge reading `soc` rounded down to
+    `resolution`: the true SoC soc0 - used / C lies in [soc, soc + resolution), so
+    used / (soc0 - soc) <= C < used / (soc0 - soc - resolution) (inf where the gauge has
+    not moved a step past the drain). Sure, not statistical; (K,) each."""
+    used, soc0, soc = (np.asarray(a, float) for a in (used_j, soc0, soc))
+    drop_hi = soc0 - soc + 1e-9 * resolution  # the gauge's own rounding slack
+    drop_lo = soc0 - soc - resolution
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(drop_hi > 0, used / drop_hi, np.inf)
+        hi = np.where(drop_lo > 0, used / drop_lo, np.inf)
+    return np.where(used > 0, lo, 0.0), hi
+
+
+def load_rejects(
+    n: np.ndarray, mean: np.ndarray, assumed: np.ndarray, var0: np.ndarray, confidence: np.ndarray
+) -> np.ndarray:
+    """Whether n per-period loads of sample mean `mean` (bits) reject the assumed mean: a
+    two-sided z test at `confidence` with the assumed model's variance `var0` (bits^2;
+    Poisson packets: packet_bits x mean; 0 for fixed traffic: any difference), (K,)."""
+    z = ndtri(0.5 + np.asarray(confidence) / 2.0)
+    off = np.abs(mean - assumed)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sd = np.sqrt(var0 / np.maximum(n, 1))
+    return (n > 0) & (off > np.maximum(z * sd, LOAD_TOL * np.abs(assumed)))
+
+
+def outage_bounds(
+    outages: np.ndarray, sent: np.ndarray, confidence: float | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Two-sided Clopper-Pearson bounds on a block's outage probability after `outages` of
+    `sent` blocks, at `confidence` (covers the true rate at least that often), (K,) each."""
+    o, n = np.asarray(outages, float), np.asarray(sent, float)
+    a = (1.0 - np.asarray(confidence)) / 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(o > 0, betaincinv(np.maximum(o, 1e-300), n - o + 1, a), 0.0)
+        hi = np.where(o < n, betaincinv(o + 1, np.maximum(n - o, 1e-300), 1 - a), 1.0)
+    return np.where(n > 0, lo, 0.0), np.where(n > 0, hi, 1.0)
+
+
+def csv_values(values: np.ndarray, fmt: str = ".6g") -> str:
+    """One value per node as text, `a,b,...` (a table cell)."""
+    return ",".join(format(float(v), fmt) for v in values)
+
+
+@dataclass
+class Estimates:
+    """What the loop has learnt of each node (K,) from the reports, against the values its
+    plan assumes (`*_in_use`: the nominal ones until a test rejects them)."""
+
+    capacity_in_use: np.ndarray  # J
+    capacity_nominal: np.ndarray  # J, battery.capacity_j
+    soc0: np.ndarray  # battery.initial_soc
+    load_in_use: np.ndarray  # mean bits per period
+    packet_bits: float | None  # Poisson packets (None: fixed traffic, no variance)
+    outage_in_use: np.ndarray  # per block, at the planned rates
+    # the gauge's SoC follows the metered drain (a linear battery): else no capacity test
+    linear: bool = True
+    used_j: np.ndarray = field(init=False)  # metered energy drawn so far, J
+    cap_lo: np.ndarray = field(init=False)  # the gauge's bounds on the capacity so far, J
+    cap_hi: np.ndarray = field(init=False)
+    loads: np.ndarray = field(init=False)  # per-period loads seen
+    load_sum: np.ndarray = field(init=False)  # bits
+    load_sq: np.ndarray = field(init=False)  # bits^2
+    sent: np.ndarray = field(init=False)  # blocks
+    outages: np.ndarray = field(init=False)
+    missions: int = 0  # reports seen: each a test
+
+    def __post_init__(self) -> None:
+        k = len(self.capacity_in_use)
+        self.used_j, self.cap_lo = np.zeros(k), np.zeros(k)
+        self.cap_hi = np.full(k, np.inf)
+        self.loads, self.load_sum, self.load_sq = np.zeros(k), np.zeros(k), np.zeros(k)
+        self.sent, self.outages = np.zeros(k), np.zeros(k)
+
+    @classmethod
+    def nominal(cls, config: Config) -> Estimates:
+        """The nominal values the config tells the planner."""
+        k, t = config.sensors.count, config.traffic
+        cap = config.battery.per_node("capacity_j", k)
+        if t.model == "fixed":
+            load, packet = config.per_node("data_bits"), None
+        else:
+            load = np.full(k, t.rate_hz * config.simulation.period_s * t.packet_bits)
+            packet = t.packet_bits
+        eps = np.full(k, config.link.outage_target)
+        soc0 = config.battery.per_node("initial_soc", k)
+        linear = config.battery.kind == "linear"
+        return cls(cap, cap.copy(), soc0, load, packet, eps, linear)
+
+    def observe(self, report: NetworkReport) -> None:
+        """Take in one mission's report (its optional fields; a report without them adds
+        nothing)."""
+        if report.soc is None or report.used_j is None:
+            return
+        self.missions += 1
+        alive = report.alive
+        self.used_j += report.used_j
+        lo, hi = capacity_bounds(self.used_j, self.soc0, report.soc, FUEL_GAUGE_RESOLUTION)
+        self.cap_lo = np.where(alive, np.maximum(self.cap_lo, lo), self.cap_lo)
+        self.cap_hi = np.where(alive, np.minimum(self.cap_hi, hi), self.cap_hi)
+        if report.generated_bits is not None:
+            x = report.generated_bits * alive
+            self.loads += alive
+            self.load_sum, self.load_sq = self.load_sum + x, self.load_sq + x * x
+        if report.blocks_sent is not None and report.blocks_outage is not None:
+            self.sent += report.blocks_sent
+            self.outages += report.blocks_outage
+
+    # the estimates, (K,) each
+    def capacity_j(self) -> np.ndarray:
+        """The gauge's bounds' midpoint (their lower end while unbounded above), J."""
+        return np.where(np.isfinite(self.cap_hi), (self.cap_lo + self.cap_hi) / 2, self.cap_lo)
+
+    def load_bits(self) -> np.ndarray:
+        return np.where(self.loads > 0, self.load_sum / np.maximum(self.loads, 1), np.nan)
+
+    def load_ci_bits(self) -> np.ndarray:
+        """Half-width of the load's interval at `CONFIDENCE` (sample variance), bits."""
+        n = np.maximum(self.loads, 1)
+        var = np.maximum(self.load_sq / n - self.load_bits() ** 2, 0.0) * n / np.maximum(n - 1, 1)
+        return ndtri(0.5 + CONFIDENCE / 2) * np.sqrt(var / n)
+
+    def outage_rate(self) -> np.ndarray:
+        return np.where(self.sent > 0, self.outages / np.maximum(self.sent, 1), np.nan)
+
+    # the tests: which nodes' values in use the evidence rejects
+    def rejected(self, alive: np.ndarray) -> dict[str, np.ndarray]:
+        """Per estimator (capacity, load, outage), the live nodes whose value in use the
+        evidence rejects (K,) bool."""
+        level = test_confidence(self.missions)
+        cap = self.capacity_in_use
+        capacity = (cap * (1 - CAPACITY_TOLERANCE) > self.cap_hi) | (
+            cap * (1 + CAPACITY_TOLERANCE) < self.cap_lo
+        )
+        var0 = self.load_in_use * (self.packet_bits or 0.0)
+        load = load_rejects(self.loads, self.load_bits(), self.load_in_use, var0, level)
+        lo, hi = outage_bounds(self.outages, self.sent, level)
+        outage = (self.sent > 0) & ((self.outage_in_use < lo) | (self.outage_in_use > hi))
+        capacity &= self.linear & (self.cap_lo <= self.cap_hi)  # else not this model
+        return {"capacity": capacity & alive, "load": load & alive, "outage": outage & alive}
+
+    def accept(self, rejected: dict[str, np.ndarray]) -> None:
+        """The rejected values in use give way to the estimates."""
+        self.capacity_in_use = np.where(
+            rejected["capacity"], self.capacity_j(), self.capacity_in_use
+        )
+        self.load_in_use = np.where(rejected["load"], self.load_bits(), self.load_in_use)
+        self.outage_in_use = np.where(rejected["outage"], self.outage_rate(), self.outage_in_use)
+
+    def evidence(self, rejected: dict[str, np.ndarray]) -> str:
+        """What each rejection rests on, one clause a node and estimator."""
+        lo, hi = outage_bounds(self.outages, self.sent, test_confidence(self.missions))
+        ci = self.load_ci_bits()
+        parts = []
+        for k in np.flatnonzero(rejected["capacity"]):
+            parts.append(
+                f"node {k} capacity in [{self.cap_lo[k]:.4g}, {self.cap_hi[k]:.4g}] J, "
+                f"assumed {self.capacity_in_use[k]:.4g} J"
+            )
+        for k in np.flatnonzero(rejected["load"]):
+            parts.append(
+                f"node {k} load {self.load_bits()[k]:.4g} +- {ci[k]:.2g} bits/period over "
+                f"{int(self.loads[k])}, assumed {self.load_in_use[k]:.4g}"
+            )
+        for k in np.flatnonzero(rejected["outage"]):
+            parts.append(
+                f"node {k} outage in [{lo[k]:.3g}, {hi[k]:.3g}] over {int(self.sent[k])} "
+                f"blocks, assumed {self.outage_in_use[k]:.3g}"
+            )
+        return "; ".join(parts)
+
+    def columns(self) -> dict[str, object]:
+        """The estimates as replans.csv's columns (one value per node, comma-separated)."""
+        lo, hi = outage_bounds(self.outages, self.sent, test_confidence(self.missions))
+        return {
+            "capacity_est_j": csv_values(self.capacity_in_use),
+            "capacity_low_j": csv_values(self.cap_lo),
+            "capacity_high_j": csv_values(self.cap_hi),
+            "load_est_bits": csv_values(self.load_bits()),
+            "load_ci_bits": csv_values(self.load_ci_bits()),
+            "outage_est": csv_values(self.outage_rate()),
+            "outage_low": csv_values(lo),
+            "outage_high": csv_values(hi),
+            "confidence": float(test_confidence(self.missions)),
+        }
+
+    def knowledge(self, report: NetworkReport, config: Config) -> Knowledge:
+        """The corrected B_k, a period's data and outage rates for a replan (None where
+        every node's value in use is still the nominal one)."""
+        energy = period = outage = None
+        moved = self.capacity_in_use != self.capacity_nominal
+        if moved.any() and report.soc is not None:
+            held = np.maximum(self.capacity_in_use * self.soc0 - self.used_j, MIN_ENERGY_J)
+            energy = np.where(moved & report.alive, held, report.energy_j)
+        nominal = Estimates.nominal(config)
+        if np.any(self.load_in_use != nominal.load_in_use):
+            period = period_bits(config, self.load_in_use)
+        if np.any(self.outage_in_use != nominal.outage_in_use):
+            outage = self.outage_in_use
+        return Knowledge(energy, period, outage)
+
+
+def period_bits(config: Config, load_bits: np.ndarray) -> np.ndarray:
+    """A period's data `traffic.design` asks for when each node's mean load per period is
+    `load_bits` (K,), bits: as `wsnsim.traffic.per_period_bits` for that load."""
+    t = config.traffic
+    nominal = Estimates.nominal(config).load_in_use
+    if t.model == "poisson" and t.design == "quantile":
+        return np.array(
+            [
+                poisson_quantile(t.design_quantile, m / t.packet_bits) * t.packet_bits
+                for m in load_bits
+            ]
+        )
+    return per_period_bits(config) * load_bits / nominal
+
+
+def margin_bits(
+    config: Config, base: np.ndarray, outage: np.ndarray, peak_rate_bps_hz: np.ndarray
+) -> np.ndarray:
+    """`wsnsim.traffic.target_bits` with each node's own outage rate for epsilon, bits."""
+    t = config.traffic
+    if not config.simulation.arq or t.arq_margin == "none":
+        return base
+    if t.arq_margin == "mean":
+        return base / (1.0 - outage)
+    m = config.mission
+    block_max = config.link.bandwidth_hz * m.slot_s / m.blocks_per_slot * peak_rate_bps_hz
+    a = float(ndtri(t.arq_quantile)) * np.sqrt(outage * (1.0 - outage) * block_max)
+    root = (a + np.sqrt(a * a + 4.0 * (1.0 - outage) * base)) / (2.0 * (1.0 - outage))
+    return root * root
+
+
+@dataclass(frozen=True)
+class Knowledge:
+    """What a replan corrects, (K,) each; None: the nominal (reported) value."""
+
+    energy_j: np.ndarray | None = None  # B_k, J (else the reported energies)
+    period_bits: np.ndarray | None = None  # a period's data per node, bits
+    outage: np.ndarray | None = None  # each node's outage rate at the planned rates
+
+    @property
+    def empty(self) -> bool:
+        """Nothing corrected."""
+        return self.energy_j is None and self.period_bits is None and self.outage is None
