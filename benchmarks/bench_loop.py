@@ -13,7 +13,8 @@ hourly missions until the last node is dead), each also without its mismatch:
 Schemes: `energy` (optimized, the paper's min max E_k), `lifetime` (optimized, min max
 E_k / B_k on the nominal values: the open-loop baseline with the loop's objective and
 knowledge), `adaptive` (the closed loop) and `oracle` (the lifetime objective told the
-truth: the true capacities, the real fading law, each node's real load). Every scheme of a
+truth: the true capacities, the real law's outage rate at the planned rates, each node's
+real load). Every scheme of a
 seed flies the same draws. Prints, per case and scheme, the mean and standard deviation
 over the seeds (seed = 2018 + i), then the targets' ratios. No figure is tuned here: the
 configs are those shipped, and the seeds are the first `--seeds` from the configs' own.
@@ -29,8 +30,9 @@ import numpy as np
 import pandas as pd
 
 from wsnsim.adaptive import simulate_closed_loop
+from wsnsim.channel import fading_law
 from wsnsim.config import Config, load_config
-from wsnsim.estimators import Estimates, period_bits
+from wsnsim.estimators import Estimates, margin_bits, period_bits
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.world import draw_truth
@@ -44,16 +46,23 @@ SCHEMES = ("energy", "lifetime", "adaptive", "oracle")
 
 
 def oracle_config(config: Config) -> Config:
-    """The config told the truth the simulator runs: capacities, fading, per-node loads."""
+    """The config told the truth the simulator runs: capacities, per-node loads and the
+    outage rate at the planned rates (`wsnsim.estimators.margin_bits`)."""
     truth, sim = draw_truth(config), config.simulation
     data = config.model_dump()
     data["battery"]["capacity_j"] = [float(c) for c in truth.capacity_true_j]
+    load = Estimates.nominal(config).load_in_use * truth.traffic_scale
+    bits = period_bits(config, load)
     if sim.fading is not None:
-        data["link"]["fading"] = sim.fading.model_dump()
-    if np.any(truth.traffic_scale != 1.0):
-        load = Estimates.nominal(config).load_in_use * truth.traffic_scale
-        data["sensors"]["data_bits"] = [float(b) for b in period_bits(config, load)]
-        data["traffic"]["design"] = "data_bits"
+        # the same rates (planning for Rayleigh at eps = 1 % is infeasible at T = 50 s), the
+        # ARQ margin for the real law's outage at them
+        eps = config.link.outage_target
+        real = fading_law(sim.fading).cdf(fading_law(config.link.fading).ppf(eps))
+        peak = build(config).overhead_rates()
+        bits = margin_bits(config, bits, np.full(len(bits), real), peak)
+        data["traffic"]["arq_margin"] = "none"
+    data["sensors"]["data_bits"] = [float(b) for b in bits]
+    data["traffic"]["design"] = "data_bits"
     data["simulation"] |= {"capacity_spread": 0.0, "traffic_scale": 1.0}
     return Config.model_validate(data)
 

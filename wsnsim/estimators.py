@@ -15,7 +15,7 @@ against the evidence:
 - outage: blocks in outage over blocks sent, Clopper-Pearson bounds (`outage_bounds`).
 
 The load and outage tests run every mission, so each spends its error as
-(1 - CONFIDENCE) / (n (n + 1)) at the n-th (`test_confidence`): over a whole run a true
+(1 - CONFIDENCE) / (n (n + 1)) at the n-th (`spent_confidence`): over a whole run a true
 value is rejected with probability at most 1 - CONFIDENCE per node and estimator.
 """
 
@@ -43,7 +43,7 @@ __all__ = [
     "margin_bits",
     "outage_bounds",
     "period_bits",
-    "test_confidence",
+    "spent_confidence",
 ]
 
 MIN_ENERGY_J = 1e-6  # a live node reporting an empty gauge still counts as this much
@@ -56,7 +56,7 @@ CAPACITY_TOLERANCE = 0.03
 LOAD_TOL = 1e-9  # relative: a deterministic load differs from the assumed one beyond rounding
 
 
-def test_confidence(n: int | np.ndarray, confidence: float = CONFIDENCE) -> np.ndarray:
+def spent_confidence(n: int | np.ndarray, confidence: float = CONFIDENCE) -> np.ndarray:
     """The confidence of the n-th test (n >= 1) of a sequence repeated every mission: the
     error 1 - confidence spent as (1 - confidence) / (n (n + 1)), which sums to it, so the
     whole sequence rejects a true value with probability at most 1 - confidence."""
@@ -197,7 +197,7 @@ class Estimates:
     def rejected(self, alive: np.ndarray) -> dict[str, np.ndarray]:
         """Per estimator (capacity, load, outage), the live nodes whose value in use the
         evidence rejects (K,) bool."""
-        level = test_confidence(self.missions)
+        level = spent_confidence(self.missions)
         cap = self.capacity_in_use
         capacity = (cap * (1 - CAPACITY_TOLERANCE) > self.cap_hi) | (
             cap * (1 + CAPACITY_TOLERANCE) < self.cap_lo
@@ -219,7 +219,7 @@ class Estimates:
 
     def evidence(self, rejected: dict[str, np.ndarray]) -> str:
         """What each rejection rests on, one clause a node and estimator."""
-        lo, hi = outage_bounds(self.outages, self.sent, test_confidence(self.missions))
+        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.missions))
         ci = self.load_ci_bits()
         parts = []
         for k in np.flatnonzero(rejected["capacity"]):
@@ -241,7 +241,7 @@ class Estimates:
 
     def columns(self) -> dict[str, object]:
         """The estimates as replans.csv's columns (one value per node, comma-separated)."""
-        lo, hi = outage_bounds(self.outages, self.sent, test_confidence(self.missions))
+        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.missions))
         return {
             "capacity_est_j": csv_values(self.capacity_in_use),
             "capacity_low_j": csv_values(self.cap_lo),
@@ -251,7 +251,7 @@ class Estimates:
             "outage_est": csv_values(self.outage_rate()),
             "outage_low": csv_values(lo),
             "outage_high": csv_values(hi),
-            "confidence": float(test_confidence(self.missions)),
+            "confidence": float(spent_confidence(self.missions)),
         }
 
     def knowledge(self, report: NetworkReport, config: Config) -> Knowledge:
