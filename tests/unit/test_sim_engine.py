@@ -131,6 +131,7 @@ def test_write_simulation(plans, tmp_path):
         "lifetime.csv",
         "summary.csv",
         "delay.csv",
+        "nodes.csv",
         "alive.png",
         "energy_by_state.png",
         "delay.png",
