@@ -9,10 +9,13 @@
    of `--repeat`: wall times (design + simulation), their ratio, replans and planning time.
 2. Gain kept: first / half / last node dead, replans and planning time of the adaptive
    scheme under several rules (the default, every mission, deaths only, never) on the two
-   lifetime configs, next to open-loop `optimized`.
+   lifetime configs, next to open-loop `optimized` with the paper's energy objective and
+   with the lifetime objective the adaptive scheme plans with (the gain of the objective
+   alone: on these configs the planner is told the true batteries, so the loop has
+   nothing to learn; benchmarks/bench_loop.py measures it where the plan is wrong).
 
 Prints markdown tables. The peer of the closed loop is the open-loop optimised design the
-same code makes (the paper's Algorithm 2, planned once for fresh batteries).
+same code makes, planned once for fresh batteries with the same objective.
 """
 
 from __future__ import annotations
@@ -84,11 +87,15 @@ def gain_kept() -> None:
     print("| config | scheme / rule | first | half | last | replans | planning s |")
     print("|---|---|---:|---:|---:|---:|---:|")
     for path in (PAPER, MIXED):
-        cfg = load_config(path, ["planner.schemes=[optimized]"])
-        lf = simulate(cfg, make_plans(cfg)).lifetime.iloc[0]
-        print(
-            f"| {path} | optimized (open loop) | {lf.fnd_round} | {lf.hnd_round} | {lf.lnd_round} | 0 | |"
-        )
+        for objective in ("energy", "lifetime"):
+            cfg = load_config(
+                path, ["planner.schemes=[optimized]", f"planner.objective={objective}"]
+            )
+            lf = simulate(cfg, make_plans(cfg)).lifetime.iloc[0]
+            print(
+                f"| {path} | optimized, {objective} objective (open loop) | {lf.fnd_round} | "
+                f"{lf.hnd_round} | {lf.lnd_round} | 0 | |"
+            )
         for rule, extra in RULES.items():
             cfg = load_config(path, ["planner.schemes=[adaptive]", *extra])
             result, _ = simulate_closed_loop(cfg, make_plans(cfg))
