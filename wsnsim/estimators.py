@@ -14,13 +14,15 @@ against the evidence:
   (Poisson packets; fixed traffic has none) (`load_rejects`);
 - outage: blocks in outage over blocks sent, Clopper-Pearson bounds (`outage_bounds`).
 
-The load and outage tests run every mission, so each spends its error as
-(1 - CONFIDENCE) / (n (n + 1)) at the n-th (`spent_confidence`): over a whole run a true
-value is rejected with probability at most 1 - CONFIDENCE per node and estimator.
+The tests run at every report for the first 8 missions, then each time the data has grown
+by a quarter (`TEST_SCHEDULE`), and each spends its error as (1 - CONFIDENCE) / (n (n + 1))
+at the n-th (`spent_confidence`): over a whole run a true load or outage rate is rejected
+with probability at most 1 - CONFIDENCE per node and estimator.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -53,6 +55,9 @@ CONFIDENCE = 0.99  # that a test of a node's load or outage never rejects a true
 # a capacity is corrected only when it lies this far (relative) outside the gauge's bounds:
 # self-discharge and the rate effects of non-linear batteries are not in the metered energy
 CAPACITY_TOLERANCE = 0.03
+# tests at every report for the first 8, then each time the data grew by a quarter: the
+# evidence grows as sqrt(n), so tests in between add little and would cost every mission
+TEST_SCHEDULE = (8, 1.25)
 LOAD_TOL = 1e-9  # relative: a deterministic load differs from the assumed one beyond rounding
 
 
@@ -133,7 +138,10 @@ class Estimates:
     load_sq: np.ndarray = field(init=False)  # bits^2
     sent: np.ndarray = field(init=False)  # blocks
     outages: np.ndarray = field(init=False)
-    missions: int = 0  # reports seen: each a test
+    missions: int = 0  # reports taken in
+    tests: int = 0  # tests made (at `next_test` reports: `TEST_SCHEDULE`)
+    next_test: int = 1
+    soc: np.ndarray = field(init=False)  # the latest gauge readings
 
     def __post_init__(self) -> None:
         k = len(self.capacity_in_use)
@@ -141,6 +149,7 @@ class Estimates:
         self.cap_hi = np.full(k, np.inf)
         self.loads, self.load_sum, self.load_sq = np.zeros(k), np.zeros(k), np.zeros(k)
         self.sent, self.outages = np.zeros(k), np.zeros(k)
+        self.soc = self.soc0.copy()
 
     @classmethod
     def nominal(cls, config: Config) -> Estimates:
@@ -165,9 +174,7 @@ class Estimates:
         self.missions += 1
         alive = report.alive
         self.used_j += report.used_j
-        lo, hi = capacity_bounds(self.used_j, self.soc0, report.soc, FUEL_GAUGE_RESOLUTION)
-        self.cap_lo = np.where(alive, np.maximum(self.cap_lo, lo), self.cap_lo)
-        self.cap_hi = np.where(alive, np.minimum(self.cap_hi, hi), self.cap_hi)
+        self.soc = np.where(alive, report.soc, self.soc)
         if report.generated_bits is not None:
             x = report.generated_bits * alive
             self.loads += alive
@@ -196,17 +203,30 @@ class Estimates:
     # the tests: which nodes' values in use the evidence rejects
     def rejected(self, alive: np.ndarray) -> dict[str, np.ndarray]:
         """Per estimator (capacity, load, outage), the live nodes whose value in use the
-        evidence rejects (K,) bool."""
-        level = spent_confidence(self.missions)
-        cap = self.capacity_in_use
-        capacity = (cap * (1 - CAPACITY_TOLERANCE) > self.cap_hi) | (
-            cap * (1 + CAPACITY_TOLERANCE) < self.cap_lo
-        )
+        evidence rejects (K,) bool; tested only at the schedule's reports (`TEST_SCHEDULE`),
+        none rejected in between."""
+        none = np.zeros(len(alive), bool)
+        if self.missions < self.next_test:
+            return {"capacity": none, "load": none, "outage": none}
+        self.tests += 1
+        dense, growth = TEST_SCHEDULE
+        later = math.ceil(self.missions * growth)
+        self.next_test = self.missions + 1 if self.missions < dense else later
+        level = spent_confidence(self.tests)
+        capacity = none
+        if self.linear:
+            lo, hi = capacity_bounds(self.used_j, self.soc0, self.soc, FUEL_GAUGE_RESOLUTION)
+            self.cap_lo = np.where(alive, np.maximum(self.cap_lo, lo), self.cap_lo)
+            self.cap_hi = np.where(alive, np.minimum(self.cap_hi, hi), self.cap_hi)
+            cap = self.capacity_in_use
+            capacity = (cap * (1 - CAPACITY_TOLERANCE) > self.cap_hi) | (
+                cap * (1 + CAPACITY_TOLERANCE) < self.cap_lo
+            )
+            capacity &= self.cap_lo <= self.cap_hi  # else the battery is not this model
         var0 = self.load_in_use * (self.packet_bits or 0.0)
         load = load_rejects(self.loads, self.load_bits(), self.load_in_use, var0, level)
         lo, hi = outage_bounds(self.outages, self.sent, level)
         outage = (self.sent > 0) & ((self.outage_in_use < lo) | (self.outage_in_use > hi))
-        capacity &= self.linear & (self.cap_lo <= self.cap_hi)  # else not this model
         return {"capacity": capacity & alive, "load": load & alive, "outage": outage & alive}
 
     def accept(self, rejected: dict[str, np.ndarray]) -> None:
@@ -219,7 +239,7 @@ class Estimates:
 
     def evidence(self, rejected: dict[str, np.ndarray]) -> str:
         """What each rejection rests on, one clause a node and estimator."""
-        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.missions))
+        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.tests))
         ci = self.load_ci_bits()
         parts = []
         for k in np.flatnonzero(rejected["capacity"]):
@@ -241,7 +261,7 @@ class Estimates:
 
     def columns(self) -> dict[str, object]:
         """The estimates as replans.csv's columns (one value per node, comma-separated)."""
-        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.missions))
+        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.tests))
         return {
             "capacity_est_j": csv_values(self.capacity_in_use),
             "capacity_low_j": csv_values(self.cap_lo),
@@ -251,7 +271,7 @@ class Estimates:
             "outage_est": csv_values(self.outage_rate()),
             "outage_low": csv_values(lo),
             "outage_high": csv_values(hi),
-            "confidence": float(spent_confidence(self.missions)),
+            "confidence": float(spent_confidence(self.tests)),
         }
 
     def knowledge(self, report: NetworkReport, config: Config) -> Knowledge:
