@@ -1,9 +1,14 @@
-# Closed loop against open loop (issue 10): the paper layout with heterogeneous batteries
-# (node 0 holds half the charge of the others) and a tight mission time (T = 50 s), paper
-# radio, linear batteries, hourly missions until the last node is dead. `optimized` is
+# The lifetime objective against the paper's (issue 10): the paper layout with heterogeneous
+# batteries (node 0 holds half the charge of the others) and a tight mission time (T = 50 s),
+# paper radio, linear batteries, hourly missions until the last node is dead. `optimized` is
 # planned once for fresh batteries with the paper's objective; `adaptive` plans with the
 # lifetime objective min max_k E_k / B_k and replans from what the nodes report
-# (simulation.replan).   wsnsim run configs/lifetime_adaptive.yaml --out runs/adaptive
+# (simulation.replan). First node dead: 30 missions (optimized) against 50 (adaptive), all
+# of it the objective's: `optimized` with planner.objective: lifetime also lives 50, and
+# the adaptive scheme never replans here, for the planner is told the true batteries and
+# the world follows its model. Where the loop pays, the plan's model is wrong:
+# configs/loop_capacity.yaml, loop_channel.yaml, loop_traffic.yaml (benchmarks/bench_loop.py).
+#   wsnsim run configs/lifetime_adaptive.yaml --out runs/adaptive
 seed: 2018
 sensors:
   positions_m: [[-600, 400], [-300, -500], [200, 500], [600, -400]]

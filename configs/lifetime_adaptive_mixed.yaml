@@ -6,7 +6,9 @@
 # lifetime objective can spare the half battery little: node 0's TX at its lower bound
 # still leaves it ~56 missions. Measured (seed 2018): first / half / last node dead, missions,
 # optimized 51/102/102, adaptive 55/102/102 (1 replan, at node 0's death), straight
-# 44/82/89, static 34/66/79.
+# 44/82/89, static 34/66/79. The first death's gain (51 -> 55) is the lifetime objective's:
+# `optimized` with planner.objective: lifetime gives 55/99/99; the loop's replan at node
+# 0's death, which takes it out of the design, gives the last nodes 102 missions, not 99.
 #   wsnsim run configs/lifetime_adaptive_mixed.yaml --out runs/adaptive_mixed
 seed: 2018
 sensors:

@@ -1,38 +1,48 @@
 """Closed loop: the `adaptive` scheme replans between missions from what the nodes report.
 
 This module sits above both halves: the simulator (`wsnsim.sim`, no cvxpy) asks a
-controller at every mission start, passing out a `NetworkReport` (each node's usable
-energy from its own fuel gauge, its backlog, whether it answers), and takes a new Plan
-in; the controller here calls the planner. The `adaptive` plan made before the first
-mission is the optimised design with the lifetime objective min max_k E_k / B_k for
-the initial batteries (`wsnsim.planning.plan_scheme`). A replan uses
+controller at every mission start, passing out a `NetworkReport` (each node's fuel gauge,
+the energy it metered, its backlog, the bits it sensed and delivered, its blocks in outage,
+whether it answers), and takes a new Plan in; the controller here calls the planner. The
+`adaptive` plan made before the first mission is the optimised design with the lifetime
+objective min max_k E_k / B_k for the nominal batteries (`wsnsim.planning.plan_scheme`).
+From the reports it estimates what the planner is not told (`wsnsim.estimators`): each
+node's capacity, offered load and outage rate, each tested against the value the plan
+assumes. A replan uses
 
-- B_k: the reported energies (a dead node is taken out of the design: it gets no
-  blocks, and the others share the mission);
+- B_k: the reported energies, or where the capacity was corrected, the estimated capacity
+  less the metered drain (a dead node is taken out of the design: it gets no blocks, and
+  the others share the mission);
 - data targets: each node's reported backlog, at least one period's data
-  (`wsnsim.traffic.per_period_bits`), with the configured ARQ margin
-  (`traffic.arq_margin`), so a plan carries what is waiting;
-- when: `simulation.replan`: at a death, when a node's reported energy leaves the
-  course the plan predicted (its TX draw and its sleep, `mission_drain_j`) by more than
-  `on_drift` of what it had, and beyond the fuel gauge's rounding, and every N missions
-  if asked (not by default); before the first mission too, if the nodes report other
-  than the full batteries the first design assumed (`battery.initial_soc`); and once the
-  backlog a replan was made to carry is delivered (`backlog`: back to a period's data,
-  not flying a plan sized for the queue it flushed).
+  (`wsnsim.traffic.per_period_bits`, for the estimated load where the test rejected the
+  configured one), with the configured ARQ margin (`traffic.arq_margin`, for the estimated
+  outage rate where the test rejected eps), so a plan carries what is waiting;
+- when: `simulation.replan`: at a death, when a node's energy leaves the course the plan
+  predicted (its TX draw and its sleep, `mission_drain_j`) by more than `on_drift` of what
+  it had, and beyond the fuel gauge's rounding, and every N missions if asked (not by
+  default); when an estimator's test rejects a value the plan assumed (`capacity`,
+  `load`, `outage`); before the first mission too, if the nodes report other than the full
+  batteries the first design assumed (`battery.initial_soc`); and once the backlog a
+  replan was made to carry is delivered (`backlog`: back to a period's data, not flying a
+  plan sized for the queue it flushed).
 
-Each replan is a row of `replans` (`wsnsim.results.REPLANS_COLUMNS`); the plans flown
-are kept with the mission they start at. A replan starts from the trajectory flown
-(`simulation.replan.warm_start`), so it costs a small part of the first design
-(configs/lifetime_adaptive_mixed.yaml: 0.11 s against 0.71 s a replan, median).
+Each replan is a row of `replans` (`wsnsim.results.REPLANS_COLUMNS`: the trigger, the
+evidence and the estimates); the plans flown are kept with the mission they start at. A
+replan starts from the trajectory flown (`simulation.replan.warm_start`), so it costs a
+small part of the first design (configs/lifetime_adaptive_mixed.yaml: 0.11 s against
+0.71 s a replan, median).
 
-What it buys, and when not: the objective is the first node's death. With the paper's
-radio a half battery gets half the energy and all nodes run out together (T = 50 s:
-first death 30 -> 50 missions); where every node already sits on its lower bound
-(T = 100 s) there is nothing to trade. Where sleep dominates the draw (ESP8266: 10.7 J
-an hour against about 2.7 J of TX) the weak node lives little longer even with its TX
-at its bound (51 -> 55 missions), and more replans do not buy more: the objective's
-B_k are energies, so a node that falls behind its share by sleeping is spared further
-at the others' cost (every mission: half the nodes dead at 99 missions, not 102).
+What it buys, and when not. The lifetime objective's gain is not the loop's: an open-loop
+plan with `planner.objective: lifetime` has it too (configs/lifetime_adaptive.yaml: first
+death 30 -> 50 missions either way, and no replan). The loop pays where the plan's model
+is wrong (benchmarks/bench_loop.py, five seeds): capacities spread 25 % around the rated
+one, first death 1.36 times the open-loop lifetime design's and 0.98 times the oracle's;
+a channel worse than planned or a node with more load, queues kept stable where the open
+loop's grow. Where the world is as planned it flies the open loop's plan. Where sleep
+dominates the draw (ESP8266: 10.7 J an hour against about 2.7 J of TX) more replans do
+not buy more: the objective's B_k are energies, so a node that falls behind its share by
+sleeping is spared further at the others' cost (every mission: half the nodes dead at 99
+missions, not 102).
 """
 
 from __future__ import annotations

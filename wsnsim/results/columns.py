@@ -48,6 +48,12 @@ _NODE = Column(
     "sensor node, numbered from 0 in the order of `sensors.positions_m` (node k is the paper's SN k+1)",
 )
 
+
+def _per_node(name: str, unit: str, meaning: str) -> Column:
+    """A column of one value per node as text, `a,b,...`."""
+    return Column(name, "str", unit, meaning + "; one value per node, `a,b,...`")
+
+
 _PARAMETERS = (
     Column("seed", "int", "", "the scenario seed all random streams are spawned from"),
     Column(
@@ -511,9 +517,8 @@ TABLES: dict[str, Table] = {
                     "why it replanned (`simulation.replan`): `every_missions`, `death`, "
                     "`drift`, `start` (before the first mission: the nodes reported "
                     "other than the full batteries the first design assumed), `backlog` "
-                    "(the queue the plan in force was sized to flush is delivered), or an "
-                    "estimator's test rejected a value the plan assumed (wsnsim.estimators): "
-                    "`capacity`, `load` or `outage`",
+                    "(the queue the plan in force was sized to flush is delivered), `capacity`, "
+                    "`load`, `outage` (a test rejected what the plan assumed: wsnsim.estimators)",
                 ),
                 _FEASIBLE,
                 Column("nodes_alive", "Int64", "", "nodes alive, and designed for, at the replan"),
@@ -521,76 +526,19 @@ TABLES: dict[str, Table] = {
                 Column("theta_block_j", "float", "J", "the new block schedule's max_k E_k"),
                 timing("solve_s", "wall time of the replan"),
                 _REASON,
-                Column(
-                    "evidence",
-                    "str",
-                    "",
-                    "what each rejection rests on: the node, the estimate with its bounds and "
-                    "the value assumed; empty when no estimator rejected (`death`, `drift`...)",
+                Column("evidence", "str", "", "what each rejection rests on (estimate, bounds)"),
+                _per_node(
+                    "capacity_est_j", "J", "capacity the plan assumes (rated until rejected)"
                 ),
-                Column(
-                    "capacity_est_j",
-                    "str",
-                    "J",
-                    "battery capacity the new plan assumes per node (one value per node, comma-separated; the rated "
-                    "`battery.capacity_j` until the gauge's bounds reject it)",
-                ),
-                Column(
-                    "capacity_low_j",
-                    "str",
-                    "J",
-                    "lower bound on the capacity from metered energy and fuel gauge (one value per node, comma-separated)",
-                ),
-                Column(
-                    "capacity_high_j",
-                    "str",
-                    "J",
-                    "upper bound on the capacity (one value per node, comma-separated; inf until the gauge has moved a step)",
-                ),
-                Column(
-                    "energy_est_j",
-                    "str",
-                    "J",
-                    "B_k the new plan is made for: the reported energy, or the corrected "
-                    "capacity less the metered drain (one value per node, comma-separated)",
-                ),
-                Column(
-                    "load_est_bits",
-                    "str",
-                    "bit",
-                    "mean bits generated per period so far (one value per node, comma-separated)",
-                ),
-                Column(
-                    "load_ci_bits",
-                    "str",
-                    "bit",
-                    "half-width of its interval at `confidence`'s run-wide level (one value per node, comma-separated)",
-                ),
-                Column(
-                    "outage_est",
-                    "str",
-                    "",
-                    "blocks in outage / blocks sent so far (one value per node, comma-separated)",
-                ),
-                Column(
-                    "outage_low",
-                    "str",
-                    "",
-                    "Clopper-Pearson lower bound on the outage rate at this test's level (one value per node, comma-separated)",
-                ),
-                Column(
-                    "outage_high",
-                    "str",
-                    "",
-                    "its upper bound (one value per node, comma-separated)",
-                ),
-                Column(
-                    "confidence",
-                    "float",
-                    "",
-                    "this test's level: the run-wide 0.99 spent over missions, "
-                    "1 - 0.01 / (n (n + 1)) at the n-th",
-                ),
+                _per_node("capacity_low_j", "J", "its lower bound, metered drain against gauge"),
+                _per_node("capacity_high_j", "J", "its upper bound (inf until the gauge moved)"),
+                _per_node("energy_est_j", "J", "B_k the new plan is made for"),
+                _per_node("load_est_bits", "bit", "mean bits generated per period so far"),
+                _per_node("load_ci_bits", "bit", "half-width of its interval at 99 %"),
+                _per_node("outage_est", "", "blocks in outage / blocks sent so far"),
+                _per_node("outage_low", "", "Clopper-Pearson lower bound at `confidence`"),
+                _per_node("outage_high", "", "its upper bound"),
+                Column("confidence", "float", "", "the test's level, 1 - 0.01 / (n (n + 1))"),
             ),
             "An infeasible replan keeps the plan in force. Each plan flown is saved as "
             "`adaptive_plans/round_<r>/plan.npz`.",
@@ -606,44 +554,13 @@ TABLES: dict[str, Table] = {
                 _NODE,
                 Column("x_m", "float", "m", "the node's ground position, x"),
                 Column("y_m", "float", "m", "the node's ground position, y"),
-                Column(
-                    "capacity_planned_j",
-                    "float",
-                    "J",
-                    "battery capacity the planner is told (`battery.capacity_j`)",
-                ),
-                Column(
-                    "capacity_true_j",
-                    "float",
-                    "J",
-                    "the capacity the simulated battery has: planned times a factor drawn "
-                    "from the seed (`simulation.capacity_spread`)",
-                ),
-                Column(
-                    "traffic_scale",
-                    "float",
-                    "",
-                    "the offered load's multiple of the traffic section's (`simulation.traffic_scale`)",
-                ),
-                Column(
-                    "failure_s",
-                    "float",
-                    "s",
-                    "when the node's hardware fails (`simulation.failures_per_year`); empty: never",
-                ),
-                Column(
-                    "death_round",
-                    "Int64",
-                    "",
-                    "the round (from 1) in which the node died; empty: alive at the end",
-                ),
+                Column("capacity_planned_j", "float", "J", "the rated `battery.capacity_j`"),
+                Column("capacity_true_j", "float", "J", "the simulated battery's (true) capacity"),
+                Column("traffic_scale", "float", "", "the load's multiple of the configured"),
+                Column("failure_s", "float", "s", "hardware failure time; empty: never"),
+                Column("death_round", "Int64", "", "round it died in; empty: alive at the end"),
                 Column("death_s", "float", "s", "when it died; empty: alive at the end"),
-                Column(
-                    "death_cause",
-                    "str",
-                    "",
-                    "`battery` (it ran empty) or `failure` (hardware); empty while alive",
-                ),
+                Column("death_cause", "str", "", "`battery` (ran empty) or `failure`"),
                 *_PARAMETERS,
             ),
             keys=("scheme", "node"),
