@@ -62,7 +62,7 @@ def _compare(capsys, *args: object) -> tuple[int, str, str]:
 def test_identical_runs_compare_equal(runs, capsys) -> None:
     assert_run_matches(runs["second"], runs["golden"])  # solve_s differs: ignored
     code, out, _ = _compare(capsys, runs["second"], runs["golden"])
-    assert code == 0 and out.strip().splitlines()[-1].startswith("same: 9 tables")
+    assert code == 0 and out.strip().splitlines()[-1].startswith("same: 10 tables")
 
 
 def test_a_change_beyond_the_tolerance_names_table_column_and_row(runs, tmp_path, capsys) -> None:
@@ -79,7 +79,7 @@ def test_a_change_beyond_the_tolerance_names_table_column_and_row(runs, tmp_path
     assert "    scheme=static: run " in out
     assert "column blocks_sent: 2 of 16 rows differ" in out  # exact: any change
     assert "scheme=straight, round=2, node=3" in out and "scheme=static, round=2, node=3" in out
-    assert out.splitlines()[-1].startswith("different: 2 of 9 tables")
+    assert out.splitlines()[-1].startswith("different: 2 of 10 tables")
     with pytest.raises(AssertionError, match=r"(?s)summary\.csv.*energy_max_j.*scheme=static"):
         assert_run_matches(runs["first"], golden)
     assert _compare(capsys, runs["first"], golden, "--rtol", "1e-4", "--tables", "summary")[0] == 0
@@ -156,8 +156,8 @@ def test_a_table_missing_from_the_run_or_a_foreign_folder_exits_2(runs, tmp_path
     (tmp_path / "mine" / "summary.csv").write_text("scheme\nx\n")
     code, _, err = _compare(capsys, tmp_path / "mine", runs["golden"])
     assert code == 2 and "not written by wsnsim (no manifest.json)" in err
-    code, _, err = _compare(capsys, runs["first"], runs["golden"], "--tables", "nodes")
-    assert code == 2 and "--tables: nodes: not among the tables" in err
+    code, _, err = _compare(capsys, runs["first"], runs["golden"], "--tables", "trees")
+    assert code == 2 and "--tables: trees: not among the tables" in err
 
 
 def test_update_refreshes_only_a_wsnsim_golden_never_through_symlinks(

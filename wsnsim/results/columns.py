@@ -138,8 +138,8 @@ _SNAPSHOTS = (  # at the round's end
         "battery_reported_j",
         "float",
         "J",
-        "usable energy the node itself reports at the round's end: its state of "
-        "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
+        "usable energy the node itself reports at the round's end: its state of charge "
+        "estimate in whole percent x its rated capacity (wsnsim.energy.reported_energy_j)",
     ),
     Column("alive", "bool", "", "whether the node is alive at the round's end"),
 )

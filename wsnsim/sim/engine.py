@@ -170,8 +170,10 @@ class _Book:
     """Round records: the nodes' tallies and end-of-round snapshots, one (K, columns)
     matrix a round."""
 
-    def __init__(self, nodes: Sequence[Node]) -> None:
+    def __init__(self, nodes: Sequence[Node], rated: Sequence[float]) -> None:
         self.nodes = nodes
+        # a node reports its SoC times its rated capacity (it does not know the true one)
+        self.gauge = [r / n.battery.capacity_j for n, r in zip(nodes, rated, strict=True)]
         self.rows: list[list[list[float]]] = []
         self.alive: list[list[bool]] = []
         self.start_s: list[float] = []
@@ -182,7 +184,7 @@ class _Book:
 
     def close(self, now: float) -> None:
         row = []
-        for n in self.nodes:
+        for n, gauge in zip(self.nodes, self.gauge, strict=True):
             tally, queue = n.tally, n.queue
             aoi = queue.aoi
             row.append(
@@ -190,7 +192,7 @@ class _Book:
                     *[tally[c] for c in ROUND_TALLIES],
                     queue.buffer_bits,
                     n.battery.remaining_j(n.state),
-                    reported_energy_j(n.battery, n.state),
+                    reported_energy_j(n.battery, n.state) * gauge,
                     *[aoi[c] for c in AOI_KEYS],
                 ]
             )
@@ -264,13 +266,13 @@ class _Run:
             )
             for i in range(k)
         ]
-        self.book = _Book(self.nodes)
         truth = world.truth
         self.rated_j = (
             np.array([b.capacity_j for b in world.batteries])
             if truth is None
             else truth.capacity_planned_j
         )
+        self.book = _Book(self.nodes, self.rated_j.tolist())
         self.failure_s = np.full(k, math.inf) if truth is None else truth.failure_s
         self.flown = _Commands(Uav.for_bursts(mission, depletion_s(world.uav, plan.trajectory_m)))
 
