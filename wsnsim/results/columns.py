@@ -14,6 +14,7 @@ __all__ = [
     "DELAY_COLUMNS",
     "ENERGY_STATE_COLUMNS",
     "LIFETIME_COLUMNS",
+    "NODES_COLUMNS",
     "PLAN_SUMMARY_COLUMNS",
     "REPLANS_COLUMNS",
     "ROUNDS_COLUMNS",
@@ -46,6 +47,12 @@ _NODE = Column(
     "",
     "sensor node, numbered from 0 in the order of `sensors.positions_m` (node k is the paper's SN k+1)",
 )
+
+
+def _per_node(name: str, unit: str, meaning: str) -> Column:
+    """A column of one value per node as text, `a,b,...`."""
+    return Column(name, "str", unit, meaning + "; one value per node, `a,b,...`")
+
 
 _PARAMETERS = (
     Column("seed", "int", "", "the scenario seed all random streams are spawned from"),
@@ -131,8 +138,8 @@ _SNAPSHOTS = (  # at the round's end
         "battery_reported_j",
         "float",
         "J",
-        "usable energy the node itself reports at the round's end: its state of "
-        "charge estimate in whole percent (wsnsim.energy.reported_energy_j)",
+        "usable energy the node itself reports at the round's end: its state of charge "
+        "estimate in whole percent x its rated capacity (wsnsim.energy.reported_energy_j)",
     ),
     Column("alive", "bool", "", "whether the node is alive at the round's end"),
 )
@@ -509,8 +516,9 @@ TABLES: dict[str, Table] = {
                     "",
                     "why it replanned (`simulation.replan`): `every_missions`, `death`, "
                     "`drift`, `start` (before the first mission: the nodes reported "
-                    "other than the full batteries the first design assumed) or `backlog` "
-                    "(the queue the plan in force was sized to flush is delivered)",
+                    "other than the full batteries the first design assumed), `backlog` "
+                    "(the queue the plan in force was sized to flush is delivered), `capacity`, "
+                    "`load`, `outage` (a test rejected what the plan assumed: wsnsim.estimators)",
                 ),
                 _FEASIBLE,
                 Column("nodes_alive", "Int64", "", "nodes alive, and designed for, at the replan"),
@@ -518,10 +526,44 @@ TABLES: dict[str, Table] = {
                 Column("theta_block_j", "float", "J", "the new block schedule's max_k E_k"),
                 timing("solve_s", "wall time of the replan"),
                 _REASON,
+                Column("evidence", "str", "", "what each rejection rests on (estimate, bounds)"),
+                _per_node(
+                    "capacity_est_j", "J", "capacity the plan assumes (rated until rejected)"
+                ),
+                _per_node("capacity_low_j", "J", "its lower bound, metered drain against gauge"),
+                _per_node("capacity_high_j", "J", "its upper bound (inf until the gauge moved)"),
+                _per_node("energy_est_j", "J", "B_k the new plan is made for"),
+                _per_node("load_est_bits", "bit", "mean bits generated per period so far"),
+                _per_node("load_ci_bits", "bit", "half-width of its interval at 99 %"),
+                _per_node("outage_est", "", "blocks in outage / blocks sent so far"),
+                _per_node("outage_low", "", "Clopper-Pearson lower bound at `confidence`"),
+                _per_node("outage_high", "", "its upper bound"),
+                Column("confidence", "float", "", "the test's level, 1 - 0.01 / (n (n + 1))"),
             ),
             "An infeasible replan keeps the plan in force. Each plan flown is saved as "
             "`adaptive_plans/round_<r>/plan.npz`.",
             keys=("scheme", "round"),
+        ),
+        Table(
+            "nodes",
+            "`nodes.csv`",
+            "`wsnsim simulate`, `run`",
+            "per (feasible scheme, node): the world the node lived in and how it died",
+            (
+                _SCHEME,
+                _NODE,
+                Column("x_m", "float", "m", "the node's ground position, x"),
+                Column("y_m", "float", "m", "the node's ground position, y"),
+                Column("capacity_planned_j", "float", "J", "the rated `battery.capacity_j`"),
+                Column("capacity_true_j", "float", "J", "the simulated battery's (true) capacity"),
+                Column("traffic_scale", "float", "", "the load's multiple of the configured"),
+                Column("failure_s", "float", "s", "hardware failure time; empty: never"),
+                Column("death_round", "Int64", "", "round it died in; empty: alive at the end"),
+                Column("death_s", "float", "s", "when it died; empty: alive at the end"),
+                Column("death_cause", "str", "", "`battery` (ran empty) or `failure`"),
+                *_PARAMETERS,
+            ),
+            keys=("scheme", "node"),
         ),
         Table(
             "sweep",
@@ -612,3 +654,4 @@ LIFETIME_COLUMNS = TABLES["lifetime"].names()
 SIMULATION_SUMMARY_COLUMNS = TABLES["summary"].names()
 DELAY_COLUMNS = TABLES["delay"].names()
 REPLANS_COLUMNS = TABLES["replans"].names()
+NODES_COLUMNS = TABLES["nodes"].names()
