@@ -27,7 +27,7 @@ import time
 from wsnsim.adaptive import simulate_closed_loop
 from wsnsim.config import Config, load_config
 from wsnsim.pipeline import make_plans
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 MIXED = "configs/lifetime_adaptive_mixed.yaml"
 PAPER = "configs/lifetime_adaptive.yaml"

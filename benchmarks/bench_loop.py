@@ -35,7 +35,7 @@ from wsnsim.config import Config, load_config
 from wsnsim.estimators import Estimates, margin_bits, period_bits
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import draw_truth
+from wsnsim.simulation import draw_truth
 
 CASES = {
     "capacity": ("configs/loop_capacity.yaml", ["simulation.capacity_spread=0"]),

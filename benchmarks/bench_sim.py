@@ -45,7 +45,7 @@ from wsnsim.config import Config, apply_overrides, parse_overrides, read_yaml, v
 from wsnsim.plan import Plan, load_plan
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = "configs/paper.yaml"
 SIMULATOR_SECTIONS = ("radio", "battery", "traffic", "simulation")
@@ -205,7 +205,7 @@ from wsnsim.config import apply_overrides, parse_overrides, read_yaml, validate
 from wsnsim.plan import load_plan
 
 try:
-    from wsnsim.world import simulate
+    from wsnsim.simulation import simulate
 except ImportError:  # a checkout from before the world was built once from the config
     from wsnsim.sim import simulate
 

@@ -31,7 +31,7 @@ _API = {
     "Plan": "wsnsim.plan",
     "load_plan": "wsnsim.plan",
     "save_plan": "wsnsim.plan",
-    "simulate": "wsnsim.world",
+    "simulate": "wsnsim.simulation",
     "write_simulation": "wsnsim.sim",
     "run_sweep": "wsnsim.sweep",
     "read_sweep": "wsnsim.sweep",
@@ -60,8 +60,8 @@ if TYPE_CHECKING:
     from wsnsim.pipeline import load_plans, make_plans, run, write_plans
     from wsnsim.plan import Plan, load_plan, save_plan
     from wsnsim.sim import write_simulation
+    from wsnsim.simulation import simulate
     from wsnsim.sweep import read_sweep, run_sweep
-    from wsnsim.world import simulate
 
 
 def __getattr__(name: str) -> Any:

@@ -14,7 +14,7 @@ assumes. A replan uses
   less the metered drain (a dead node is taken out of the design: it gets no blocks, and
   the others share the mission);
 - data targets: each node's reported backlog, at least one period's data
-  (`wsnsim.traffic.per_period_bits`, for the estimated load where the test rejected the
+  (`wsnsim.targets.per_period_bits`, for the estimated load where the test rejected the
   configured one), with the configured ARQ margin (`traffic.arq_margin`, for the estimated
   outage rate where the test rejected eps), so a plan carries what is waiting;
 - when: `simulation.replan`: at a death, when a node's energy leaves the course the plan
@@ -69,8 +69,8 @@ from wsnsim.planning import plan_scheme
 from wsnsim.results import replans_table
 from wsnsim.scenario import build
 from wsnsim.sim import NetworkReport, SimulationResult, World
-from wsnsim.traffic import per_period_bits
-from wsnsim.world import build_world, simulate
+from wsnsim.simulation import build_world, simulate
+from wsnsim.targets import per_period_bits
 
 __all__ = ["AdaptiveLoop", "replan", "save_flown_plans", "simulate_closed_loop"]
 
@@ -188,7 +188,7 @@ class AdaptiveLoop:
     config: Config
     plan: Plan
     planner: Callable[..., Plan] = replan  # (config, report, warm=..., knowledge=...)
-    world: World | None = None  # the config's (`wsnsim.world.build_world`), built if not given
+    world: World | None = None  # the config's (`wsnsim.simulation.build_world`), built if not given
     rows: list[dict[str, object]] = field(default_factory=list)
     flown: list[tuple[int, Plan]] = field(default_factory=list)  # (first round, plan)
     estimates: Estimates = field(init=False)
@@ -313,7 +313,7 @@ class AdaptiveLoop:
 def simulate_closed_loop(
     config: Config, plans: Sequence[Plan], progress: Callable[[int], None] | None = None
 ) -> tuple[SimulationResult, dict[str, AdaptiveLoop]]:
-    """`wsnsim.world.simulate` with every feasible `adaptive` plan under its closed loop.
+    """`wsnsim.simulation.simulate` with every feasible `adaptive` plan under its closed loop.
 
     Returns the result (its `replans` table filled) and the loops (their plans flown).
     """

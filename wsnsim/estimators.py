@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.special import betaincinv, ndtri
 
-from wsnsim.traffic import per_period_bits, poisson_quantile
+from wsnsim.targets import per_period_bits, poisson_quantile
 
 if TYPE_CHECKING:
     from wsnsim.config import Config
@@ -292,7 +292,7 @@ class Estimates:
 
 def period_bits(config: Config, load_bits: np.ndarray) -> np.ndarray:
     """A period's data `traffic.design` asks for when each node's mean load per period is
-    `load_bits` (K,), bits: as `wsnsim.traffic.per_period_bits` for that load."""
+    `load_bits` (K,), bits: as `wsnsim.targets.per_period_bits` for that load."""
     t = config.traffic
     nominal = Estimates.nominal(config).load_in_use
     if t.model == "poisson" and t.design == "quantile":
@@ -308,7 +308,7 @@ def period_bits(config: Config, load_bits: np.ndarray) -> np.ndarray:
 def margin_bits(
     config: Config, base: np.ndarray, outage: np.ndarray, peak_rate_bps_hz: np.ndarray
 ) -> np.ndarray:
-    """`wsnsim.traffic.target_bits` with each node's own outage rate for epsilon, bits."""
+    """`wsnsim.targets.target_bits` with each node's own outage rate for epsilon, bits."""
     t = config.traffic
     if not config.simulation.arq or t.arq_margin == "none":
         return base

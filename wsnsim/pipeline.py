@@ -136,7 +136,7 @@ def run(
     config: Config, plans: Sequence[Plan], progress: Callable[[int], None] | None = None
 ) -> tuple[SimulationResult, dict[str, AdaptiveLoop]]:
     """Simulate `plans` under `config`: the closed loop when a plan is scheme `adaptive`
-    (`wsnsim.adaptive.simulate_closed_loop`), otherwise `wsnsim.world.simulate`.
+    (`wsnsim.adaptive.simulate_closed_loop`), otherwise `wsnsim.simulation.simulate`.
 
     Returns the result and the adaptive loops with the plans they flew (`loop.flown`, for
     `wsnsim.adaptive.save_flown_plans`; empty in open loop). `progress(1)` after each mission.
@@ -145,6 +145,6 @@ def run(
         from wsnsim.adaptive import simulate_closed_loop
 
         return simulate_closed_loop(config, plans, progress=progress)
-    from wsnsim.world import simulate
+    from wsnsim.simulation import simulate
 
     return simulate(config, plans, progress=progress), {}

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from wsnsim.channel import FadingLaw, db_to_linear, dbm_to_w, fading_law, rate_bps_hz
 from wsnsim.config import Config
-from wsnsim.traffic import design_bits
+from wsnsim.targets import design_bits
 
 __all__ = ["Scenario", "build"]
 
@@ -229,7 +229,7 @@ def _frozen(a: ArrayLike) -> np.ndarray:
 def build(config: Config) -> Scenario:
     """Convert a validated config into a `Scenario` (dB -> linear, layouts drawn).
 
-    Its data targets S_k come from the traffic model (`wsnsim.traffic.design_bits`).
+    Its data targets S_k come from the traffic model (`wsnsim.targets.design_bits`).
     """
     law = fading_law(config.link.fading)
     scenario = Scenario(

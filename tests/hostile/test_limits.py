@@ -100,7 +100,7 @@ def test_too_many_packets_are_refused_by_simulation_not_by_planning(setting, key
 
 def test_the_packet_limit_counts_nodes_and_the_poisson_tail():
     from wsnsim.config import MAX_MISSION_PACKETS, ConfigError, check_simulation, load_config
-    from wsnsim.traffic import mission_packets
+    from wsnsim.targets import mission_packets
 
     fixed = load_config(PAPER, ["traffic.packet_bits=8000"])
     assert mission_packets(fixed).tolist() == [1250.0] * 4  # 10 Mbit in 8 kbit packets

@@ -12,7 +12,7 @@ from wsnsim.adaptive import AdaptiveLoop, replan
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 FAST = partial(replan, scheme="static")  # the loop's machinery with a quick LP design
 

@@ -9,7 +9,7 @@ from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 PLANS = {}

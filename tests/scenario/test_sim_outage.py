@@ -8,7 +8,7 @@ from wsnsim.channel import RicianFading
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = "configs/paper.yaml"
 MISSIONS = ["simulation.missions=25"]  # x 4736 blocks of the straight plan, 7345 of the static

@@ -12,7 +12,7 @@ from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 LONG = ["battery.capacity_j=1e9", "simulation.delay=false"]

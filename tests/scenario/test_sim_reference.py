@@ -21,7 +21,7 @@ from wsnsim.energy import make_battery, reported_energy_j
 from wsnsim.planning import plan_scheme
 from wsnsim.results import ROUND_SNAPSHOTS, ROUND_TALLIES
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 

@@ -11,7 +11,7 @@ import wsnsim
 def test_every_public_name_resolves_to_its_owner() -> None:
     for name in wsnsim.__all__:
         assert getattr(wsnsim, name) is not None
-    assert wsnsim.simulate.__module__ == "wsnsim.world"
+    assert wsnsim.simulate.__module__ == "wsnsim.simulation"
     assert wsnsim.run.__module__ == "wsnsim.pipeline"
     assert sorted(dir(wsnsim)) == sorted(wsnsim.__all__)
 

@@ -357,7 +357,7 @@ def test_run_picks_the_closed_loop_only_for_an_adaptive_plan(monkeypatch) -> Non
     from wsnsim import pipeline
 
     calls = []
-    monkeypatch.setattr("wsnsim.world.simulate", lambda c, p, progress: calls.append("open"))
+    monkeypatch.setattr("wsnsim.simulation.simulate", lambda c, p, progress: calls.append("open"))
     monkeypatch.setattr(
         "wsnsim.adaptive.simulate_closed_loop",
         lambda c, p, progress: (calls.append("closed"), {"adaptive": "loop"}),

@@ -293,7 +293,7 @@ def test_the_config_is_in_no_import_circle() -> None:
             reached.add(m)
             todo.extend(graph.get(m, ()))
     assert "wsnsim.config" not in reached, sorted(m for m in reached if "wsnsim.config" in graph[m])
-    assert {"wsnsim.channel", "wsnsim.energy.radios", "wsnsim.traffic"} <= reached  # the checks
+    assert {"wsnsim.channel", "wsnsim.energy.radios", "wsnsim.targets"} <= reached  # the checks
 
 
 def test_config_modules_and_functions_are_small() -> None:

@@ -26,7 +26,7 @@ from wsnsim.estimators import (
 )
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.traffic import target_bits
+from wsnsim.targets import target_bits
 
 CAPACITY = "configs/loop_capacity.yaml"
 

@@ -20,8 +20,8 @@ from wsnsim.results import (
     schedule_table,
     trajectory_table,
 )
+from wsnsim.simulation import simulate
 from wsnsim.sweep import run_sweep
-from wsnsim.world import simulate
 
 QUICK = ["planner.schemes=[straight, static]", "mission.duration_s=40"]
 REGENERATE = "then run `python -m wsnsim.results docs/outputs.md`"

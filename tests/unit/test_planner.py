@@ -389,7 +389,7 @@ def test_no_solver_writes_to_stdout(tmp_path) -> None:
 
 
 def test_zigzag_trajectory_fits_and_widens_to_the_tour() -> None:
-    from wsnsim.planning.design import zigzag_trajectory
+    from wsnsim.planning.trajectory import zigzag_trajectory
 
     for duration, nodes_hit in ((40.0, False), (400.0, True)):
         s = build(paper_config(**{"mission.duration_s": duration}))

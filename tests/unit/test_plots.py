@@ -19,7 +19,7 @@ from wsnsim.plots import (
     schedule_figure,
 )
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = str(PAPER_DEFAULTS)
 

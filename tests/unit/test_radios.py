@@ -15,7 +15,7 @@ from wsnsim.config import ConfigError, load_config
 from wsnsim.energy.radios import RADIOS
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 PERIOD_S = 3600.0

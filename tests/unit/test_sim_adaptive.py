@@ -24,7 +24,7 @@ from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import NetworkReport
-from wsnsim.world import build_world, simulate
+from wsnsim.simulation import build_world, simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 FAST = partial(replan, scheme="static")  # the loop's machinery with a quick LP design

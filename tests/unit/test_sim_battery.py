@@ -91,7 +91,7 @@ def test_per_node_capacity_and_soc_reach_the_nodes():
     from wsnsim.config import load_config
     from wsnsim.planning import plan_scheme
     from wsnsim.scenario import build
-    from wsnsim.world import simulate
+    from wsnsim.simulation import simulate
 
     caps, socs = [5.0, 10.0, 20.0, 40.0], [1.0, 0.5, 0.25, 1.0]
     config = load_config(
@@ -131,7 +131,7 @@ def test_per_node_battery_keys_are_checked(override, message):
 
 def test_node_batteries_resolve_chemistry_and_share_equal_models():
     from wsnsim.config import load_config
-    from wsnsim.world import node_batteries
+    from wsnsim.simulation import node_batteries
 
     section = load_config(PAPER, ["battery.kind=kibam", "battery.capacity_j=[1, 2, 1, 1]"]).battery
     models = node_batteries(section, 4)
@@ -152,7 +152,7 @@ def test_idle_node_follows_the_self_discharge_closed_form_over_years(sleep_w):
     from wsnsim.config import load_config
     from wsnsim.planning import plan_scheme
     from wsnsim.scenario import build
-    from wsnsim.world import simulate
+    from wsnsim.simulation import simulate
 
     month, f, q0 = 365.25 / 12 * 86400.0, 0.02, 9000.0
     config = load_config(
@@ -219,7 +219,7 @@ def test_a_new_battery_model_runs_through_the_simulator():
     from wsnsim.planning import plan_scheme
     from wsnsim.scenario import build
     from wsnsim.sim import simulate
-    from wsnsim.world import build_world, plan_params
+    from wsnsim.simulation import build_world, plan_params
 
     config = load_config(PAPER, ["simulation.transmit=schedule", "simulation.missions=5"])
     plan = plan_scheme(build(config), "straight")

@@ -5,7 +5,7 @@ import pytest
 from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import RADIO_PROFILES, ConfigError, Propulsion, load_config
 from wsnsim.energy import KiBaM, LinearBattery, PeukertBattery, RotaryWing, make_battery
-from wsnsim.world import radio_profile
+from wsnsim.simulation import radio_profile
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 

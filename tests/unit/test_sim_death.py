@@ -13,7 +13,7 @@ from tests.conftest import PAPER_DEFAULTS
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = PAPER_DEFAULTS  # the paper scenario with the simulator's defaults (paper radio)
 PERIOD_S = 3600.0
@@ -138,8 +138,8 @@ def test_death_at_a_beacon(plans):
     """Sleep-only draw until its first beacon, with exactly that much charge: the node whose
     beacon comes last dies as it comes (after all others, who spend 0.1 W from their own
     earlier beacons) and sends nothing."""
-    from wsnsim.sim.schedule import bursts
-    from wsnsim.world import build_world
+    from wsnsim.sim.bursts import bursts
+    from wsnsim.simulation import build_world
 
     plan, p = plans["static"], 0.002
     config0 = load_config(PAPER, [*_flat_radio(p), "simulation.transmit=schedule"])

@@ -11,7 +11,7 @@ from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import write_simulation
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 

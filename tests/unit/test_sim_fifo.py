@@ -14,7 +14,7 @@ from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import delay
 from wsnsim.sim.delay import LogHistogram, LosslessFifo
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
 
 
 def _scenario(seed: int):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from wsnsim.channel import capacity_bps_hz
+from wsnsim.sim.arrivals import TrafficSource
 from wsnsim.sim.link import deliver, outage_threshold
-from wsnsim.sim.traffic import TrafficSource
 
 
 def test_threshold_is_where_capacity_reaches_the_rate():

@@ -6,10 +6,10 @@ import pytest
 from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
-from wsnsim.sim.radio import IDLE, TX, WAKEUP
-from wsnsim.sim.schedule import block_offsets, bursts
+from wsnsim.sim.bursts import block_offsets, bursts
+from wsnsim.sim.radio_states import IDLE, TX, WAKEUP
 from wsnsim.sim.uav import Uav
-from wsnsim.world import build_world
+from wsnsim.simulation import build_world
 
 
 def test_offsets_hand_over_from_the_earlier_burst():

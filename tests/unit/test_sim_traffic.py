@@ -14,8 +14,8 @@ from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim.delay import LogHistogram, fifo_departures
-from wsnsim.traffic import design_bits, poisson_quantile
-from wsnsim.world import simulate
+from wsnsim.simulation import simulate
+from wsnsim.targets import design_bits, poisson_quantile
 
 PAPER = str(PAPER_DEFAULTS)  # the paper scenario, simulator sections at their defaults
 PERIOD_S = 3600.0

@@ -12,7 +12,7 @@ from wsnsim.energy import RotaryWing, uav_energy_j
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import uav
-from wsnsim.world import build_world, simulate
+from wsnsim.simulation import build_world, simulate
 
 
 def depletion_s(config, trajectory_m):

@@ -10,7 +10,7 @@ from wsnsim.config import load_config
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.sim import write_simulation
-from wsnsim.world import SECONDS_PER_YEAR, build_world, draw_truth, simulate
+from wsnsim.simulation import SECONDS_PER_YEAR, build_world, draw_truth, simulate
 
 PAPER = str(PAPER_DEFAULTS)
 

@@ -46,7 +46,7 @@ def _never_ends(config: Config) -> str | None:
 def _packets(config: Config) -> str | None:
     """With delays, every packet of a mission is held in memory; Poisson counts are drawn by
     numpy, whose sampler takes means up to about 9.2e18."""
-    from wsnsim.traffic import mission_packets
+    from wsnsim.targets import mission_packets
 
     t, k = config.traffic, config.sensors.count
     if t.model == "poisson" and t.rate_hz * config.simulation.period_s > MAX_POISSON_MEAN:

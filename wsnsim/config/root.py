@@ -1,7 +1,7 @@
 """The whole scenario, `Config`, and the checks across its sections.
 
 Two checks need physics: a datasheet radio must run the link, and a run bounded only by
-deaths must end. They use `wsnsim.channel`, `wsnsim.energy.radios` and `wsnsim.traffic`,
+deaths must end. They use `wsnsim.channel`, `wsnsim.energy.radios` and `wsnsim.targets`,
 none of which imports the config at run time, so there is no import circle.
 """
 
@@ -155,7 +155,7 @@ class Config(_Frozen):
         mission even from the closest point a trajectory reaches: no mission can serve it."""
         import numpy as np
 
-        from wsnsim.traffic import target_bits
+        from wsnsim.targets import target_bits
 
         uav, mission = self.uav, self.mission
         nodes = self.sensor_positions_m()
@@ -237,7 +237,7 @@ class Config(_Frozen):
         its sleep power between missions. Nominal capacity (no rate-capacity gain)."""
         import numpy as np
 
-        from wsnsim.traffic import target_bits
+        from wsnsim.targets import target_bits
 
         peak = self.peak_rates_bps_hz()
         traffic = self.traffic

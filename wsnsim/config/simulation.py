@@ -238,7 +238,7 @@ class _TrafficDesign(_Frozen):
     ARQ: `none` plans that as is (the paper; the queue then grows by about eps S_k a
     mission); `mean` divides by (1 - eps), so the expected delivery equals it;
     `quantile` plans enough that one mission delivers it with probability
-    `arq_quantile` (wsnsim.traffic.design_bits).
+    `arq_quantile` (wsnsim.targets.design_bits).
     """
 
     model: str  # each traffic model's tag, first (error messages name it first)
@@ -362,7 +362,7 @@ class Simulation(_Frozen):
         description="the adaptive scheme's rule (other schemes never replan)",
     )
     # the world unlike the plan: the planner and the open-loop schemes see the nominal
-    # battery.capacity_j and traffic, the simulator runs these (wsnsim.world)
+    # battery.capacity_j and traffic, the simulator runs these (wsnsim.simulation)
     capacity_spread: NonNegative = Field(
         default=0.0,
         description="each node's true capacity is battery.capacity_j times a factor drawn once "

@@ -38,6 +38,7 @@ __all__ = [
     "taylor_terms",
     "toward_straight",
     "within_limits",
+    "zigzag_trajectory",
 ]
 
 _KM = 1000.0
@@ -321,3 +322,49 @@ def within_limits(scenario: Scenario, trajectory_m: np.ndarray) -> bool:
     if scenario.max_accel_step_m is not None and not flyable(scenario, trajectory_m):
         return False
     return budget is None or uav_energy_j(scenario.config, trajectory_m) <= budget
+
+
+def zigzag_trajectory(scenario: Scenario) -> np.ndarray:
+    """The widest zigzag through the SNs that fits in T, (M, 2), m.
+
+    Each SN w_k is moved towards its projection p_k on the segment q_0 -> q_F,
+    to p_k + a (w_k - p_k), and the UAV flies q_0 -> those points (in their
+    order along the segment) -> q_F at constant speed; `a` in [0, 1] is the
+    largest (bisection) whose path fits in (M - 1) slots at V_max. a = 0 is
+    straight flight, a = 1 a tour through every SN without hovering: a start
+    for Algorithm 2 and its feasibility phase when the tour does not fit.
+    """
+    s = scenario
+    start, end = s.start_m, s.end_m
+    axis = end - start
+    length2 = float(axis @ axis)
+    t = (
+        np.clip((s.nodes_m - start) @ axis / length2, 0.0, 1.0)
+        if length2 > 0
+        else np.zeros(s.n_nodes)
+    )
+    order = np.argsort(t, kind="stable")
+    proj = start + t[order, None] * axis
+    w = s.nodes_m[order]
+    budget = s.max_step_m * (s.slots - 1) * (1 - 1e-9)
+
+    def path(a: float) -> np.ndarray:
+        return np.vstack([start, proj + a * (w - proj), end])
+
+    def length(points: np.ndarray) -> float:
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+    lo, hi = 0.0, 1.0
+    if length(path(hi)) > budget:
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if length(path(mid)) <= budget else (lo, mid)
+    else:
+        lo = 1.0
+    points = path(lo)
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    where = np.linspace(0.0, arc[-1], s.slots)
+    q = np.column_stack([np.interp(where, arc, points[:, 0]), np.interp(where, arc, points[:, 1])])
+    q[0], q[-1] = start, end
+    return q

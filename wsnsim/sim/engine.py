@@ -2,7 +2,7 @@
 
 Each scheme gets its own SimPy environment with one UAV process; the nodes act on
 its commands and on their own timers (`wsnsim.sim.node`). The simulation reads only a
-`World` (`wsnsim.world.build_world` makes one from a config) and the plans.
+`World` (`wsnsim.simulation.build_world` makes one from a config) and the plans.
 Randomness comes only from generators spawned from the world's seed (spawn key
 (1,); the random layout uses (0,)): one fading stream per node, one traffic
 stream and one for the packets' generation times, the same for every scheme, so
@@ -37,9 +37,9 @@ from wsnsim.results import (
     rounds_table,
     simulation_summary,
 )
+from wsnsim.sim.arrivals import Arrivals
+from wsnsim.sim.bursts import bursts
 from wsnsim.sim.node import AOI_KEYS, Clock, Node
-from wsnsim.sim.schedule import bursts
-from wsnsim.sim.traffic import Arrivals
 from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, uav_process
 from wsnsim.sim.world import World
 

@@ -52,11 +52,11 @@ import simpy
 from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel
 from wsnsim.energy.load import Load
+from wsnsim.sim.bursts import Burst
 from wsnsim.sim.delay import BIT_TOL
 from wsnsim.sim.link import deliver
 from wsnsim.sim.queue import AOI_KEYS, Queue
-from wsnsim.sim.radio import STATES, RadioProfile
-from wsnsim.sim.schedule import Burst
+from wsnsim.sim.radio_states import STATES, RadioProfile
 
 __all__ = ["AOI_KEYS", "TALLIES", "TIME_TOL_S", "Clock", "InFlight", "Node", "Phase"]
 

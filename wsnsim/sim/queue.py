@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
+from wsnsim.sim.bursts import Burst
 from wsnsim.sim.delay import REBASE_BITS, LogHistogram, LosslessFifo, fifo_departures
 from wsnsim.sim.link import block_flow
-from wsnsim.sim.schedule import Burst
 
 __all__ = ["AOI_KEYS", "Queue"]
 

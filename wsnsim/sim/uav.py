@@ -2,7 +2,7 @@
 
 Its position in slot m is the plan's q[m] (the paper's discretisation); the
 channel each block sees there is fixed per plan and lives in the bursts
-(`wsnsim.sim.schedule`). Its propulsion energy is reported with the planner's
+(`wsnsim.sim.bursts`). Its propulsion energy is reported with the planner's
 function (`wsnsim.energy.mission_energy_j`); with an on-board energy per mission
 (`UavSpec.battery_j`) it is drained slot by slot in
 every mission (recharged between missions) and, when it runs out, the UAV
@@ -21,8 +21,8 @@ import numpy as np
 import simpy
 
 from wsnsim.energy import mission_energy_j, slot_energy_j
+from wsnsim.sim.bursts import Burst
 from wsnsim.sim.node import Clock, Node
-from wsnsim.sim.schedule import Burst
 from wsnsim.sim.world import UavSpec
 
 __all__ = ["Uav", "depletion_s", "plan_warnings", "uav_process"]

@@ -1,4 +1,4 @@
-"""The simulated world: everything a run reads, built once (`wsnsim.world.build_world`).
+"""The simulated world: everything a run reads, built once (`wsnsim.simulation.build_world`).
 
 Pure, frozen data in SI units: the nodes and the link budget the bursts are laid out
 with, the radio and its power per state, one battery model per node, the traffic
@@ -16,8 +16,8 @@ import numpy as np
 
 from wsnsim.channel import FadingLaw
 from wsnsim.energy import BatteryModel, PropulsionModel
-from wsnsim.sim.radio import RadioProfile
-from wsnsim.sim.traffic import TrafficSource
+from wsnsim.sim.arrivals import TrafficSource
+from wsnsim.sim.radio_states import RadioProfile
 
 __all__ = ["Link", "Settings", "Truth", "UavSpec", "World"]
 
@@ -96,7 +96,7 @@ class World:
     uav: UavSpec
     settings: Settings
     params: Mapping[str, object]
-    # the truth the planner is not told (wsnsim.world.Truth): None, the world as planned
+    # the truth the planner is not told (wsnsim.simulation.Truth): None, the world as planned
     truth: Truth | None = None
 
     @property

@@ -18,10 +18,10 @@ from wsnsim.config import Battery, Config, ConfigError, Radio
 from wsnsim.energy import BatteryModel, RotaryWing, make_battery
 from wsnsim.plan import Plan
 from wsnsim.scenario import build
+from wsnsim.sim.arrivals import TrafficSource
 from wsnsim.sim.engine import Controller, SimulationResult
 from wsnsim.sim.engine import simulate as simulate_world
-from wsnsim.sim.radio import RadioProfile
-from wsnsim.sim.traffic import TrafficSource
+from wsnsim.sim.radio_states import RadioProfile
 from wsnsim.sim.world import Link, Settings, Truth, UavSpec, World
 
 __all__ = [

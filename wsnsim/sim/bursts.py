@@ -18,7 +18,7 @@ import numpy as np
 from wsnsim.channel import path_gain
 from wsnsim.plan import Plan
 from wsnsim.sim.link import outage_threshold
-from wsnsim.sim.radio import IDLE, TX, WAKEUP, RadioProfile
+from wsnsim.sim.radio_states import IDLE, TX, WAKEUP, RadioProfile
 from wsnsim.sim.world import Link
 
 __all__ = ["Burst", "block_offsets", "bursts"]

@@ -2,7 +2,7 @@
 
 A node's radio runs SLEEP -> WAKEUP -> TX (with IDLE gaps between its own
 blocks inside a burst) -> SLEEP. The presets come with the config's `radio`
-section (`wsnsim.world.radio_profile`); the datasheet radios (cc2420, nrf24l01p,
+section (`wsnsim.simulation.radio_profile`); the datasheet radios (cc2420, nrf24l01p,
 esp8266), with their sources, in `wsnsim.energy.radios.RADIOS`: their TX draw
 is the datasheet's current at the node's output power times the supply voltage,
 their wake-up one segment of the datasheet's wake-up time at its mean power
