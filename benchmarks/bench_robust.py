@@ -39,7 +39,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from wsnsim.config import Planner, apply_overrides, read_yaml, validate  # noqa: E402
+from wsnsim.config import ConfigError, Planner, apply_overrides, read_yaml, validate  # noqa: E402
 from wsnsim.pipeline import make_plans  # noqa: E402
 from wsnsim.planning import plan_scheme  # noqa: E402
 from wsnsim.scenario import build  # noqa: E402
@@ -92,8 +92,27 @@ class _Stdout:
         self._file.close()
 
 
+def _refused(i: int, overrides: dict[str, object], err: ConfigError) -> dict[str, object]:
+    """A scenario the config refuses before planning (a node no mission can reach): every
+    scheme infeasible, explained by the config's message."""
+    layout = overrides["sensors.random"]
+    row: dict[str, object] = {"index": i, "K": layout["count"], "side_m": layout["side_m"],  # type: ignore[index]
+                              "layout_seed": layout["seed"], "T_s": overrides["mission.duration_s"],  # type: ignore[index]
+                              "S_bits": overrides["sensors.data_bits"],
+                              "eps": overrides["link.outage_target"],
+                              "rician_k": overrides["link.fading.k_factor"],
+                              "crash": "", "stdout": "", "wall_s": 0.0, "outer": 0}  # fmt: skip
+    for scheme in ("optimized", "straight", "static"):
+        row |= {f"{scheme}_feasible": False, f"{scheme}_reason": f"refused: {err}",
+                f"{scheme}_s": 0.0, f"{scheme}_theta_j": np.nan}  # fmt: skip
+    return row
+
+
 def run_one(i: int, overrides: dict[str, object], compare: bool) -> dict[str, object]:
-    cfg = config(overrides)
+    try:
+        cfg = config(overrides)
+    except ConfigError as err:
+        return _refused(i, overrides, err)
     row: dict[str, object] = {
         "index": i,
         "K": cfg.sensors.count,
