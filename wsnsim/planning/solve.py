@@ -76,7 +76,31 @@ def no_stdout() -> Iterator[None]:
                 _saved_fd = None
 
 
-def interruptible(call: Callable[[threading.Event], T], nonzeros: float) -> T:
+class Stop(threading.Event):
+    """The stop flag a solver's callback polls. In a direct call the callback runs in the
+    main thread, where a signal's handler may raise inside it; native code would print
+    that exception and drop it, so the callback keeps it, stops the solver, and
+    `interruptible` raises it once the solver has returned."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.caught: BaseException | None = None
+
+    def poll(self, _info: object = None) -> bool:
+        """True when the solver should stop (Clarabel's termination callback)."""
+        try:
+            return self.is_set()
+        except BaseException as err:
+            self.caught = err
+            return True
+
+    def poll_highs(self, event: Any) -> None:
+        """HiGHS's interrupt callback: interrupt when the solver should stop."""
+        if self.poll():
+            event.interrupt()
+
+
+def interruptible(call: Callable[[Stop], T], nonzeros: float) -> T:
     """`call(stop)`, a native solver call on a problem of `nonzeros` constraint entries,
     run so that a signal is honoured while it runs.
 
@@ -91,9 +115,12 @@ def interruptible(call: Callable[[threading.Event], T], nonzeros: float) -> T:
     on. A small problem, done in milliseconds, runs directly, as does every call off the
     main thread (no handler runs there).
     """
-    stop = threading.Event()
+    stop = Stop()
     if nonzeros < _SMALL or threading.current_thread() is not threading.main_thread():
-        return call(stop)
+        value = call(stop)
+        if stop.caught is not None:  # a signal's exception, raised inside a callback
+            raise stop.caught
+        return value
     out: dict[str, Any] = {}
 
     def work() -> None:
@@ -153,7 +180,7 @@ def solve(problem: cp.Problem, solvers: Sequence[str]) -> float:
     raise SolverError("; ".join(failures) or "no solver given")
 
 
-def _solve_cvxpy(problem: cp.Problem, name: str, stop: threading.Event) -> None:
+def _solve_cvxpy(problem: cp.Problem, name: str, stop: Stop) -> None:
     # cvxpy passes no callback to its solvers: an interrupted one finishes on its own
     problem.solve(solver=name, warm_start=True)
 
@@ -203,14 +230,10 @@ _Answer = tuple[str, np.ndarray | None, np.ndarray | None]  # (status, x, u) of 
 
 
 def _highs(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: Stop
 ) -> _Answer:
     # highspy itself, not scipy's linprog: its argument checks cost four times the solve
     import highspy
-
-    def poll(event: Any) -> None:  # HiGHS returns (status kInterrupt) within an iteration
-        if stop.is_set():
-            event.interrupt()
 
     n, m = len(c), len(b_ub)
     inf = highspy.kHighsInf
@@ -229,8 +252,9 @@ def _highs(
     h.setOptionValue("output_flag", False)
     h.setOptionValue("solver", "simplex")
     h.passModel(lp)
-    h.cbSimplexInterrupt += poll
-    h.cbIpmInterrupt += poll
+    # HiGHS returns (status kInterrupt) within an iteration of the stop
+    h.cbSimplexInterrupt += stop.poll_highs
+    h.cbIpmInterrupt += stop.poll_highs
     h.run()
     status = h.getModelStatus()
     if status in (  # our LPs are bounded below: "unbounded or infeasible" is infeasible
@@ -245,7 +269,7 @@ def _highs(
 
 
 def _piqp(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: Stop
 ) -> _Answer:
     import piqp  # no callback: an interrupted PIQP finishes on its own
 
@@ -272,7 +296,7 @@ def _piqp(
 
 
 def _clarabel(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: threading.Event
+    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: Stop
 ) -> _Answer:
     import clarabel
 
@@ -295,14 +319,14 @@ def _clarabel(
     return "optimal", np.asarray(sol.x), np.asarray(sol.z)[: a_ub.shape[0]]
 
 
-def clarabel_solve(problem: tuple, stop: threading.Event) -> Any:
+def clarabel_solve(problem: tuple, stop: Stop) -> Any:
     """clarabel.DefaultSolver(*problem).solve(), problem = (P, q, A, b, cones, settings),
     returning (status CallbackTerminated) within an iteration once `stop` is set: a call
     for `interruptible`."""
     import clarabel
 
     solver = clarabel.DefaultSolver(*problem)
-    solver.set_termination_callback(lambda info: stop.is_set())
+    solver.set_termination_callback(stop.poll)
     return solver.solve()
 
 
