@@ -553,3 +553,27 @@ def test_spread_schedule_falls_back_on_the_p2_support_before_every_pair(monkeypa
     assert np.all((xs * rates).sum(axis=1) >= s.required_bps_hz * (1 - 1e-6))
     assert np.all(s.slot_energy_j * xs.sum(axis=1) <= theta * (1 + 2e-6))
     assert np.all(xs.sum(axis=0) <= 1 + 1e-9)
+
+
+def test_a_signal_during_a_small_direct_solver_call_is_raised_after_it() -> None:
+    """A small call runs on the main thread, where its solver's callbacks run Python: a
+    signal's exception raised in them would be printed and dropped by the native code, so
+    the signal only stops the solver, and is raised once the call has returned."""
+    import os
+    import signal
+
+    from wsnsim.planning.solve import interruptible
+
+    seen = []
+
+    def call(stop) -> int:
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10_000):  # bytecodes, as a callback runs: the handler must not raise
+            pass
+        seen.append(stop.is_set())
+        return 7
+
+    with pytest.raises(KeyboardInterrupt):
+        interruptible(call, 10)
+    assert seen == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored

@@ -15,6 +15,7 @@ import contextlib
 import functools
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -77,27 +78,42 @@ def no_stdout() -> Iterator[None]:
 
 
 class Stop(threading.Event):
-    """The stop flag a solver's callback polls. In a direct call the callback runs in the
-    main thread, where a signal's handler may raise inside it; native code would print
-    that exception and drop it, so the callback keeps it, stops the solver, and
-    `interruptible` raises it once the solver has returned."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.caught: BaseException | None = None
+    """The stop flag a solver's callbacks poll (bound methods: no frame of ours between
+    the native code and the flag)."""
 
     def poll(self, _info: object = None) -> bool:
         """True when the solver should stop (Clarabel's termination callback)."""
-        try:
-            return self.is_set()
-        except BaseException as err:
-            self.caught = err
-            return True
+        return self.is_set()
 
     def poll_highs(self, event: Any) -> None:
         """HiGHS's interrupt callback: interrupt when the solver should stop."""
-        if self.poll():
+        if self.is_set():
             event.interrupt()
+
+
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _signals_deferred(stop: Stop) -> Iterator[None]:
+    """SIGINT and SIGTERM only noted (and the solver stopped) while a direct call runs, then
+    raised again through their own handlers. The call's solver callbacks run Python on the
+    main thread, where a handler that raises would raise inside them, and native code
+    prints and drops such an exception. The calls are small (milliseconds)."""
+    noted: list[int] = []
+
+    def note(signum: int, _frame: object) -> None:
+        noted.append(signum)
+        stop.set()
+
+    old = {s: signal.signal(s, note) for s in _DEFERRED}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if noted:  # its own handler raises, here, outside native code
+            signal.raise_signal(noted[0])
 
 
 def interruptible(call: Callable[[Stop], T], nonzeros: float) -> T:
@@ -112,15 +128,16 @@ def interruptible(call: Callable[[Stop], T], nonzeros: float) -> T:
     `stop`, which the solver's own callback polls (HiGHS's interrupt callbacks, Clarabel's
     termination callback) to return within an iteration; the worker gets a second to do
     so (one without such a callback is left to finish on its own), and the exception goes
-    on. A small problem, done in milliseconds, runs directly, as does every call off the
-    main thread (no handler runs there).
+    on. A small problem, done in milliseconds, runs directly with the signals deferred to
+    its end (`_signals_deferred`); a call off the main thread runs directly (no handler
+    runs there).
     """
     stop = Stop()
-    if nonzeros < _SMALL or threading.current_thread() is not threading.main_thread():
-        value = call(stop)
-        if stop.caught is not None:  # a signal's exception, raised inside a callback
-            raise stop.caught
-        return value
+    if threading.current_thread() is not threading.main_thread():
+        return call(stop)  # no handler runs off the main thread
+    if nonzeros < _SMALL:
+        with _signals_deferred(stop):
+            return call(stop)
     out: dict[str, Any] = {}
 
     def work() -> None:
