@@ -275,6 +275,7 @@ _OUTPUTS = {
     "energy_by_state.png": "energy per radio state and scheme",
     "delay.csv": "per scheme and node: packet delay, age of information, queue stability",
     "delay.png": "distribution of packet delays per scheme",
+    "nodes.csv": "per scheme and node: position, planned and true capacity, failure, death",
     "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
     "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
     "statistics.csv": "per swept point and scheme: n, n_feasible, mean, std, 95 % interval",
