@@ -177,10 +177,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     ids = ["replicate", "seed"] if replicated else []
     cols = [c for c in ("cell", *axes, *ids, "scheme", "feasible", "theta_j") if c in table]
     _say(_table(_infeasible_said(table, cols, ["theta_j"])))
-    if replicated and config.sweep is not None:
-        from wsnsim.sweep import statistics
+    if replicated:
+        import pandas as pd
 
-        stats = statistics(table, config.sweep)
+        from wsnsim.sweep import STATISTICS_TABLE
+
+        stats = pd.read_csv(Path(args.out) / STATISTICS_TABLE)  # as run_sweep wrote it
         stats_cols = [*axes, "scheme", "n", "n_feasible", "theta_j_mean", "theta_j_ci_low",
                       "theta_j_ci_high"]  # fmt: skip
         _say("over the replicates: theta's mean and 95 % interval, feasible replicates only")

@@ -10,11 +10,19 @@ import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError, Sweep, apply_overrides, check_simulation, validate
+from wsnsim.config import (
+    Config,
+    ConfigError,
+    Sweep,
+    SweepFigure,
+    apply_overrides,
+    check_simulation,
+    validate,
+)
 
 __all__ = [
     "CELL_COLUMNS",
@@ -23,6 +31,9 @@ __all__ = [
     "column_value",
     "deterministic",
     "expand",
+    "figure_name",
+    "figure_x",
+    "figures",
     "read_sweep",
     "sweep_of",
 ]
@@ -104,3 +115,29 @@ def read_sweep(folder: Path) -> pd.DataFrame:
 def deterministic(table: pd.DataFrame, drop: Iterable[str] = WALL_TIME_COLUMNS) -> pd.DataFrame:
     """The table without its wall-time columns: equal for equal sweeps however they ran."""
     return table.drop(columns=[c for c in drop if c in table.columns])
+
+
+# --------------------------------------------------------------------------- figures
+# what a sweep draws follows from its config alone: named here, drawn by wsnsim.report
+def figures(sweep: Sweep) -> list[SweepFigure]:
+    """The sweep's figures: as configured, or theta (and lifetime) against each swept key."""
+    if sweep.figures is not None:
+        return list(sweep.figures)
+    kinds: tuple[Literal["theta", "lifetime"], ...] = ("theta",)
+    if sweep.simulate:
+        kinds = ("theta", "lifetime")
+    return [SweepFigure(kind=kind, x=key) for key in sweep.axes for kind in kinds]
+
+
+def figure_x(fig: SweepFigure, sweep: Sweep) -> str:
+    """The swept key a figure is drawn against: its `x`, or the first axis."""
+    return fig.x or next(iter(sweep.axes))
+
+
+def figure_name(fig: SweepFigure, sweep: Sweep) -> str:
+    """File stem of a figure: its name, or `<kind>_<x>` (`theta_data_bits`)."""
+    if fig.name:
+        return fig.name
+    if fig.kind in ("theta", "lifetime", "front"):
+        return f"{fig.kind}_{figure_x(fig, sweep).rsplit('.', 1)[-1]}"
+    return f"{fig.kind}_{fig.scheme}"

@@ -13,13 +13,20 @@ from __future__ import annotations
 import shutil
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from wsnsim.config import Config, ConfigError, Range, Sweep, SweepFigure, validate
-from wsnsim.grid import WALL_TIME_COLUMNS, column_value, read_sweep
+from wsnsim.grid import (
+    WALL_TIME_COLUMNS,
+    column_value,
+    figure_name,
+    figure_x,
+    figures,
+    read_sweep,
+)
 from wsnsim.outputs import (
     add_files,
     output_lock,
@@ -41,29 +48,6 @@ from wsnsim.plots import (
 from wsnsim.plots_sweep import legend_label, plot_front, plot_lifetime, plot_theta
 
 __all__ = ["figure_name", "figures", "report"]
-
-
-def figures(sweep: Sweep) -> list[SweepFigure]:
-    """The sweep's figures: as configured, or theta (and lifetime) against each swept key."""
-    if sweep.figures is not None:
-        return list(sweep.figures)
-    kinds: tuple[Literal["theta", "lifetime"], ...] = ("theta",)
-    if sweep.simulate:
-        kinds = ("theta", "lifetime")
-    return [SweepFigure(kind=kind, x=key) for key in sweep.axes for kind in kinds]
-
-
-def _x(fig: SweepFigure, sweep: Sweep) -> str:
-    return fig.x or next(iter(sweep.axes))
-
-
-def figure_name(fig: SweepFigure, sweep: Sweep) -> str:
-    """File stem of a figure: its name, or `<kind>_<x>` (`theta_data_bits`)."""
-    if fig.name:
-        return fig.name
-    if fig.kind in ("theta", "lifetime", "front"):
-        return f"{fig.kind}_{_x(fig, sweep).rsplit('.', 1)[-1]}"
-    return f"{fig.kind}_{fig.scheme}"
 
 
 def _select(table: pd.DataFrame, where: Mapping[str, Any]) -> pd.DataFrame:
@@ -107,7 +91,7 @@ def _against(
     fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
 ) -> list[Path]:
     """Theta or lifetime per scheme against one swept key (Fig. 2(a), 2(b))."""
-    x, name = _x(fig, sweep), figure_name(fig, sweep)
+    x, name = figure_x(fig, sweep), figure_name(fig, sweep)
     data = _select(table, fig.where)
     data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
     data = data.drop(columns=[c for c in WALL_TIME_COLUMNS if c in data])
@@ -125,7 +109,7 @@ def _front(
 ) -> list[Path]:
     """Theta against the UAV's energy per mission, swept over key `x` (the budget), one
     line per value of the other keys."""
-    x, name = _x(fig, sweep), figure_name(fig, sweep)
+    x, name = figure_x(fig, sweep), figure_name(fig, sweep)
     data = _select(table, fig.where)
     data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
     data = data.drop(columns=[c for c in WALL_TIME_COLUMNS if c in data])

@@ -39,13 +39,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from wsnsim.config import Config, ConfigError, Sweep
+from wsnsim.config import Config, ConfigError, Sweep, validate
 from wsnsim.grid import (
     CELL_COLUMNS,
     WALL_TIME_COLUMNS,
     Cell,
     deterministic,
     expand,
+    figure_name,
+    figures,
     read_sweep,
     sweep_of,
 )
@@ -358,22 +360,14 @@ def _claim(out: Path, config: Config, cells: list[Cell], force: bool) -> list[st
 STATISTICS_TABLE = "statistics.csv"  # written by sweeps with replicates
 
 
-def _top_names(config_json: object) -> list[str]:
-    """The files a sweep of this (dumped) config writes at its folder's top: the sweep
-    table and each configured figure's PNG and CSV."""
+def _top_names(sweep: Sweep | None) -> list[str]:
+    """The files a sweep writes at its folder's top: the sweep table, the statistics, and
+    each figure's PNG and CSV (`sweep` None: a config this release no longer reads, whose
+    tables are still known)."""
     names = ["sweep.parquet", "sweep.csv", STATISTICS_TABLE]
-    if not isinstance(config_json, dict):
-        return names
-    try:
-        from wsnsim.config import validate
-        from wsnsim.report import figure_name, figures
-
-        sweep = validate(config_json).sweep
-        if sweep is not None:
-            stems = [figure_name(f, sweep) for f in figures(sweep)]
-            names += [f"{stem}{suffix}" for stem in stems for suffix in (".png", ".csv")]
-    except (ConfigError, TypeError):
-        pass  # a config this release no longer reads: its tables are still known
+    if sweep is not None:
+        stems = [figure_name(f, sweep) for f in figures(sweep)]
+        names += [f"{stem}{suffix}" for stem in stems for suffix in (".png", ".csv")]
     return names
 
 
@@ -382,13 +376,18 @@ def _legacy_files(out: Path, record: dict) -> list[str]:
     that are plain files there (so that folder is resumed, not refused as foreign)."""
     if record.get("command") != "sweep" or "files" in record:
         return []
-    return [n for n in _top_names(record.get("config")) if plain_file(out, n)]
+    config = record.get("config")
+    try:
+        sweep = validate(config).sweep if isinstance(config, dict) else None
+    except ConfigError:
+        sweep = None
+    return [n for n in _top_names(sweep) if plain_file(out, n)]
 
 
 def _refuse_foreign_targets(out: Path, config: Config, owned: list[str]) -> None:
     """Refuse, before computing, a folder holding a file this sweep would write at its top
     that wsnsim did not write (it is found otherwise only when the results move in)."""
-    for name in _top_names(config.model_dump(mode="json")):
+    for name in _top_names(config.sweep):
         if (out / name).exists() and name not in owned:
             raise OutputError(f"--out {out}: {name} there was not written by wsnsim; move it away")
 
