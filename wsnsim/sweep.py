@@ -106,13 +106,14 @@ def max_workers() -> int:
 
 # --------------------------------------------------------------------------- one cell
 def _with_simulation(
-    rows: pd.DataFrame, config: Config, plans: list[Plan], folder: Path
+    rows: pd.DataFrame, config: Config, plans: list[Plan], folder: Path, figures: bool
 ) -> pd.DataFrame:
-    """Simulate the plans into `folder`; add the summary and lifetime columns to `rows`."""
+    """Simulate the plans into `folder` (its figures too with `figures`); add the summary
+    and lifetime columns to `rows`."""
     from wsnsim.sim import write_simulation
 
     result, _ = run(config, plans)  # the adaptive scheme under its closed loop, as `wsnsim run`
-    write_simulation(result, folder)
+    write_simulation(result, folder, figures)
     for extra in (result.summary, result.lifetime):
         new = [c for c in extra.columns if c not in rows.columns]  # scheme, seed, ... once
         rows = rows.merge(extra[["scheme", *new]], on="scheme", how="left")
@@ -167,7 +168,7 @@ def compute_cell(
         write_plans(plans, scratch, figures)
         rows = _with_params(plan_summary(plans), cell)
         if simulate:
-            rows = _with_simulation(rows, cell.config, plans, scratch)
+            rows = _with_simulation(rows, cell.config, plans, scratch, figures)
         rows.to_parquet(scratch / CELL_TABLE, index=False)
         files = {
             p.relative_to(scratch).as_posix(): p.read_bytes()

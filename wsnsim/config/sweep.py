@@ -85,7 +85,11 @@ class Sweep(_Frozen):
         default=False, description="plan only (false) or plan and simulate each cell"
     )
     cell_figures: bool = Field(
-        default=False, description="also draw each cell's plan figures (about 0.6 s a cell)"
+        default=False,
+        description=(
+            "also draw each cell's own figures: the plan's (about 0.6 s a cell) and, with "
+            "simulate, the simulation's (about 0.5 s); `wsnsim report` draws them later"
+        ),
     )
     figures: tuple[SweepFigure, ...] | None = Field(
         default=None, description="the figures drawn; null: theta (and lifetime) against each axis"

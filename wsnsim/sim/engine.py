@@ -428,15 +428,14 @@ def _fail(node: Node, env: simpy.Environment, _: object) -> None:
     node.fail(env.now)
 
 
-def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path]:
-    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv, alive.png,
-    energy_by_state.png and (with delays tracked) delay.png.
+def write_simulation(
+    result: SimulationResult, out_dir: str | Path, figures: bool = True
+) -> list[Path]:
+    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv and, with
+    `figures`, alive.png, energy_by_state.png and (with delays tracked) delay.png.
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
-    from wsnsim.plots import plot_alive, plot_energy_by_state  # matplotlib only when writing
-    from wsnsim.plots_delay import plot_delay
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     delay, replans = result.delay, result.replans
@@ -448,14 +447,19 @@ def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path
     }
     if delay is not None:
         writers["delay.csv"] = lambda p: delay.to_csv(p, index=False)
-    writers["alive.png"] = lambda p: plot_alive(result.rounds, p)
-    writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
+    if figures:  # matplotlib only when drawing: sweep cells skip it unless asked
+        from wsnsim.plots import plot_alive, plot_energy_by_state
+
+        writers["alive.png"] = lambda p: plot_alive(result.rounds, p)
+        writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
     if replans is not None:
         writers["replans.csv"] = lambda p: replans.to_csv(p, index=False)
     if result.nodes is not None:
         nodes = result.nodes
         writers["nodes.csv"] = lambda p: nodes.to_csv(p, index=False)
-    if histograms:
+    if histograms and figures:
+        from wsnsim.plots_delay import plot_delay
+
         writers["delay.png"] = lambda p: plot_delay(
             histograms, p, _backlog_growth_bits(result.summary)
         )
