@@ -5,6 +5,16 @@ which SN to wake for how many fading blocks, and at which rate it transmits.
 It also records how it was made (theta, convergence history, solve time) and
 the config it was made for. It is frozen (arrays read-only) and saves to one
 `.npz` file losslessly.
+
+Several UAVs (U > 1) add four arrays with a UAV axis, (U, M, 2) and (K, U, M), and the
+one-UAV fields become what every node sees: `trajectory_m` UAV 0's path, `x` and
+`blocks` each node's share and blocks of each slot summed over the UAVs (what it
+spends), `rate_bps_hz` its rate to the UAV it sends most blocks to (`serving_uav`). So
+the one-UAV code (energies, tables, the schedule figure) reads a plan of several UAVs
+unchanged, and a one-UAV plan is exactly the one-UAV fields: its file and tables are
+those of a release without several UAVs, which also loads. The UAV-axis views
+(`trajectories_m`, `x_by_uav`, ...) are the same for every U. Why not a serving UAV
+per slot and node instead: a node may split a slot between two UAVs.
 """
 
 from __future__ import annotations
@@ -31,6 +41,8 @@ _ARRAYS = (
     "eta_history",
     "eta_outer",
 )
+# the arrays of several UAVs: saved (and required on loading) only when not empty
+_UAV_ARRAYS = ("uav_trajectory_m", "uav_x", "uav_blocks", "uav_rate_bps_hz")
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,9 +67,14 @@ class Plan:
     eta_outer: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # its outer index
     solve_s: float = 0.0  # wall time of the whole design, s
     solver_s: float = 0.0  # wall time inside the numerical solvers, s
+    # several UAVs (module docstring); empty for one UAV
+    uav_trajectory_m: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (U, M, 2) q_u[m]
+    uav_x: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (K, U, M) x_{k,u}[m]
+    uav_blocks: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (K, U, M) int
+    uav_rate_bps_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (K, U, M) R_{k,u}
 
     def __post_init__(self) -> None:
-        for name in _ARRAYS:
+        for name in (*_ARRAYS, *_UAV_ARRAYS):
             a = np.array(getattr(self, name))
             a.setflags(write=False)
             object.__setattr__(self, name, a)
@@ -69,6 +86,38 @@ class Plan:
     @property
     def slots(self) -> int:
         return self.x.shape[1]
+
+    @property
+    def n_uavs(self) -> int:
+        """U."""
+        return len(self.uav_trajectory_m) or 1
+
+    @property
+    def trajectories_m(self) -> np.ndarray:
+        """Each UAV's ground position q_u[m], (U, M, 2), m."""
+        return self.uav_trajectory_m if self.uav_trajectory_m.size else self.trajectory_m[None]
+
+    @property
+    def x_by_uav(self) -> np.ndarray:
+        """Relaxed schedule x_{k,u}[m], (K, U, M)."""
+        return self.uav_x if self.uav_x.size else self.x[:, None]
+
+    @property
+    def blocks_by_uav(self) -> np.ndarray:
+        """Whole fading blocks N_{k,u}[m], (K, U, M) int."""
+        return self.uav_blocks if self.uav_blocks.size else self.blocks[:, None]
+
+    @property
+    def rates_by_uav(self) -> np.ndarray:
+        """Designed rates R_{k,u}[m], (K, U, M), bps/Hz."""
+        return self.uav_rate_bps_hz if self.uav_rate_bps_hz.size else self.rate_bps_hz[:, None]
+
+    @property
+    def serving_uav(self) -> np.ndarray:
+        """The UAV each node sends most blocks to in each slot, (K, M) int, -1 where it has
+        none."""
+        blocks = self.blocks_by_uav
+        return np.where(blocks.sum(axis=1) > 0, np.argmax(blocks, axis=1), -1)
 
     @property
     def time_s(self) -> np.ndarray:
@@ -84,6 +133,9 @@ class Plan:
     def node_bits(self) -> np.ndarray:
         """Bits each SN sends in the block schedule if no block is in outage, (K,)."""
         m, b = self.config.mission, self.config.link.bandwidth_hz
+        if self.n_uavs > 1:
+            sent = (self.uav_blocks * self.uav_rate_bps_hz).sum(axis=(1, 2))
+            return sent * b * m.slot_s / m.blocks_per_slot
         return (self.blocks * self.rate_bps_hz).sum(axis=1) * b * m.slot_s / m.blocks_per_slot
 
     def __repr__(self) -> str:
@@ -111,7 +163,7 @@ class Plan:
             return NotImplemented
         return all(
             np.array_equal(getattr(self, f.name), getattr(other, f.name), equal_nan=True)
-            if f.name in _ARRAYS
+            if f.name in (*_ARRAYS, *_UAV_ARRAYS)
             else _same(getattr(self, f.name), getattr(other, f.name))
             for f in fields(self)
         )
@@ -127,10 +179,14 @@ def save_plan(plan: Plan, path: str | Path) -> Path:
     """Write `plan` to `path` (.npz): arrays as is, scalars and config as JSON."""
     path = Path(path)
     meta = {
-        f.name: getattr(plan, f.name) for f in fields(plan) if f.name not in (*_ARRAYS, "config")
+        f.name: getattr(plan, f.name)
+        for f in fields(plan)
+        if f.name not in (*_ARRAYS, *_UAV_ARRAYS, "config")
     }
     meta["config"] = plan.config.model_dump(mode="json")
     arrays = {name: getattr(plan, name) for name in _ARRAYS}
+    if plan.n_uavs > 1:
+        arrays.update({name: getattr(plan, name) for name in _UAV_ARRAYS})
     with path.open("wb") as fh:
         np.savez(fh, meta=np.array(json.dumps(meta, allow_nan=True)), **arrays)
     return path
@@ -141,7 +197,7 @@ def save_plan(plan: Plan, path: str | Path) -> Path:
 _MAX_PLAN_BYTES = 512 << 20  # all members of a plan file together, expanded
 _MAX_HISTORY_BYTES = 8 << 20  # each of theta_history_j, eta_history, eta_outer
 _HISTORIES = ("theta_history_j", "eta_history", "eta_outer")
-_META_FIELDS = {f.name for f in fields(Plan)} - {*_ARRAYS, "config"}
+_META_FIELDS = {f.name for f in fields(Plan)} - {*_ARRAYS, *_UAV_ARRAYS, "config"}
 
 
 def _refuse(path: Path, why: str) -> ConfigError:
@@ -155,6 +211,8 @@ def _check_members(path: Path) -> None:
         with zipfile.ZipFile(path) as zf:
             infos = {i.filename: i for i in zf.infolist()}
             want = {f"{n}.npy" for n in ("meta", *_ARRAYS)}
+            if set(infos) - want == {f"{n}.npy" for n in _UAV_ARRAYS}:
+                want |= set(infos)  # a plan of several UAVs
             if set(infos) != want:
                 odd = sorted(set(infos) ^ want)[0]
                 raise _refuse(path, f"unexpected or missing member {odd[:40]!r}")
@@ -214,10 +272,15 @@ def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config:
         or blocks.max(initial=0) > blocks_per_slot
     ):
         raise _refuse(path, f"blocks must be whole numbers in [0, {blocks_per_slot}]")
-    if (blocks.sum(axis=0) > blocks_per_slot).any():
-        raise _refuse(path, f"blocks of one slot add up to more than {blocks_per_slot}")
+    u_n = config.uav.count  # the one-UAV fields of several UAVs hold U slots' worth
+    if (blocks.sum(axis=0) > u_n * blocks_per_slot).any():
+        raise _refuse(path, f"blocks of one slot add up to more than {u_n * blocks_per_slot}")
     x = arrays["x"]
-    if x.min(initial=0) < -1e-6 or x.max(initial=0) > 1 + 1e-6 or (x.sum(axis=0) > 1 + 1e-6).any():
+    if (
+        x.min(initial=0) < -1e-6
+        or x.max(initial=0) > 1 + 1e-6
+        or (x.sum(axis=0) > u_n + 1e-6).any()
+    ):
         raise _refuse(path, "x must be shares of each slot in [0, 1]")
     if arrays["rate_bps_hz"].min(initial=0) < 0:
         raise _refuse(path, "rate_bps_hz holds negative rates")
@@ -234,11 +297,36 @@ def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config:
         energy = config.per_node("tx_power_w") * blocks.sum(axis=1) * config.mission.slot_s
         if not math.isclose(meta["theta_block_j"], energy.max() / blocks_per_slot, rel_tol=1e-9):
             raise _refuse(path, "theta_block_j does not match its block schedule")
+    if u_n > 1:
+        return  # the rates are checked on the UAV axis (`_check_uavs`)
     from wsnsim.scenario import build
 
     expected = build(config).rates(arrays["trajectory_m"])
     if not np.allclose(arrays["rate_bps_hz"], expected, rtol=1e-6, atol=1e-9):
         raise _refuse(path, "its rates do not match its own layout and trajectory")
+
+
+def _check_uavs(path: Path, arrays: dict[str, np.ndarray], config: Config) -> None:
+    """The arrays of several UAVs: shapes, ranges, one UAV's blocks of a slot within L,
+    and rates that match the layout and trajectories."""
+    k, u, m = config.sensors.count, config.uav.count, config.mission.slots
+    shapes = {"uav_trajectory_m": (u, m, 2), "uav_x": (k, u, m), "uav_blocks": (k, u, m),
+              "uav_rate_bps_hz": (k, u, m)}  # fmt: skip
+    for name, shape in shapes.items():
+        a = arrays[name]
+        if a.shape != shape or a.dtype.kind not in "fiu" or not np.isfinite(a).all():
+            raise _refuse(path, f"{name} is not a finite numeric array of shape {shape}")
+    blocks, per_slot = arrays["uav_blocks"], config.mission.blocks_per_slot
+    if blocks.dtype.kind not in "iu" or blocks.min(initial=0) < 0:
+        raise _refuse(path, "uav_blocks must be whole numbers >= 0")
+    if (blocks.sum(axis=0) > per_slot).any() or (blocks.sum(axis=1) > per_slot).any():
+        raise _refuse(path, f"a UAV's or a node's blocks of one slot add up to more than {per_slot}")
+    from wsnsim.scenario import build
+
+    scenario = build(config)
+    expected = np.stack([scenario.rates(q) for q in arrays["uav_trajectory_m"]], axis=1)
+    if not np.allclose(arrays["uav_rate_bps_hz"], expected, rtol=1e-6, atol=1e-9):
+        raise _refuse(path, "its rates do not match its own layout and trajectories")
 
 
 def load_plan(path: str | Path) -> Plan:
@@ -253,6 +341,7 @@ def load_plan(path: str | Path) -> Plan:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             arrays = {name: data[name] for name in _ARRAYS}
+            several = {name: data[name] for name in _UAV_ARRAYS if name in data}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, RecursionError) as err:
         raise _refuse(path, f"{type(err).__name__}: {str(err)[:80]}") from None
     if not isinstance(meta, dict) or set(meta) != {*_META_FIELDS, "config"}:
@@ -272,5 +361,9 @@ def load_plan(path: str | Path) -> Plan:
     if meta["scheme"] not in get_args(Scheme):
         raise _refuse(path, f"unknown scheme {meta['scheme'][:30]!r}")
     _check_values(path, meta, arrays, config)
+    if several:
+        _check_uavs(path, several, config)
+    elif config.uav.count > 1:
+        raise _refuse(path, f"it plans one UAV, its config {config.uav.count}")
     meta["config"] = config
-    return Plan(**meta, **arrays)
+    return Plan(**meta, **arrays, **several)

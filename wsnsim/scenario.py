@@ -239,8 +239,8 @@ def build(config: Config) -> Scenario:
         data_bits=_frozen(config.per_node("data_bits")),
         altitude_m=config.uav.altitude_m,
         max_step_m=config.uav.max_speed_mps * config.mission.slot_s,
-        start_m=_frozen(config.uav.start_m),
-        end_m=_frozen(config.uav.end_m),
+        start_m=_frozen(config.uav.starts_m()[0]),  # UAV 0 (the one UAV)
+        end_m=_frozen(config.uav.ends_m()[0]),
         slots=config.mission.slots,
         slot_s=config.mission.slot_s,
         blocks_per_slot=config.mission.blocks_per_slot,

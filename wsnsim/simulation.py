@@ -128,6 +128,10 @@ def build_world(config: Config) -> World:
     truth = draw_truth(config)
     radio = radio_profile(config.radio)
     sim, u = config.simulation, config.uav
+    propulsion = RotaryWing(**u.propulsion.model_dump())
+    uavs = tuple(
+        UavSpec(propulsion, config.mission.slot_s, b, u.max_accel_mps2) for b in u.batteries_j()
+    )
     link = Link(
         nodes_m=scenario.nodes_m,
         tx_power_w=scenario.tx_power_w,
@@ -149,12 +153,8 @@ def build_world(config: Config) -> World:
         batteries=tuple(node_batteries(config.battery, scenario.n_nodes, truth.capacity_true_j)),
         traffic=traffic_source(config, truth.traffic_scale),
         fading=fading_law(sim.fading or config.link.fading),
-        uav=UavSpec(
-            RotaryWing(**u.propulsion.model_dump()),
-            config.mission.slot_s,
-            u.battery_j,
-            u.max_accel_mps2,
-        ),
+        uav=uavs[0],
+        uavs=uavs if u.count > 1 else (),
         settings=Settings(
             transmit=sim.transmit,
             arq=sim.arq,

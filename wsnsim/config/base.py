@@ -19,6 +19,7 @@ class ConfigError(ValueError):
 MAX_MAGNITUDE = 1.0e15  # |value| of any float key (1e308 overflows squares and sums)
 MAX_DB = 400.0  # |value| of any *_db / *_dbm key
 MAX_NODES = 1_000  # sensors
+MAX_UAVS = 16  # (P2) of U UAVs has K U M columns, the joint trajectory step U M points
 MAX_SLOTS = 100_000  # mission.duration_s / mission.slot_s
 MAX_BLOCKS_PER_SLOT = 100_000
 MAX_NODE_SLOTS = 2_000_000  # K M: the planner's arrays

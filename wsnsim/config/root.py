@@ -123,14 +123,39 @@ class Config(_Frozen):
     def _reachable(self) -> Config:
         uav, mission = self.uav, self.mission
         reach = uav.max_speed_mps * (mission.duration_s - mission.slot_s)
-        distance = math.dist(uav.start_m, uav.end_m)
-        if distance > reach * (1 + 1e-12):
-            raise ValueError(
-                f"uav.end_m is out of reach: |end_m - start_m| is {distance:.6g} m against "
-                f"{reach:.6g} m = uav.max_speed_mps * (mission.duration_s - mission.slot_s); "
-                f"mission.duration_s: {self.least_duration_s():.6g} (s) would do"
-            )
+        several = uav.count > 1
+        for u, (start, end) in enumerate(zip(uav.starts_m(), uav.ends_m(), strict=True)):
+            distance = math.dist(start, end)
+            if distance > reach * (1 + 1e-12):
+                which = f" of UAV {u}" if several else ""
+                raise ValueError(
+                    f"uav.end_m{which} is out of reach: |end_m - start_m| is {distance:.6g} m "
+                    f"against {reach:.6g} m = uav.max_speed_mps * (mission.duration_s - "
+                    f"mission.slot_s); mission.duration_s: {self.least_duration_s():.6g} (s) "
+                    "would do"
+                )
+        if several:
+            self._several_uavs()
         return self
+
+    def _several_uavs(self) -> None:
+        """What the planner of several UAVs supports, and UAVs apart where they start and end."""
+        uav, planner = self.uav, self.planner
+        if planner.uav_energy_budget_j is not None:
+            raise ValueError("planner.uav_energy_budget_j must be null for several UAVs (uav.count > 1)")
+        if planner.objective != "energy":
+            raise ValueError("planner.objective must be energy for several UAVs (uav.count > 1)")
+        if "adaptive" in planner.schemes:
+            raise ValueError("planner.schemes: adaptive plans one UAV; not for uav.count > 1")
+        for key, points in (("start_m", uav.starts_m()), ("end_m", uav.ends_m())):
+            for u in range(len(points)):
+                for v in range(u):
+                    gap = math.dist(points[u], points[v])
+                    if gap < uav.min_separation_m * (1 - 1e-9):
+                        raise ValueError(
+                            f"uav.{key}: UAVs {v} and {u} are {gap:.6g} m apart, less than "
+                            f"uav.min_separation_m = {uav.min_separation_m:g}"
+                        )
 
     @model_validator(mode="after")
     def _link_budget(self) -> Config:
@@ -159,7 +184,13 @@ class Config(_Frozen):
 
         uav, mission = self.uav, self.mission
         nodes = self.sensor_positions_m()
-        tour = np.hypot(*(nodes - uav.start_m).T) + np.hypot(*(nodes - uav.end_m).T)
+        tour = np.min(
+            [
+                np.hypot(*(nodes - start).T) + np.hypot(*(nodes - end).T)
+                for start, end in zip(uav.starts_m(), uav.ends_m(), strict=True)
+            ],
+            axis=0,
+        )  # the UAV whose path passes closest
         reach = uav.max_speed_mps * (mission.duration_s - mission.slot_s)
         # every point q of a trajectory has |q - q_0| + |q - q_F| <= reach, so by the
         # triangle inequality it is at least (tour - reach) / 2 from the node
@@ -185,7 +216,9 @@ class Config(_Frozen):
         """The least whole-slot mission time T (s) in which a path of `distance_m` (default
         q_0 -> q_F) can be flown at V_max."""
         uav, slot_s = self.uav, self.mission.slot_s
-        distance = math.dist(uav.start_m, uav.end_m) if distance_m is None else distance_m
+        if distance_m is None:  # the UAV with the farthest to fly
+            distance_m = max(map(math.dist, uav.starts_m(), uav.ends_m()))
+        distance = distance_m
         steps = max(1, math.ceil(distance / (uav.max_speed_mps * slot_s)))
         while distance > uav.max_speed_mps * steps * slot_s * (1 + 1e-12):
             steps += 1  # rounding of the division above

@@ -12,6 +12,7 @@ from wsnsim.config.base import (
     MAX_ITERATIONS,
     MAX_NODES,
     MAX_SLOTS,
+    MAX_UAVS,
     MIN_DATA_BITS,
     MIN_TX_POWER_W,
     PerNode,
@@ -139,8 +140,15 @@ class Propulsion(_Frozen):
 
 
 class Uav(_Frozen):
-    """The UAV: flight limits, end points, propulsion and on-board energy."""
+    """The UAVs: how many, flight limits, end points, propulsion and on-board energy."""
 
+    count: PositiveInt = Field(
+        default=1,
+        le=MAX_UAVS,
+        description="U: number of UAVs, each on its own channel of bandwidth B; above 1 the "
+        "schemes are planned for U UAVs (planner.initial_trajectory is then not used: the "
+        "starts are straight flights and partitions of the nodes)",
+    )
     altitude_m: float = Field(
         default=100.0,
         ge=1.0,
@@ -151,11 +159,24 @@ class Uav(_Frozen):
     max_speed_mps: PositiveFloat = Field(
         default=50.0, description="V_max: top horizontal speed, m/s"
     )
-    start_m: Point = Field(default=(-800.0, 0.0), description="q_0: start position [x, y], m")
-    end_m: Point = Field(
+    start_m: Point | tuple[Point, ...] = Field(
+        default=(-800.0, 0.0),
+        description="q_0: start position [x, y], m; several UAVs: one point per UAV, or one "
+        "point for all (they then start side by side, min_separation_m apart across the "
+        "direction start_m -> end_m, centred on it)",
+    )
+    end_m: Point | tuple[Point, ...] = Field(
         default=(800.0, 0.0),
         description="q_F: end position [x, y], m, within max_speed_mps * (duration_s - slot_s) "
-        "of start_m",
+        "of start_m; several UAVs: one point per UAV or one for all, as start_m",
+    )
+    min_separation_m: float = Field(
+        default=10.0,
+        ge=0.0,
+        le=1.0e5,
+        description="d_min: least distance between two UAVs at every instant (they fly at the "
+        "same altitude), m; the default 10 m is a few rotor spans plus GPS error: 0 would let "
+        "a plan put two UAVs at one point",
     )
     propulsion: Propulsion = Field(
         default_factory=lambda: Propulsion(), description="rotary-wing power model"
@@ -163,11 +184,55 @@ class Uav(_Frozen):
     max_accel_mps2: PositiveFloat | None = Field(
         default=None,
         description="a_max, m/s^2: |q[m+1] - 2 q[m] + q[m-1]| <= a_max delta_t^2, from rest to "
-        "rest; null: unlimited (the paper)",
+        "rest; null: unlimited (the paper, and the only choice for several UAVs)",
     )
-    battery_j: PositiveFloat | None = Field(
-        default=None, description="on-board propulsion energy per mission, J; null: unlimited"
+    battery_j: PositiveFloat | tuple[PositiveFloat, ...] | None = Field(
+        default=None,
+        description="on-board propulsion energy per mission, J, one value or one per UAV; "
+        "null: unlimited",
     )
+
+    @model_validator(mode="after")
+    def _per_uav(self) -> Uav:
+        u = self.count
+        for key in ("start_m", "end_m", "battery_j"):
+            v = getattr(self, key)
+            per_uav = isinstance(v, tuple) and (key == "battery_j" or isinstance(v[0], tuple))
+            if per_uav and len(v) != u:
+                raise ValueError(f"uav.{key} has {len(v)} values for {u} UAVs (uav.count)")
+        if u > 1 and self.max_accel_mps2 is not None:
+            raise ValueError("uav.max_accel_mps2 must be null for several UAVs (uav.count > 1)")
+        return self
+
+    def _points(self, key: str) -> tuple[Point, ...]:
+        v = getattr(self, key)
+        if isinstance(v[0], tuple):
+            return v  # type: ignore[return-value]
+        if self.count == 1:
+            return (v,)
+        # one point for all: side by side across the flight, d_min apart, centred on it
+        (x0, y0), (x1, y1) = self._one("start_m"), self._one("end_m")
+        length = math.hypot(x1 - x0, y1 - y0)
+        nx, ny = ((y0 - y1) / length, (x1 - x0) / length) if length > 0 else (0.0, 1.0)
+        offsets = [(i - (self.count - 1) / 2) * self.min_separation_m for i in range(self.count)]
+        return tuple((v[0] + o * nx, v[1] + o * ny) for o in offsets)
+
+    def _one(self, key: str) -> Point:
+        v = getattr(self, key)
+        return v if not isinstance(v[0], tuple) else v[0]
+
+    def starts_m(self) -> tuple[Point, ...]:
+        """Each UAV's start q_0, U points [x, y], m."""
+        return self._points("start_m")
+
+    def ends_m(self) -> tuple[Point, ...]:
+        """Each UAV's end q_F, U points [x, y], m."""
+        return self._points("end_m")
+
+    def batteries_j(self) -> tuple[float | None, ...]:
+        """Each UAV's on-board energy per mission, J (None: unlimited), U values."""
+        v = self.battery_j
+        return v if isinstance(v, tuple) else (v,) * self.count
 
 
 # --------------------------------------------------------------------------- mission

@@ -411,7 +411,7 @@ def _unbudgeted(scenario: Scenario) -> Scenario:
 
 def _check_battery(scenario: Scenario, trajectory_m: np.ndarray) -> None:
     """InfeasibleError when a mission needs more propulsion energy than `uav.battery_j`."""
-    battery = scenario.config.uav.battery_j
+    battery = scenario.config.uav.batteries_j()[0]
     need = uav_energy_j(scenario.config, trajectory_m)
     if battery is not None and need > battery:
         raise InfeasibleError(
@@ -438,6 +438,10 @@ def plan_scheme(
     state's B_k). Straight and static keep the paper's objective whatever is asked.
     `start_m`: the optimised scheme's starting trajectory (default as `optimize`).
     """
+    if scenario.config.uav.count > 1:
+        from wsnsim.planning.multi_plan import plan_several
+
+        return plan_several(scenario, scheme)
     if scheme == "hover":  # fly-hover-communicate: a tour, no optimisation
         from wsnsim.planning.hover import hover_plan
 

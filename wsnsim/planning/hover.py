@@ -237,7 +237,7 @@ def hover_plan(scenario: Scenario) -> Plan:
                 "the fly-hover tour stops and starts above each node at once: not flyable "
                 "within uav.max_accel_mps2"
             )
-        battery = s.config.uav.battery_j
+        battery = s.config.uav.batteries_j()[0]
         if battery is not None and h.uav_energy_j > battery:
             raise InfeasibleError(
                 f"the fly-hover tour needs {h.uav_energy_j:.6g} J of propulsion per mission, "

@@ -93,11 +93,17 @@ class World:
     batteries: tuple[BatteryModel[Any], ...]  # one per node (equal nodes may share one)
     traffic: TrafficSource
     fading: FadingLaw  # the real law of |rho|^2 (the planner may assume another)
-    uav: UavSpec
+    uav: UavSpec  # the one UAV, or UAV 0 of several
     settings: Settings
     params: Mapping[str, object]
     # the truth the planner is not told (wsnsim.simulation.Truth): None, the world as planned
     truth: Truth | None = None
+    uavs: tuple[UavSpec, ...] = ()  # every UAV when there are several (), else just `uav`
+
+    @property
+    def fleet(self) -> tuple[UavSpec, ...]:
+        """Every UAV's spec, U of them."""
+        return self.uavs or (self.uav,)
 
     @property
     def n_nodes(self) -> int:
