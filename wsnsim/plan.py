@@ -320,7 +320,9 @@ def _check_uavs(path: Path, arrays: dict[str, np.ndarray], config: Config) -> No
     if blocks.dtype.kind not in "iu" or blocks.min(initial=0) < 0:
         raise _refuse(path, "uav_blocks must be whole numbers >= 0")
     if (blocks.sum(axis=0) > per_slot).any() or (blocks.sum(axis=1) > per_slot).any():
-        raise _refuse(path, f"a UAV's or a node's blocks of one slot add up to more than {per_slot}")
+        raise _refuse(
+            path, f"a UAV's or a node's blocks of one slot add up to more than {per_slot}"
+        )
     from wsnsim.scenario import build
 
     scenario = build(config)

@@ -142,7 +142,9 @@ class Config(_Frozen):
         """What the planner of several UAVs supports, and UAVs apart where they start and end."""
         uav, planner = self.uav, self.planner
         if planner.uav_energy_budget_j is not None:
-            raise ValueError("planner.uav_energy_budget_j must be null for several UAVs (uav.count > 1)")
+            raise ValueError(
+                "planner.uav_energy_budget_j must be null for several UAVs (uav.count > 1)"
+            )
         if planner.objective != "energy":
             raise ValueError("planner.objective must be energy for several UAVs (uav.count > 1)")
         if "adaptive" in planner.schemes:

@@ -50,8 +50,10 @@ def _static_collectors(scenario: Scenario, ends: Ends) -> np.ndarray:
 
 def _baseline(scenario: Scenario, scheme: str, ends: Ends, d_min: float) -> MultiDesign:
     """The straight or static design with (P2) of U UAVs on its trajectories."""
-    q = straight_flights(scenario, ends) if scheme == "straight" else _static_collectors(
-        scenario, ends
+    q = (
+        straight_flights(scenario, ends)
+        if scheme == "straight"
+        else _static_collectors(scenario, ends)
     )
     gap = separation_m(q)
     if gap < d_min * (1 - 1e-9):

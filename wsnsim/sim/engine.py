@@ -40,7 +40,7 @@ from wsnsim.results import (
 from wsnsim.sim.arrivals import Arrivals
 from wsnsim.sim.bursts import bursts
 from wsnsim.sim.node import AOI_KEYS, Clock, Node
-from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, uav_process
+from wsnsim.sim.uav import Uav, fleet_orders, plan_warnings, uav_process
 from wsnsim.sim.world import World
 
 __all__ = [
@@ -162,6 +162,10 @@ def _check(world: World, plan: Plan) -> None:
             f"plan {plan.scheme!r} was made for another scenario: {plan.blocks.shape} "
             f"nodes x slots; the world has {(link.n_nodes, link.slots)}"
         )
+    if plan.n_uavs != len(world.fleet):
+        raise ValueError(
+            f"plan {plan.scheme!r} flies {plan.n_uavs} UAVs; the world has {len(world.fleet)}"
+        )
 
 
 _BOOK_FLOATS = (*ROUND_TALLIES, "backlog_bits", "battery_j", "battery_reported_j", *AOI_KEYS)
@@ -248,7 +252,8 @@ class _Run:
         deaths = {None: math.inf, "first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
         self.needed = deaths[settings.until]  # deaths that end the run
         self.dead: list[int] = []
-        self.depleted: list[float] = []  # when the UAV's energy ran out, one per mission
+        # (mission, when a UAV's energy ran out) per UAV
+        self.depleted: list[list[tuple[int, float]]] = [[] for _ in range(plan.n_uavs)]
         mission = bursts(plan, world.link, world.radio)
         self.nodes = [
             Node(
@@ -275,7 +280,7 @@ class _Run:
         )
         self.book = _Book(self.nodes, self.rated_j.tolist())
         self.failure_s = np.full(k, math.inf) if truth is None else truth.failure_s
-        self.flown = _Commands(Uav.for_bursts(mission, depletion_s(world.uav, plan.trajectory_m)))
+        self.flown = [_Commands(u) for u in fleet_orders(world.fleet, plan.trajectories_m, mission)]
 
     # --------------------------------------------------------------- events
     def _on_death(self, node: Node) -> None:
@@ -283,8 +288,8 @@ class _Run:
         if len(self.dead) >= self.needed and not self.stop.triggered:
             self.stop.succeed()
 
-    def _on_depleted(self, n: int, t: float) -> None:
-        self.depleted.append(t)
+    def _on_depleted(self, uav: int, n: int, t: float) -> None:
+        self.depleted[uav].append((n, t))
 
     def _end_mission(self, n: int) -> None:
         if self.progress is not None:
@@ -349,25 +354,29 @@ class _Run:
         mission = bursts(fresh, self.world.link, self.world.radio)
         for node in nodes:
             node.set_bursts([b for b in mission if b.node == node.index])
-        swapped = Uav.for_bursts(mission, depletion_s(self.world.uav, fresh.trajectory_m))
-        self.flown.commands, self.flown.depleted_s = swapped.commands, swapped.depleted_s
+        for flown, swapped in zip(
+            self.flown, fleet_orders(self.world.fleet, fresh.trajectories_m, mission), strict=True
+        ):
+            flown.commands, flown.depleted_s = swapped.commands, swapped.depleted_s
 
     # --------------------------------------------------------------- the run
     def _fly(self) -> dict[str, np.ndarray]:
         """Run the environment to the stop; the per-round records."""
         env, nodes = self.env, self.nodes
-        env.process(
-            uav_process(
-                env,
-                self.flown,
-                nodes,
-                self.clock,
-                self._start_round,
-                self._end_mission,
-                self.stop,
-                self._on_depleted,
+        for u, flown in enumerate(self.flown):  # UAV 0 keeps the rounds
+            first = u == 0
+            env.process(
+                uav_process(
+                    env,
+                    flown,
+                    nodes,
+                    self.clock,
+                    self._start_round if first else _ignore,
+                    self._end_mission if first else _ignore,
+                    self.stop if first else env.event(),
+                    partial(self._on_depleted, u),
+                )
             )
-        )
         for node in nodes:
             node.start(env)
             if self.failure_s[node.index] < math.inf:
@@ -393,7 +402,9 @@ class _Run:
     def record(self, params: dict[str, object]) -> SimulationRecord:
         """Fly the plan; its record, labelled with `params`."""
         per_round = self._fly()
-        plan, uav, depleted = self.plan, self.world.uav, self.depleted
+        plan, uav = self.plan, self.world.uav
+        depleted = sorted(d for per_uav in self.depleted for d in per_uav)  # (mission, s)
+        trajectories = plan.trajectories_m
         return SimulationRecord(
             scheme=plan.scheme,
             feasible=True,
@@ -404,10 +415,12 @@ class _Run:
             round_s=np.array(self.book.length_s),
             death_s=np.array([node.death_s for node in self.nodes]),
             theta_design_j=plan.theta_block_j,
-            uav_energy_j=mission_energy_j(uav.propulsion, plan.trajectory_m, uav.slot_s),
-            uav_depleted_missions=len(depleted),
-            uav_depleted_s=depleted[0] if depleted else math.nan,
-            uav_warning=plan_warnings(uav, plan.trajectory_m),
+            uav_energy_j=sum(mission_energy_j(uav.propulsion, q, uav.slot_s) for q in trajectories)
+            if len(trajectories) > 1
+            else mission_energy_j(uav.propulsion, plan.trajectory_m, uav.slot_s),
+            uav_depleted_missions=len({n for n, _ in depleted}),
+            uav_depleted_s=depleted[0][1] if depleted else math.nan,
+            uav_warning="; ".join(filter(None, map(plan_warnings, self.world.fleet, trajectories))),
             delays=[node.queue.delays for node in self.nodes]
             if self.world.settings.delay
             else None,
@@ -421,6 +434,10 @@ def _backlog_growth_bits(summary: pd.DataFrame) -> dict[str, float]:
     growing = ~summary["queues_stable"].eq(True)
     growth = summary["backlog_growth_max_bits"].where(growing, 0.0).fillna(0.0).clip(lower=0.0)
     return dict(zip(summary["scheme"].astype(str), growth.astype(float), strict=True))
+
+
+def _ignore(n: int) -> None:
+    """A round callback of the UAVs after the first (UAV 0 keeps the rounds)."""
 
 
 def _fail(node: Node, env: simpy.Environment, _: object) -> None:

@@ -25,7 +25,7 @@ from wsnsim.sim.bursts import Burst
 from wsnsim.sim.node import Clock, Node
 from wsnsim.sim.world import UavSpec
 
-__all__ = ["Uav", "depletion_s", "plan_warnings", "uav_process"]
+__all__ = ["Uav", "depletion_s", "fleet_orders", "plan_warnings", "uav_process"]
 
 
 @dataclass(frozen=True)
@@ -40,8 +40,11 @@ class Uav:
     depleted_s: float = math.inf
 
     @classmethod
-    def for_bursts(cls, bursts: Sequence[Burst], depleted_s: float = math.inf) -> Uav:
-        """Beacons at each burst's wake-up and sleep commands at its end, in time order.
+    def for_bursts(
+        cls, bursts: Sequence[Burst], depleted_s: float = math.inf, uav: int | None = None
+    ) -> Uav:
+        """Beacons at each burst's wake-up and sleep commands at its end, in time order;
+        with `uav`, only the commands that UAV sends (`Burst.uav`, `Burst.sleep_uav`).
 
         A node's bursts are numbered in time order, as in `Node.bursts`.
         """
@@ -49,7 +52,10 @@ class Uav:
         actions = []
         for b in sorted(bursts, key=lambda b: b.wake_s):
             own = seen[b.node] = seen.get(b.node, -1) + 1
-            actions += [(b.wake_s, 1, b.node, own), (b.end_s, 0, b.node, -1)]
+            if uav is None or b.uav == uav:
+                actions.append((b.wake_s, 1, b.node, own))
+            if uav is None or b.sleep_uav == uav:
+                actions.append((b.end_s, 0, b.node, -1))
         actions.sort()  # at equal times, sleep commands go first
         commands = tuple(
             (t, tuple((node, burst) for _, _, node, burst in group))
@@ -85,6 +91,19 @@ def depletion_s(uav: UavSpec, trajectory_m: np.ndarray) -> float:
         return math.inf
     before = spent[m - 1] if m else 0.0
     return float(slot * (m + (battery - before) / per_slot[m]))
+
+
+def fleet_orders(
+    fleet: Sequence[UavSpec], trajectories_m: np.ndarray, mission: Sequence[Burst]
+) -> list[Uav]:
+    """Each UAV's commands of a mission (U of them, trajectories (U, M, 2) m): one UAV
+    sends every command; of several, each its own bursts' (`Uav.for_bursts`)."""
+    if len(trajectories_m) == 1:
+        return [Uav.for_bursts(mission, depletion_s(fleet[0], trajectories_m[0]))]
+    return [
+        Uav.for_bursts(mission, depletion_s(spec, q), u)
+        for u, (spec, q) in enumerate(zip(fleet, trajectories_m, strict=True))
+    ]
 
 
 def plan_warnings(uav: UavSpec, trajectory_m: np.ndarray, rtol: float = 1e-6) -> str:
