@@ -77,6 +77,10 @@ def plot_trajectories(
     """UAV ground tracks of feasible plans with the SNs, start and end (the paper's Fig. 1(a));
     infeasible schemes are named under the title, not drawn."""
     names = list(labels or [p.scheme for p in plans])
+    if any(p.n_uavs > 1 for p in plans):
+        from wsnsim.plots_multi import plot_fleet
+
+        return plot_fleet(plans, path, names)
     tracks = pd.concat(
         [
             pd.DataFrame({"label": label, "x_m": p.trajectory_m[:, 0], "y_m": p.trajectory_m[:, 1]})
@@ -142,8 +146,9 @@ def plot_trajectory_overlay(
     ax.plot(nodes_m[:, 0], nodes_m[:, 1], "k^", ms=9, label="SNs")
     for k, (x, y) in enumerate(nodes_m):
         ax.annotate(node_label(k), (x, y), textcoords="offset points", xytext=(6, 6))
-    ax.plot(*start_m, "go", label="start")  # plain text: mathtext costs 0.3 s to load
-    ax.plot(*end_m, "ro", label="end")
+    starts, ends = np.reshape(start_m, (-1, 2)), np.reshape(end_m, (-1, 2))  # one or per UAV
+    ax.plot(starts[:, 0], starts[:, 1], "go", label="start")  # plain text: no mathtext (0.3 s)
+    ax.plot(ends[:, 0], ends[:, 1], "ro", label="end")
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)

@@ -58,7 +58,9 @@ def plan_summary(plans: Iterable[Plan]) -> pd.DataFrame:
             "theta_block_j": p.theta_block_j,
             "lower_bound_j": p.lower_bound_j,
             "gap_to_bound": p.theta_j / p.lower_bound_j - 1.0,
-            "uav_energy_j": uav_energy_j(p.config, p.trajectory_m) if p.feasible else np.nan,
+            "uav_energy_j": sum(uav_energy_j(p.config, q) for q in p.trajectories_m)
+            if p.feasible
+            else np.nan,
             "outer_iterations": p.outer_iterations,
             "converged": p.converged,
             "solve_s": p.solve_s,
@@ -71,16 +73,20 @@ def plan_summary(plans: Iterable[Plan]) -> pd.DataFrame:
 
 
 def trajectory_table(plan: Plan) -> pd.DataFrame:
-    """`slot, time_s, x_m, y_m`: the UAV's ground position at the start of each slot."""
-    return frame(
+    """`slot, time_s, x_m, y_m`: the UAV's ground position at the start of each slot (with
+    several UAVs, one row per UAV and slot, the `uav` first)."""
+    q, m = plan.trajectories_m, plan.slots
+    df = frame(
         TABLES["trajectory"],
         {
-            "slot": np.arange(plan.slots),
-            "time_s": plan.time_s,
-            "x_m": plan.trajectory_m[:, 0],
-            "y_m": plan.trajectory_m[:, 1],
+            "uav": np.repeat(np.arange(len(q)), m),
+            "slot": np.tile(np.arange(m), len(q)),
+            "time_s": np.tile(plan.time_s, len(q)),
+            "x_m": q[..., 0].ravel(),
+            "y_m": q[..., 1].ravel(),
         },
     )
+    return df if plan.n_uavs > 1 else df.drop(columns="uav")
 
 
 def schedule_table(plan: Plan) -> pd.DataFrame:
@@ -92,8 +98,10 @@ def schedule_table(plan: Plan) -> pd.DataFrame:
         "x": plan.x.ravel(),
         "blocks": plan.blocks.ravel(),
         "rate_bps_hz": plan.rate_bps_hz.ravel(),
+        "uav": plan.serving_uav.ravel(),
     }
-    return frame(TABLES["schedule"], columns).sort_values(["slot", "node"], ignore_index=True)
+    df = frame(TABLES["schedule"], columns).sort_values(["slot", "node"], ignore_index=True)
+    return df if plan.n_uavs > 1 else df.drop(columns="uav")
 
 
 # =========================================================================== simulation

@@ -42,6 +42,13 @@ _REASON = Column(
     "why the scheme is infeasible or failed; empty when feasible",
     "infeasible rows",
 )
+_UAV = Column(
+    "uav",
+    "int",
+    "",
+    "the UAV, numbered from 0 in the order of `uav.start_m`",
+    "several UAVs only (`uav.count` > 1; no such column with one UAV)",
+)
 _NODE = Column(
     "node",
     "int",
@@ -199,7 +206,8 @@ TABLES: dict[str, Table] = {
                     "float",
                     "J",
                     "the UAV's propulsion energy of one mission on this trajectory: rotary-wing "
-                    "power over every slot plus kinetic-energy gains (NaN if infeasible)",
+                    "power over every slot plus kinetic-energy gains, summed over several UAVs (NaN if "
+                    "infeasible)",
                 ),
                 Column(
                     "outer_iterations",
@@ -224,8 +232,9 @@ TABLES: dict[str, Table] = {
             "trajectory",
             "`<scheme>/trajectory.csv`",
             "`wsnsim plan`, `run`",
-            "per slot m",
+            "per slot m (and UAV)",
             (
+                _UAV,
                 Column("slot", "int", "", "slot index m, from 0"),
                 Column("time_s", "float", "s", "the slot's start, m delta_t"),
                 Column(
@@ -233,7 +242,7 @@ TABLES: dict[str, Table] = {
                 ),
                 Column("y_m", "float", "m", "UAV ground position q[m], y"),
             ),
-            keys=("slot",),
+            keys=("uav", "slot"),
         ),
         Table(
             "schedule",
@@ -262,7 +271,15 @@ TABLES: dict[str, Table] = {
                     "float",
                     "bit/s/Hz",
                     "designed rate R_k[m]: met with probability 1 - epsilon with the UAV at "
-                    "q[m]; the node sends B R_k[m] bit/s",
+                    "q[m]; the node sends B R_k[m] bit/s (several UAVs: to the `uav` column's)",
+                ),
+                Column(
+                    "uav",
+                    "int",
+                    "",
+                    "the UAV the node sends most of the slot's blocks to, -1 where it sends "
+                    "none (x and blocks are then the node's sums over the UAVs)",
+                    "several UAVs only (`uav.count` > 1; no such column with one UAV)",
                 ),
             ),
             keys=("slot", "node"),
@@ -396,22 +413,23 @@ TABLES: dict[str, Table] = {
                     "uav_energy_j",
                     "float",
                     "J",
-                    "the UAV's rotary-wing propulsion energy per mission (as in plan_summary)",
+                    "the UAV's rotary-wing propulsion energy per mission, summed over several UAVs "
+                    "(as in plan_summary)",
                     SIMULATED,
                 ),
                 Column(
                     "uav_depleted_missions",
                     "Int64",
                     "",
-                    "missions in which `uav.battery_j` ran out before the mission's end "
-                    "(0 without a UAV battery)",
+                    "missions in which `uav.battery_j` (of any of several UAVs) ran out before "
+                    "the mission's end (0 without a UAV battery)",
                     SIMULATED,
                 ),
                 Column(
                     "uav_depleted_s",
                     "float",
                     "s",
-                    "when the UAV battery first ran out, s after slot 0 of that mission "
+                    "when a UAV battery first ran out, s after slot 0 of that mission "
                     "(NaN: it lasted)",
                     SIMULATED,
                 ),
