@@ -138,6 +138,6 @@ def figure_name(fig: SweepFigure, sweep: Sweep) -> str:
     """File stem of a figure: its name, or `<kind>_<x>` (`theta_data_bits`)."""
     if fig.name:
         return fig.name
-    if fig.kind in ("theta", "lifetime", "front"):
+    if fig.kind in ("theta", "lifetime", "uav_energy", "front"):
         return f"{fig.kind}_{figure_x(fig, sweep).rsplit('.', 1)[-1]}"
     return f"{fig.kind}_{fig.scheme}"

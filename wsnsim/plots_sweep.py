@@ -18,7 +18,14 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
 from wsnsim.stats import replicate_statistics
 
-__all__ = ["axis_label", "legend_label", "plot_front", "plot_lifetime", "plot_theta"]
+__all__ = [
+    "axis_label",
+    "legend_label",
+    "plot_front",
+    "plot_lifetime",
+    "plot_theta",
+    "plot_uav_energy",
+]
 
 # swept key -> (axis label, legend template, scale from SI to the unit shown)
 _AXES: dict[str, tuple[str, str, float]] = {
@@ -26,6 +33,7 @@ _AXES: dict[str, tuple[str, str, float]] = {
     "link.outage_target": ("outage probability target ε", "ε = {:g}", 1.0),
     "mission.duration_s": ("mission time T (s)", "T = {:g} s", 1.0),
     "uav.altitude_m": ("altitude H (m)", "H = {:g} m", 1.0),
+    "uav.count": ("UAVs U", "U = {:g}", 1.0),
     "sensors.tx_power_w": ("transmit power Pₖ (W)", "Pₖ = {:g} W", 1.0),
     "radio.sleep_power_w": ("SN sleep power (W)", "sleep {:g} W", 1.0),
     "simulation.period_s": ("mission period (h)", "period {:g} h", 1 / 3600),
@@ -150,6 +158,25 @@ def plot_theta(
                 lw=3.5, zorder=1, label=label)  # fmt: skip
     _lines(ax, data, xs, "theta_j", joined=_numeric(data[x]))
     ax.set(ylabel="min-max energy consumption θ (J)", title=title or "")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3, which="both")
+    _legend_beside(ax)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_uav_energy(
+    data: pd.DataFrame, x: str, path: Path, log_x: bool = False, reverse_x: bool = False,
+    title: str | None = None,
+) -> Path:  # fmt: skip
+    """The UAVs' propulsion energy per mission (kJ, summed over the UAVs) per scheme against
+    swept key `x`. Columns: `x`, scheme, feasible, uav_energy_j, optionally series."""
+    data = data.assign(uav_energy_kj=pd.to_numeric(data["uav_energy_j"], errors="coerce") * 1e-3)
+    fig = new_figure((8.2, 4.5))
+    ax = fig.add_subplot()
+    xs = _x_axis(ax, data, x, log_x, reverse_x)
+    _lines(ax, data, xs, "uav_energy_kj", joined=_numeric(data[x]))
+    ax.set(ylabel="UAV propulsion energy per mission (kJ)", title=title or "")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3, which="both")
     _legend_beside(ax)

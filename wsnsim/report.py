@@ -45,7 +45,7 @@ from wsnsim.plots import (
     plot_trajectories,
     plot_trajectory_overlay,
 )
-from wsnsim.plots_sweep import legend_label, plot_front, plot_lifetime, plot_theta
+from wsnsim.plots_sweep import legend_label, plot_front, plot_lifetime, plot_theta, plot_uav_energy
 
 __all__ = ["figure_name", "figures", "report"]
 
@@ -90,7 +90,7 @@ def _log_axis(axis: Range | tuple[Any, ...]) -> bool:
 def _against(
     fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
 ) -> list[Path]:
-    """Theta or lifetime per scheme against one swept key (Fig. 2(a), 2(b))."""
+    """Theta, lifetime or UAV energy per scheme against one swept key (Fig. 2(a), 2(b))."""
     x, name = figure_x(fig, sweep), figure_name(fig, sweep)
     data = _select(table, fig.where)
     data = data.assign(series=_labels(data, [k for k in sweep.axes if k != x]))
@@ -99,7 +99,7 @@ def _against(
     log_x, reverse_x = _log_axis(axis), isinstance(axis, Range) and axis.start > axis.stop
     csv, png = dest / f"{name}.csv", dest / f"{name}.png"
     data.to_csv(csv, index=False)
-    draw = plot_theta if fig.kind == "theta" else plot_lifetime
+    draw = {"theta": plot_theta, "lifetime": plot_lifetime, "uav_energy": plot_uav_energy}[fig.kind]
     draw(data, x, png, log_x=log_x, reverse_x=reverse_x, title=fig.title)
     return [png, csv]
 
@@ -175,6 +175,7 @@ def _schedules(
 _DRAW = {
     "theta": _against,
     "lifetime": _against,
+    "uav_energy": _against,
     "trajectories": _trajectories,
     "schedule": _schedules,
     "front": _front,

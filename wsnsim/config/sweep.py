@@ -36,9 +36,10 @@ class Range(_Frozen):
 class SweepFigure(_Frozen):
     """A figure that `wsnsim.report` draws from a sweep's tables."""
 
-    kind: Literal["theta", "lifetime", "trajectories", "schedule", "front"] = Field(
-        description="theta or lifetime against a swept key; the plans' trajectories or "
-        "schedule; front: theta against uav_energy_j, one line per value of the other axes"
+    kind: Literal["theta", "lifetime", "uav_energy", "trajectories", "schedule", "front"] = Field(
+        description="theta, lifetime or the UAVs' propulsion energy against a swept key; the "
+        "plans' trajectories or schedule; front: theta against uav_energy_j, one line per "
+        "value of the other axes"
     )
     x: str | None = Field(
         default=None, description="theta, lifetime, front: the swept key (default: the only axis)"
@@ -130,7 +131,11 @@ class Sweep(_Frozen):
             for key in (fig.x, *fig.where):
                 if key is not None and key not in self.axes:
                     raise ValueError(f"sweep.figures: {key} is not a swept key")
-            if fig.kind in ("theta", "lifetime") and fig.x is None and len(self.axes) != 1:
+            if (
+                fig.kind in ("theta", "lifetime", "uav_energy")
+                and fig.x is None
+                and len(self.axes) != 1
+            ):
                 raise ValueError(f"sweep.figures: a {fig.kind} figure needs x (a swept key)")
             if fig.kind == "lifetime" and not self.simulate:
                 raise ValueError("sweep.figures: a lifetime figure needs sweep.simulate: true")
