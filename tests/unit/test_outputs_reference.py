@@ -65,7 +65,10 @@ def tables(tmp_path_factory) -> dict[str, pd.DataFrame]:
 @pytest.mark.parametrize("key", ["plan_summary", "trajectory", "schedule", "rounds", "lifetime", "summary", "delay"])  # fmt: skip
 def test_reference_covers_exactly_the_columns_of_each_table(tables, key) -> None:
     produced = list(tables[key].columns)
-    documented = TABLES[key].names()
+    # a one-UAV run: the columns of several UAVs only are absent by design
+    documented = [
+        c.name for c in TABLES[key].columns if not c.applies.startswith("several UAVs only")
+    ]
     assert not _mismatch(key, produced, documented), _mismatch(key, produced, documented)
     assert produced == documented, f"TABLES[{key!r}]: put the columns in table order {produced}"
 
@@ -79,7 +82,7 @@ def test_tables_have_the_declared_dtypes(tables, key) -> None:
     wrong = {
         c.name: (c.dtype, str(tables[key][c.name].dtype))
         for c in TABLES[key].columns
-        if str(tables[key][c.name].dtype) not in PANDAS_DTYPES[c.dtype]
+        if c.name in tables[key] and str(tables[key][c.name].dtype) not in PANDAS_DTYPES[c.dtype]
     }
     assert not wrong, f"TABLES[{key!r}]: declared and produced dtypes differ: {wrong}"
 
