@@ -13,7 +13,7 @@ from typing import Any
 
 import pandas as pd
 from matplotlib.axes import Axes
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
 from wsnsim.stats import replicate_statistics
@@ -73,6 +73,8 @@ def _x_axis(ax: Axes, data: pd.DataFrame, x: str, log_x: bool, reverse_x: bool) 
         ax.set_xscale("log")
     if reverse_x:
         ax.invert_xaxis()
+    if pd.api.types.is_integer_dtype(data[x]) and not log_x:  # a count (UAVs, nodes): no 2.5
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     return data[x] * scale
 
 
