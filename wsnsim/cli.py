@@ -15,6 +15,7 @@ from wsnsim.cli_parser import build_parser
 if TYPE_CHECKING:  # imported where used: `--help` and bad arguments need neither
     from wsnsim.config import Config
     from wsnsim.plan import Plan
+    from wsnsim.simulation import SimulationResult
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -33,8 +34,9 @@ def cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plan(config: Config, folder: Path, figures: bool = True) -> list[Plan]:
-    """Plan every scheme into `folder` (with its figures if `figures`), print the summary."""
+def _plan(config: Config, folder: Path, figures: bool = True, say: bool = True) -> list[Plan]:
+    """Plan every scheme into `folder` (with its figures if `figures`), print the summary
+    (if `say`)."""
     from wsnsim.pipeline import make_plans, write_plans
     from wsnsim.progress import debug, plan_progress
     from wsnsim.results import plan_summary
@@ -44,7 +46,8 @@ def _plan(config: Config, folder: Path, figures: bool = True) -> list[Plan]:
     for plan in plans:
         debug(f"planned {plan.scheme} in {plan.solve_s:.3g} s (feasible: {plan.feasible})")
     write_plans(plans, folder, figures)
-    _print_summary(plan_summary(plans), reason)
+    if say:
+        _print_summary(plan_summary(plans), reason)
     return plans
 
 
@@ -84,7 +87,9 @@ def _say(text: str) -> None:
         print(text, flush=True)
 
 
-def _simulate(config: Config, plans, out: Path) -> None:
+def _simulate(config: Config, plans, out: Path, say: bool = True) -> SimulationResult | None:
+    """Simulate the feasible `plans` into `out`, print the tables (if `say`); None when no
+    plan is feasible."""
     from wsnsim.pipeline import run
     from wsnsim.progress import mission_progress
     from wsnsim.sim import write_simulation
@@ -92,7 +97,7 @@ def _simulate(config: Config, plans, out: Path) -> None:
     missions = config.simulation.missions
     feasible = sum(p.feasible for p in plans)
     if not feasible:  # no table of NaN and no empty figure: plan_summary.csv says why
-        return
+        return None
     total = missions * feasible if missions and not config.simulation.until else None
     with mission_progress(total) as bar:
         result, loops = run(config, plans, progress=bar.update)
@@ -101,6 +106,12 @@ def _simulate(config: Config, plans, out: Path) -> None:
 
         save_flown_plans(loops, out)
     write_simulation(result, out)
+    if say:
+        _print_simulation(result)
+    return result
+
+
+def _print_simulation(result: SimulationResult) -> None:
     # like with like: the design theta is a max over nodes of the radiated (TX) energy
     cols = [
         "scheme",
@@ -146,10 +157,78 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = check_simulation(_config(args))
     from wsnsim.outputs import staged_output
 
+    if args.replicates != 1:
+        return _run_replicates(config, args)
     with staged_output(args.out, config, "run", args.force, argv=args.argv) as tmp:
         plans = _plan(config, tmp)
         _simulate(config, plans, tmp)
     return _done(plans, args.out)
+
+
+def _run_replicates(config: Config, args: argparse.Namespace) -> int:
+    """`run --replicates N`: each replicate's run in `replicate_<r>/`, the replicates' rows
+    and their statistics at the top (`wsnsim.replicates`)."""
+    import pandas as pd
+
+    from wsnsim.outputs import staged_output
+    from wsnsim.progress import info
+    from wsnsim.replicates import (
+        REPLICATE_FOLDER,
+        REPLICATES_TABLE,
+        STATISTICS_TABLE,
+        replicate_cells,
+        replicate_rows,
+        replicate_summary,
+    )
+
+    cells = replicate_cells(config, args.replicates)  # a bad N fails before any work
+    with staged_output(args.out, config, "run", args.force, argv=args.argv) as tmp:
+        rows = []
+        for cell in cells:
+            r, seed = cell.params["replicate"], cell.params["seed"]
+            info(f"replicate {r} ({r + 1} of {len(cells)}, seed {seed})")
+            folder = tmp / REPLICATE_FOLDER.format(r)
+            plans = _plan(cell.config, folder, say=False)
+            rows.append(replicate_rows(cell, plans, _simulate(cell.config, plans, folder, False)))
+        table = pd.concat(rows, ignore_index=True)
+        table.to_csv(tmp / REPLICATES_TABLE, index=False)
+        stats = replicate_summary(table)
+        stats.to_csv(tmp / STATISTICS_TABLE, index=False)
+    _print_replicates(table, stats)
+    _print_outputs(args.out)
+    if table["feasible"].astype(bool).any():
+        return 0
+    print(
+        f"wsnsim: no scheme is feasible in any replicate, nothing simulated (the reasons: "
+        f"{Path(args.out) / REPLICATES_TABLE})",
+        file=sys.stderr,
+    )
+    return NO_FEASIBLE_SCHEME
+
+
+_REPLICATE_METRICS = ("theta_j", "energy_max_j", "delivery_ratio", "outage_rate", "fnd_round",
+                      "lnd_round", "fnd_days", "lnd_days")  # fmt: skip
+
+
+def _print_replicates(table, stats) -> None:
+    """The replicates' rows and, per scheme and metric, the mean with its 95 % interval."""
+    import pandas as pd
+
+    cols = ["replicate", "seed", "scheme", "feasible", *_REPLICATE_METRICS]
+    _say("per replicate (seed: the scenario seed it ran with; <NA>: not reached)")
+    _say(_table(_infeasible_said(table, [c for c in cols if c in table], ["theta_j"])))
+    long = [
+        {"scheme": row["scheme"], "n": row["n"], "n_feasible": row["n_feasible"], "metric": m}
+        | {s: row[f"{m}_{s}"] for s in ("mean", "ci_low", "ci_high")}
+        for _, row in stats.iterrows()
+        for m in _REPLICATE_METRICS
+        if f"{m}_mean" in stats
+    ]
+    _say(
+        f"over the {int(stats['n'].max())} replicates: mean and 95 % interval (Student t), "
+        "feasible replicates only (statistics.csv: every metric)"
+    )
+    _say(_table(pd.DataFrame(long)))
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -280,7 +359,9 @@ _OUTPUTS = {
     "nodes.csv": "per scheme and node: position, planned and true capacity, failure, death",
     "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
     "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
-    "statistics.csv": "per swept point and scheme: n, n_feasible, mean, std, 95 % interval",
+    "statistics.csv": "per swept point (or run) and scheme: n, n_feasible, mean, std, "
+    "95 % interval",
+    "replicates.csv": "one row per replicate and scheme: seed, design, energy, lifetime",
     "manifest.json": "config, versions, seed, times and the files of this run",
 }
 _SCHEME_FILES = {
@@ -291,6 +372,12 @@ _SCHEME_FILES = {
 }
 
 
+def _described(name: str, known: dict[str, str]) -> str:
+    """What the output `name` holds (a figure in any format: as its PNG)."""
+    stem, _, suffix = name.rpartition(".")
+    return known.get(name) or (known.get(f"{stem}.png", "") if suffix in ("pdf", "svg") else "")
+
+
 def _print_outputs(out: Path, listed: bool = True) -> None:
     """Where each output is, with what it holds (columns: docs/outputs.md)."""
     from wsnsim.outputs import owned_files
@@ -298,17 +385,24 @@ def _print_outputs(out: Path, listed: bool = True) -> None:
     files = (owned_files(out) if listed else None) or sorted(
         p.name for p in Path(out).iterdir() if not p.name.startswith(".") and p.is_file()
     )
+    replicates = sorted({f.split("/")[0] for f in files if f.startswith("replicate_")})
+    files = [f for f in files if f.split("/")[0] not in replicates]
     top = [f for f in files if "/" not in f] + ["manifest.json"] * ("manifest.json" not in files)
     schemes = sorted({f.split("/")[0] for f in files if f.count("/") == 1})
     lines = [f"outputs in {out}/ (every column is explained in docs/outputs.md):"]
     width = max([len(f) for f in top] + [len("<scheme>/") + 14])
     for name in top:
-        lines.append(f"  {name:<{width}}  {_OUTPUTS.get(name, '')}".rstrip())
+        lines.append(f"  {name:<{width}}  {_described(name, _OUTPUTS)}".rstrip())
+    if replicates:
+        lines.append(
+            f"  {'replicate_<r>/':<{width}}  one folder per replicate, "
+            f"{replicates[0]} ... {replicates[-1]}: what `wsnsim run --seed <seed>` writes"
+        )
     if schemes:
         lines.append(f"  {'<scheme>/':<{width}}  one folder per scheme: {', '.join(schemes)}")
         names = sorted({f.split("/")[1] for f in files if f.count("/") == 1})
         for name in names:
-            lines.append(f"    {name:<{width - 2}}  {_SCHEME_FILES.get(name, '')}".rstrip())
+            lines.append(f"    {name:<{width - 2}}  {_described(name, _SCHEME_FILES)}".rstrip())
     if any(f.startswith("adaptive_plans/") for f in files):
         lines.append(
             f"  {'adaptive_plans/':<{width}}  every plan the adaptive scheme flew "
@@ -355,13 +449,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as stop:  # --help, --version, bad arguments
         return stop.code if isinstance(stop.code, int) else 2
     from wsnsim.config import ConfigError
+    from wsnsim.formats import figure_formats
     from wsnsim.outputs import OutputError
     from wsnsim.progress import set_verbosity, terminate_like_interrupt
 
     args.argv = ["wsnsim", *(sys.argv[1:] if argv is None else argv)]  # for the manifests
     set_verbosity(0 if args.quiet else 2 if args.verbose else 1)
     try:
-        with terminate_like_interrupt():
+        with terminate_like_interrupt(), figure_formats(getattr(args, "format", None) or "png"):
             return COMMANDS[args.command](args)
     except (ConfigError, OutputError) as err:
         print(f"wsnsim: error: {err}", file=sys.stderr)

@@ -2,7 +2,8 @@
 
 `build_parser()` is all `wsnsim.cli` needs; each sub-parser records its command's name
 (`args.command`), and `wsnsim.cli.main` runs the function of that name. No wsnsim module
-is imported here, so `--help` and bad arguments answer at once.
+is imported here but the light `wsnsim.formats` (checking `--format`), so `--help` and bad
+arguments answer at once.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ _EXAMPLES = {
       --set battery.capacity_j=50 --set simulation.missions=null --set simulation.until=first_dead""",
     "run": """examples:
   wsnsim run configs/paper.yaml --out runs/paper
-  wsnsim run configs/lifetime.yaml --out runs/lifetime --set battery.capacity_j=500""",
+  wsnsim run configs/lifetime.yaml --out runs/lifetime --set battery.capacity_j=500
+  wsnsim run configs/paper.yaml --out runs/paper5 --replicates 5 --format png,pdf""",
     "sweep": """examples:
   wsnsim sweep configs/paper_fig2a.yaml --out runs/fig2a --workers 2
   wsnsim sweep configs/paper.yaml --out runs/eps \\
@@ -141,6 +143,25 @@ def _common(p: argparse.ArgumentParser) -> None:
     _loudness(p)
 
 
+def _formats(text: str) -> tuple[str, ...]:
+    from wsnsim.formats import parse_formats  # light: no matplotlib
+
+    try:
+        return parse_formats(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _drawing(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--format",
+        type=_formats,
+        metavar="png,pdf,svg",
+        help="the figures' file formats, comma separated (default png): each figure is "
+        "written in every one (trajectories.png, trajectories.svg, ...)",
+    )
+
+
 def _planning_commands(sub: argparse._SubParsersAction) -> None:
     """plan, simulate, run and sweep: a config in, an output folder out."""
     p = _command(
@@ -151,6 +172,7 @@ def _planning_commands(sub: argparse._SubParsersAction) -> None:
         "optimized), write the tables and the plans (and with --figures their figures).",
     )
     _common(p)
+    _drawing(p)
     p.add_argument(
         "--figures",
         action="store_true",
@@ -165,6 +187,7 @@ def _planning_commands(sub: argparse._SubParsersAction) -> None:
         "batteries, radios, fading and traffic; write rounds, summary and lifetime tables.",
     )
     _common(p)
+    _drawing(p)
     p.add_argument(
         "--plan",
         type=Path,
@@ -179,6 +202,16 @@ def _planning_commands(sub: argparse._SubParsersAction) -> None:
         "Plan every scheme, simulate the plans and draw the figures, all in one output folder.",
     )
     _common(p)
+    _drawing(p)
+    p.add_argument(
+        "--replicates",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run N times, with seeds seed, seed + 1, ... (other random layouts and fading "
+        "draws, as a sweep's replicates): each run in replicate_<r>/, and replicates.csv and "
+        "statistics.csv (mean and 95 %% interval per scheme) at the top",
+    )
     p = _command(
         sub,
         "sweep",
@@ -187,6 +220,7 @@ def _planning_commands(sub: argparse._SubParsersAction) -> None:
         "times replicates); finished cells are kept, so a stopped sweep resumes.",
     )
     _common(p)
+    _drawing(p)
     p.add_argument(
         "--workers",
         type=int,
@@ -221,6 +255,7 @@ def _other_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "folder", type=Path, help="an output folder of wsnsim plan, simulate, run or sweep"
     )
+    _drawing(p)
     _loudness(p)
     p = _command(
         sub,

@@ -1,4 +1,5 @@
-"""Figures from the result tables (matplotlib, Agg), each written to a PNG file.
+"""Figures from the result tables (matplotlib, Agg), each written to a PNG file (or the
+formats `wsnsim.formats.figure_formats` chose).
 
 Figures are drawn on `matplotlib.figure.Figure` with the Agg canvas, without pyplot
 (no global figure registry to clean up, less start-up). Nodes are numbered from 0 as in
@@ -8,6 +9,7 @@ is node k - 1).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from wsnsim.formats import figure_paths
 from wsnsim.plan import Plan
 from wsnsim.results import ENERGY_STATE_COLUMNS
 
@@ -54,10 +57,28 @@ def new_figure(figsize: tuple[float, float]) -> Figure:
     return fig
 
 
+# no creation date in the vector formats: the same figure gives the same file
+_METADATA: dict[str, dict[str, Any]] = {"pdf": {"CreationDate": None}, "svg": {"Date": None}}
+
+
 def save_figure(fig: Figure, path: str | Path) -> Path:
-    """Write `fig` (laid out) as PNG to `path` (any suffix: callers write temporary names)."""
-    fig.savefig(path, dpi=DPI, format="png")
-    return Path(path)
+    """Write `fig` (laid out) to `path` in each chosen format (`wsnsim.formats`, PNG by
+    default): the suffix of `path` replaced by the format's, each file written under a
+    temporary name and renamed, so none is left half-written. Returns the first file."""
+    paths = figure_paths(path)
+    for target in paths:
+        fmt = target.suffix[1:]
+        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+        try:
+            if fmt == "png":
+                fig.savefig(tmp, dpi=DPI, format="png")
+            else:
+                fig.savefig(tmp, dpi=DPI, format=fmt, metadata=_METADATA.get(fmt))
+            os.replace(tmp, target)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+    return paths[0]
 
 
 def node_label(k: int) -> str:

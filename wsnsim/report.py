@@ -1,6 +1,7 @@
 """Figures drawn again from saved tables, without planning or simulating: `report(dir)`.
 
-Each figure is written as `<name>.png` next to `<name>.csv`, the data it shows.
+Each figure is written as `<name>.png` (or in the formats `wsnsim.formats.figure_formats`
+chose) next to `<name>.csv`, the data it shows.
 The figures are the sweep's `figures` (see `wsnsim.config.SweepFigure`), or by
 default theta (and, for simulated sweeps, the lifetime) against each swept key.
 Like every writer of an output folder (`wsnsim.outputs`), `report` draws into a staging
@@ -203,17 +204,13 @@ def _report(folder: Path, config: Config) -> list[Path]:
     tmp = staging_folder(folder)
     try:
         if config.sweep is None:
-            drawn = _run_figures(folder, tmp)
+            _run_figures(folder, tmp)
         else:
             table = read_sweep(folder)
-            drawn = [
-                p
-                for fig in figures(config.sweep)
-                for p in _DRAW[fig.kind](fig, config.sweep, table, folder, tmp)
-            ]
-        names = [p.relative_to(tmp).as_posix() for p in drawn]
-        owned = owned_files(folder) or []
-        add_files(tmp, folder, owned)
+            for fig in figures(config.sweep):
+                _DRAW[fig.kind](fig, config.sweep, table, folder, tmp)
+        owned = owned_files(folder) or []  # the figures in `tmp`: each in every chosen format
+        names = add_files(tmp, folder, owned)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     record = read_manifest(folder)

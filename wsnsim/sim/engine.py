@@ -430,10 +430,12 @@ def _fail(node: Node, env: simpy.Environment, _: object) -> None:
 
 def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path]:
     """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv, alive.png,
-    energy_by_state.png and (with delays tracked) delay.png.
+    energy_by_state.png and (with delays tracked) delay.png (the figures in each chosen
+    format, `wsnsim.formats`).
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
+    from wsnsim.formats import figure_paths
     from wsnsim.plots import plot_alive, plot_energy_by_state  # matplotlib only when writing
     from wsnsim.plots_delay import plot_delay
 
@@ -461,6 +463,10 @@ def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path
         )
     written = []
     for name, write in writers.items():
+        if name.endswith(".png"):  # a figure: save_figure writes each format whole itself
+            write(out_dir / name)
+            written += figure_paths(out_dir / name)
+            continue
         tmp = out_dir / f".{name}.{os.getpid()}.tmp"
         try:
             write(tmp)
