@@ -1,6 +1,7 @@
 """Feedback for long steps, everywhere: a tqdm bar in a terminal; otherwise (pipes, CI, nohup,
 notebooks) a log line on stderr every few seconds with what is done, the rate and the time
-left. Light to import (no numpy): the command line loads it before anything heavy.
+left. In a Jupyter kernel the lines go into the notebook and to the kernel's own stderr, so
+a notebook run headless (`jupyter execute`) reports on its terminal too. Light to import (no numpy): the command line loads it before anything heavy.
 
     with Progress("simulate", total=300, unit="mission") as bar:
         for ...: bar.update()
@@ -58,16 +59,41 @@ def _interval_s() -> float:
         return 1.0 if verbosity() >= 2 else 5.0
 
 
+def _kernel_stderr(stream: IO[str]) -> int | None:
+    """In a Jupyter kernel, whose `sys.stderr` goes into the notebook, the file descriptor of
+    the kernel process's own stderr (the terminal of `jupyter execute`), else None."""
+    if not type(stream).__module__.startswith("ipykernel."):
+        return None
+    try:
+        return stream.fileno()  # ipykernel: a copy of the process's stderr it redirected
+    except (OSError, ValueError):  # no redirection: file descriptor 2 is that stderr
+        return sys.__stderr__.fileno() if sys.__stderr__ is not None else None
+
+
+def _write(stream: IO[str], message: str) -> None:
+    """`wsnsim: message` on `stream`; in a Jupyter kernel on its terminal too, so a notebook
+    run headless (`jupyter execute`, nbclient) shows its progress where it was started."""
+    line = f"wsnsim: {message}\n"
+    stream.write(line)
+    stream.flush()
+    fd = _kernel_stderr(stream)
+    if fd is not None:
+        try:
+            os.write(fd, line.encode(errors="replace"))
+        except OSError:  # no terminal left: the notebook has the line
+            pass
+
+
 def info(message: str) -> None:
     """A line on stderr unless quiet."""
     if verbosity() >= 1:
-        print(f"wsnsim: {message}", file=sys.stderr, flush=True)
+        _write(sys.stderr, message)
 
 
 def debug(message: str) -> None:
     """A line on stderr when verbose."""
     if verbosity() >= 2:
-        print(f"wsnsim: {message}", file=sys.stderr, flush=True)
+        _write(sys.stderr, message)
 
 
 def duration(seconds: float) -> str:
@@ -146,7 +172,7 @@ class Progress:
         return f"{self.desc}: {done}, {rate:.3g} {self.unit}/s{tail}{note}"
 
     def _log(self, text: str) -> None:
-        print(f"wsnsim: {text}", file=self.stream, flush=True)
+        _write(self.stream, text)
 
     def close(self, finished: bool = True) -> None:
         """End the bar; the closing log line says `done` only if `finished` (not on an error
