@@ -37,14 +37,14 @@ SWEEP_TABLES = (
     Table(
         "statistics",
         "`statistics.csv`",
-        "`wsnsim sweep` with `sweep.replicates` > 1",
-        "per swept point and scheme, over its replicates",
+        "`wsnsim sweep` with `sweep.replicates` > 1; `wsnsim run --replicates N`",
+        "per swept point (a run: per scheme) and scheme, over its replicates",
         (
             Column(
                 "<swept key>",
                 "float",
                 "the key's",
-                "one column per key of `sweep.axes`, as in `sweep.csv`",
+                "one column per key of `sweep.axes`, as in `sweep.csv` (none for a run)",
             ),
             Column("scheme", "str", "", "the scheme"),
             Column("n", "int", "", "replicates run at this point"),
@@ -74,7 +74,11 @@ SWEEP_TABLES = (
             Column("<metric>_ci_high", "float", "the metric's", "its upper end"),
         ),
         "Sweep figures draw these means with their intervals and ring a mean that "
-        "leaves infeasible replicates out.",
+        "leaves infeasible replicates out. `wsnsim run --replicates N` computes it from "
+        "`replicates.csv`: one row per replicate and scheme, `replicate` and `seed` (the "
+        "config's seed + replicate) first, then the columns of `plan_summary.csv`, "
+        "`summary.csv` and `lifetime.csv` (each once), as the sweep table's; each "
+        "replicate's own tables and figures are in `replicate_<r>/`.",
         keys=("scheme",),
     ),
 )
