@@ -22,7 +22,6 @@ import pandas as pd
 
 from wsnsim.config import MAX_SWEEP_CELLS, Config, ConfigError, Sweep
 from wsnsim.grid import WALL_TIME_COLUMNS, Cell, expand
-from wsnsim.sweep import STATISTICS_TABLE
 
 if TYPE_CHECKING:
     from wsnsim.plan import Plan
@@ -39,6 +38,7 @@ __all__ = [
 
 REPLICATE_FOLDER = "replicate_{}"
 REPLICATES_TABLE = "replicates.csv"
+STATISTICS_TABLE = "statistics.csv"  # a sweep's name too; not imported: no sweep machinery here
 
 
 def replicate_cells(config: Config, n: int) -> list[Cell]:

@@ -47,6 +47,7 @@ from wsnsim.plots import (
     plot_trajectory_overlay,
 )
 from wsnsim.plots_sweep import legend_label, plot_front, plot_lifetime, plot_theta
+from wsnsim.replicates import REPLICATE_FOLDER
 
 __all__ = ["figure_name", "figures", "report"]
 
@@ -240,4 +241,8 @@ def _run_figures(folder: Path, dest: Path) -> list[Path]:
             plot_alive(rounds, dest / "alive.png"),
             plot_energy_by_state(rounds, dest / "energy_by_state.png"),
         ]
+    for sub in sorted(folder.glob(REPLICATE_FOLDER.format("*"))):  # run --replicates N
+        if sub.is_dir():
+            (dest / sub.name).mkdir()
+            paths += _run_figures(sub, dest / sub.name)
     return paths

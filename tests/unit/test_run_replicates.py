@@ -11,6 +11,7 @@ import pytest
 from scipy import stats
 
 from tests.conftest import PAPER
+from wsnsim import replicates, sweep
 from wsnsim.cli import main
 from wsnsim.grid import WALL_TIME_COLUMNS, deterministic
 
@@ -28,8 +29,8 @@ SMALL = [
 ]
 
 
-def _run(out, *extra: str) -> int:
-    return main(["run", str(PAPER), "--out", str(out), "-q", *SMALL, *extra])
+def _run(out, *extra: str, quiet: bool = True) -> int:
+    return main(["run", str(PAPER), "--out", str(out), *["-q"] * quiet, *SMALL, *extra])
 
 
 @pytest.fixture(scope="module")
@@ -55,6 +56,7 @@ def test_intervals_are_student_t_over_the_replicates(replicated) -> None:
             np.testing.assert_allclose(got.to_numpy(float), [x.mean(), low, high], rtol=1e-12)
         assert table.loc[scheme, "n"] == 3 and table.loc[scheme, "n_feasible"] == 3
     assert rows.groupby("scheme")["theta_j"].nunique().min() == 3  # other layouts each time
+    assert replicates.STATISTICS_TABLE == sweep.STATISTICS_TABLE  # one name, as a sweep's
 
 
 def test_a_replicate_is_the_run_with_its_seed(replicated, tmp_path) -> None:
@@ -66,8 +68,11 @@ def test_a_replicate_is_the_run_with_its_seed(replicated, tmp_path) -> None:
     assert {"replicates.csv", "statistics.csv", "replicate_2/alive.png"} <= set(files)
 
 
-def test_same_seed_same_tables(replicated, tmp_path) -> None:
-    assert _run(tmp_path / "again", "--replicates", "3") == 0
+def test_same_seed_same_tables(replicated, tmp_path, capsys) -> None:
+    assert _run(tmp_path / "again", "--replicates", "3", quiet=False) == 0
+    printed = capsys.readouterr().out.splitlines()
+    header = printed[printed.index(next(p for p in printed if p.startswith("per replicate"))) + 1]
+    assert header.split()[:3] == ["replicate", "seed", "scheme"]
     for name in ("replicates.csv", "statistics.csv"):
         again = pd.read_csv(tmp_path / "again" / name)
         first = pd.read_csv(replicated / name)
@@ -101,3 +106,10 @@ def test_bad_format_exits_2_naming_the_allowed(tmp_path, capsys) -> None:
     assert _run(tmp_path / "out", "--format", "png,jpg") == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'jpg'" in err and "png, pdf, svg" in err
+
+
+def test_report_redraws_every_replicate(replicated) -> None:
+    assert main(["report", str(replicated), "--format", "svg", "-q"]) == 0
+    files = set(json.loads((replicated / "manifest.json").read_text())["files"])
+    for r in range(3):
+        assert {f"replicate_{r}/alive.svg", f"replicate_{r}/straight/schedule.svg"} <= files
