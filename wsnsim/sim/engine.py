@@ -449,10 +449,13 @@ def write_simulation(
     result: SimulationResult, out_dir: str | Path, figures: bool = True
 ) -> list[Path]:
     """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv and, with
-    `figures`, alive.png, energy_by_state.png and (with delays tracked) delay.png.
+    `figures`, alive.png, energy_by_state.png and (with delays tracked) delay.png (each
+    figure in every chosen format, `wsnsim.formats`).
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
+    from wsnsim.formats import figure_paths
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     delay, replans = result.delay, result.replans
@@ -482,6 +485,10 @@ def write_simulation(
         )
     written = []
     for name, write in writers.items():
+        if name.endswith(".png"):  # a figure: save_figure writes each format whole itself
+            write(out_dir / name)
+            written += figure_paths(out_dir / name)
+            continue
         tmp = out_dir / f".{name}.{os.getpid()}.tmp"
         try:
             write(tmp)
