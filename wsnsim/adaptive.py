@@ -61,12 +61,12 @@ from wsnsim.estimators import (
     MIN_ENERGY_J,
     Estimates,
     Knowledge,
-    csv_values,
     margin_bits,
 )
 from wsnsim.plan import Plan, save_plan
 from wsnsim.planning import plan_scheme
-from wsnsim.results import replans_table
+from wsnsim.results import TABLES, replans_table
+from wsnsim.results.schema import frame
 from wsnsim.scenario import build
 from wsnsim.sim import NetworkReport, SimulationResult, World
 from wsnsim.simulation import build_world, simulate
@@ -189,7 +189,8 @@ class AdaptiveLoop:
     plan: Plan
     planner: Callable[..., Plan] = replan  # (config, report, warm=..., knowledge=...)
     world: World | None = None  # the config's (`wsnsim.simulation.build_world`), built if not given
-    rows: list[dict[str, object]] = field(default_factory=list)
+    rows: list[dict[str, object]] = field(default_factory=list)  # replans.csv's
+    node_rows: list[dict[str, object]] = field(default_factory=list)  # replan_nodes.csv's
     flown: list[tuple[int, Plan]] = field(default_factory=list)  # (first round, plan)
     estimates: Estimates = field(init=False)
     _world: World = field(init=False, repr=False)
@@ -289,12 +290,14 @@ class AdaptiveLoop:
                 "solve_s": time.perf_counter() - t0,
                 "reason": plan.reason,
                 "evidence": evidence,
-                **est.columns(),
-                "energy_est_j": csv_values(
-                    self._believed_j(report) if know.energy_j is None else know.energy_j
-                ),
+                "confidence": est.confidence(),
             }
         )
+        energy = self._believed_j(report) if know.energy_j is None else know.energy_j
+        per_node = est.node_columns() | {"energy_est_j": energy}
+        for k in range(len(energy)):
+            first = {"scheme": self.plan.scheme, "round": report.mission + 1, "node": k}
+            self.node_rows.append(first | {c: float(v[k]) for c, v in per_node.items()})
         if not plan.feasible:  # keep flying the plan in force
             return None
         self._assumed = self._believed_j(report) if know.energy_j is None else know.energy_j.copy()
@@ -325,7 +328,9 @@ def simulate_closed_loop(
     }
     result = simulate(config, plans, progress, controllers=dict(loops), world=world)
     rows = [row for loop in loops.values() for row in loop.rows]
-    return replace(result, replans=replans_table(rows)), loops
+    nodes = [row for loop in loops.values() for row in loop.node_rows]
+    tables = {"replans": replans_table(rows), "replan_nodes": frame(TABLES["replan_nodes"], nodes)}
+    return replace(result, **tables), loops
 
 
 def save_flown_plans(loops: dict[str, AdaptiveLoop], out_dir: Path) -> list[Path]:

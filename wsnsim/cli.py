@@ -279,6 +279,7 @@ _OUTPUTS = {
     "delay.png": "distribution of packet delays per scheme",
     "nodes.csv": "per scheme and node: position, planned and true capacity, failure, death",
     "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
+    "replan_nodes.csv": "per replan of the adaptive scheme and node: what the loop estimated",
     "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
     "statistics.csv": "per swept point and scheme: n, n_feasible, mean, std, 95 % interval",
     "manifest.json": "config, versions, seed, times and the files of this run",

@@ -40,7 +40,6 @@ __all__ = [
     "Estimates",
     "Knowledge",
     "capacity_bounds",
-    "csv_values",
     "load_rejects",
     "margin_bits",
     "outage_bounds",
@@ -110,11 +109,6 @@ def outage_bounds(
         lo = np.where(o > 0, betaincinv(np.maximum(o, 1e-300), n - o + 1, a), 0.0)
         hi = np.where(o < n, betaincinv(o + 1, np.maximum(n - o, 1e-300), 1 - a), 1.0)
     return np.where(n > 0, lo, 0.0), np.where(n > 0, hi, 1.0)
-
-
-def csv_values(values: np.ndarray, fmt: str = ".6g") -> str:
-    """One value per node as text, `a,b,...` (a table cell)."""
-    return ",".join(format(float(v), fmt) for v in values)
 
 
 @dataclass
@@ -259,19 +253,22 @@ class Estimates:
             )
         return "; ".join(parts)
 
-    def columns(self) -> dict[str, object]:
-        """The estimates as replans.csv's columns (one value per node, comma-separated)."""
-        lo, hi = outage_bounds(self.outages, self.sent, spent_confidence(self.tests))
+    def confidence(self) -> float:
+        """The level of the latest test (`spent_confidence`)."""
+        return float(spent_confidence(self.tests))
+
+    def node_columns(self) -> dict[str, np.ndarray]:
+        """The estimates per node, (K,) each, as replan_nodes.csv's columns."""
+        lo, hi = outage_bounds(self.outages, self.sent, self.confidence())
         return {
-            "capacity_est_j": csv_values(self.capacity_in_use),
-            "capacity_low_j": csv_values(self.cap_lo),
-            "capacity_high_j": csv_values(self.cap_hi),
-            "load_est_bits": csv_values(self.load_bits()),
-            "load_ci_bits": csv_values(self.load_ci_bits()),
-            "outage_est": csv_values(self.outage_rate()),
-            "outage_low": csv_values(lo),
-            "outage_high": csv_values(hi),
-            "confidence": float(spent_confidence(self.tests)),
+            "capacity_est_j": self.capacity_in_use.copy(),
+            "capacity_low_j": self.cap_lo.copy(),
+            "capacity_high_j": self.cap_hi.copy(),
+            "load_est_bits": self.load_bits(),
+            "load_ci_bits": self.load_ci_bits(),
+            "outage_est": self.outage_rate(),
+            "outage_low": lo,
+            "outage_high": hi,
         }
 
     def knowledge(self, report: NetworkReport, config: Config) -> Knowledge:

@@ -18,6 +18,7 @@ __all__ = [
     "NODES_COLUMNS",
     "PLAN_SUMMARY_COLUMNS",
     "REPLANS_COLUMNS",
+    "REPLAN_NODES_COLUMNS",
     "ROUNDS_COLUMNS",
     "ROUND_AOI",
     "ROUND_SNAPSHOTS",
@@ -48,11 +49,6 @@ _NODE = Column(
     "",
     "sensor node, numbered from 0 in the order of `sensors.positions_m` (node k is the paper's SN k+1)",
 )
-
-
-def _per_node(name: str, unit: str, meaning: str) -> Column:
-    """A column of one value per node as text, `a,b,...`."""
-    return Column(name, "str", unit, meaning + "; one value per node, `a,b,...`")
 
 
 _PARAMETERS = (
@@ -528,22 +524,33 @@ TABLES: dict[str, Table] = {
                 timing("solve_s", "wall time of the replan"),
                 _REASON,
                 Column("evidence", "str", "", "what each rejection rests on (estimate, bounds)"),
-                _per_node(
-                    "capacity_est_j", "J", "capacity the plan assumes (rated until rejected)"
-                ),
-                _per_node("capacity_low_j", "J", "its lower bound, metered drain against gauge"),
-                _per_node("capacity_high_j", "J", "its upper bound (inf until the gauge moved)"),
-                _per_node("energy_est_j", "J", "B_k the new plan is made for"),
-                _per_node("load_est_bits", "bit", "mean bits generated per period so far"),
-                _per_node("load_ci_bits", "bit", "half-width of its interval at 99 %"),
-                _per_node("outage_est", "", "blocks in outage / blocks sent so far"),
-                _per_node("outage_low", "", "Clopper-Pearson lower bound at `confidence`"),
-                _per_node("outage_high", "", "its upper bound"),
                 Column("confidence", "float", "", "the test's level, 1 - 0.01 / (n (n + 1))"),
             ),
             "An infeasible replan keeps the plan in force. Each plan flown is saved as "
-            "`adaptive_plans/round_<r>/plan.npz`.",
+            "`adaptive_plans/round_<r>/plan.npz`; what it estimated of each node is in "
+            "`replan_nodes.csv`.",
             keys=("scheme", "round"),
+        ),
+        Table(
+            "replan_nodes",
+            "`replan_nodes.csv`",
+            "`wsnsim simulate`, `run` with the `adaptive` scheme",
+            "per (replan, node): what the closed loop estimated (wsnsim.estimators)",
+            (
+                _SCHEME,
+                Column("round", "Int64", "", "the replan's `round` in `replans.csv`"),
+                _NODE,
+                Column("capacity_est_j", "float", "J", "capacity assumed (rated until rejected)"),
+                Column("capacity_low_j", "float", "J", "its lower bound (drain against gauge)"),
+                Column("capacity_high_j", "float", "J", "its upper bound (inf: gauge unmoved)"),
+                Column("energy_est_j", "float", "J", "B_k the new plan is made for"),
+                Column("load_est_bits", "float", "bit", "mean bits generated per period so far"),
+                Column("load_ci_bits", "float", "bit", "half-width of its interval at 99 %"),
+                Column("outage_est", "float", "", "blocks in outage / blocks sent so far"),
+                Column("outage_low", "float", "", "Clopper-Pearson lower bound at `confidence`"),
+                Column("outage_high", "float", "", "its upper bound"),
+            ),
+            keys=("scheme", "round", "node"),
         ),
         Table(
             "nodes",
@@ -585,4 +592,5 @@ LIFETIME_COLUMNS = TABLES["lifetime"].names()
 SIMULATION_SUMMARY_COLUMNS = TABLES["summary"].names()
 DELAY_COLUMNS = TABLES["delay"].names()
 REPLANS_COLUMNS = TABLES["replans"].names()
+REPLAN_NODES_COLUMNS = TABLES["replan_nodes"].names()
 NODES_COLUMNS = TABLES["nodes"].names()

@@ -65,6 +65,7 @@ class SimulationResult:
     # per scheme, per node (LogHistogram; None without delays)
     delay_histograms: dict[str, Sequence[Any] | None] | None = None
     replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
+    replan_nodes: pd.DataFrame | None = None  # per (replan, node): what the loop estimated
     nodes: pd.DataFrame | None = None  # per (scheme, node): the world's truth and the deaths
 
 
@@ -452,6 +453,9 @@ def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path
     writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
     if replans is not None:
         writers["replans.csv"] = lambda p: replans.to_csv(p, index=False)
+    if result.replan_nodes is not None:
+        replan_nodes = result.replan_nodes
+        writers["replan_nodes.csv"] = lambda p: replan_nodes.to_csv(p, index=False)
     if result.nodes is not None:
         nodes = result.nodes
         writers["nodes.csv"] = lambda p: nodes.to_csv(p, index=False)
