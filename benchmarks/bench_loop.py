@@ -13,10 +13,11 @@ hourly missions until the last node is dead), each also without its mismatch:
 Schemes: `energy` (optimized, the paper's min max E_k), `lifetime` (optimized, min max
 E_k / B_k on the nominal values: the open-loop baseline with the loop's objective and
 knowledge), `adaptive` (the closed loop) and `oracle` (the lifetime objective told the
-truth: the true capacities, the real law's outage rate at the planned rates, each node's
-real load). Every scheme of a
-seed flies the same draws. Prints, per case and scheme, the mean and standard deviation
-over the seeds (seed = 2018 + i), then the targets' ratios. No figure is tuned here: the
+truth: the true capacities, each node's real load, and for a channel unlike the plan's,
+rates for the real law at the outage target the loop's rule picks,
+`wsnsim.estimators.goodput_eps`). Every scheme of a seed flies the same draws. Prints,
+per case and scheme, the mean and standard deviation over the seeds (seed = 2018 + i),
+then the targets' ratios. No figure is tuned here: the
 configs are those shipped, and the seeds are the first `--seeds` from the configs' own.
 """
 
@@ -32,7 +33,7 @@ import pandas as pd
 from wsnsim.adaptive import simulate_closed_loop
 from wsnsim.channel import fading_law
 from wsnsim.config import Config, load_config
-from wsnsim.estimators import Estimates, margin_bits, period_bits
+from wsnsim.estimators import Estimates, goodput_eps, period_bits
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
 from wsnsim.simulation import draw_truth
@@ -54,13 +55,14 @@ def oracle_config(config: Config) -> Config:
     load = Estimates.nominal(config).load_in_use * truth.traffic_scale
     bits = period_bits(config, load)
     if sim.fading is not None:
-        # the same rates (planning for Rayleigh at eps = 1 % is infeasible at T = 50 s), the
-        # ARQ margin for the real law's outage at them
-        eps = config.link.outage_target
-        real = fading_law(sim.fading).cdf(fading_law(config.link.fading).ppf(eps))
-        peak = build(config).overhead_rates()
-        bits = margin_bits(config, bits, np.full(len(bits), real), peak)
-        data["traffic"]["arq_margin"] = "none"
+        # rates for the real law at the outage target that delivers the most bits per joule
+        # under it (the loop's rule, `goodput_eps`, over the blocks of the planned design;
+        # eps = 1 % under Rayleigh is infeasible at T = 50 s), its ARQ margin for that eps
+        plan = plan_scheme(build(config), "optimized", objective="lifetime")
+        threshold = fading_law(config.link.fading).ppf(config.link.outage_target)
+        snr = np.expm1(np.log(2.0) * plan.rate_bps_hz) / threshold
+        eps = goodput_eps(fading_law(sim.fading), snr, plan.blocks)
+        data["link"] |= {"fading": sim.fading.model_dump(), "outage_target": eps}
     data["sensors"]["data_bits"] = [float(b) for b in bits]
     data["traffic"]["design"] = "data_bits"
     data["simulation"] |= {"capacity_spread": 0.0, "traffic_scale": 1.0}

@@ -55,21 +55,23 @@ from pathlib import Path
 import numpy as np
 
 from wsnsim.config import Config
+from wsnsim.energy import LinearBattery
 from wsnsim.estimators import (
     FUEL_GAUGE_RESOLUTION,
     GAUGE_STEPS,
     MIN_ENERGY_J,
     Estimates,
     Knowledge,
+    ModelDrain,
     margin_bits,
 )
 from wsnsim.plan import Plan, save_plan
 from wsnsim.planning import plan_scheme
 from wsnsim.results import TABLES, replans_table
 from wsnsim.results.schema import frame
-from wsnsim.scenario import build
+from wsnsim.scenario import Scenario, build
 from wsnsim.sim import NetworkReport, SimulationResult, World
-from wsnsim.simulation import build_world, simulate
+from wsnsim.simulation import build_world, node_batteries, simulate
 from wsnsim.targets import per_period_bits
 
 __all__ = ["AdaptiveLoop", "replan", "save_flown_plans", "simulate_closed_loop"]
@@ -114,6 +116,11 @@ def replan(
     `knowledge`: the loop's corrections of B_k, a period's data and the outage rate the
     ARQ margin is sized for (`traffic.arq_margin`, with each node's rate for epsilon)."""
     know = knowledge or Knowledge()
+    flown = config
+    if know.fading is not None:  # rates for the fitted law, at its outage target
+        data = config.model_dump()
+        data["link"] |= {"fading": know.fading, "outage_target": know.outage_target}
+        config = Config.model_validate(data)
     k = config.sensors.count
     idx = np.flatnonzero(report.alive)
     data = config.model_dump()
@@ -138,8 +145,11 @@ def replan(
     reported = report.energy_j if know.energy_j is None else know.energy_j
     energy = np.maximum(reported[idx], MIN_ENERGY_J)
     start = None if warm is None or not warm.feasible else warm.trajectory_m
-    battery = energy if scheme == "adaptive" else None
-    plan = plan_scheme(build(sub), scheme, battery_j=battery, start_m=start)
+    if scheme == "adaptive" and know.cap_j is not None:
+        plan = spared_design(build(sub), energy, know.cap_j[idx], start)
+    else:
+        battery = energy if scheme == "adaptive" else None
+        plan = plan_scheme(build(sub), scheme, battery_j=battery, start_m=start)
     plan = replace(plan, scheme="adaptive")
 
     def grow(a: np.ndarray) -> np.ndarray:
@@ -148,14 +158,68 @@ def replan(
         return out
 
     if not plan.feasible:
-        return replace(plan, config=config)
+        return replace(plan, config=flown)
     return replace(
         plan,
-        config=config,
+        config=flown,
         x=grow(plan.x),
         blocks=grow(plan.blocks),
         rate_bps_hz=grow(plan.rate_bps_hz),
     )
+
+
+# the search for the heavier nodes' weight in `spared_design`: log2 of it in [-SPARE_LOG2, 0]
+SPARE_LOG2, SPARE_STEPS = 10.0, 7
+CAP_TOLERANCE = 5e-3  # relative: a capped node's energy may exceed its cap by block rounding
+
+
+def spared_design(
+    scenario: Scenario, energy_j: np.ndarray, cap_j: np.ndarray, start_m: np.ndarray | None
+) -> Plan:
+    """The lifetime design min max_k w_k E_k / B_k that keeps each capped node's radiated
+    energy per mission E_k within `cap_j` (J; NaN: uncapped), the uncapped nodes' weight w
+    as large as that allows (w = 1 for all: the plain lifetime objective).
+
+    A node whose load turned out heavier than planned should carry its extra load itself:
+    the plain objective equalises E_k / B_k, so it would share that load's energy with the
+    others and shorten the lives the plan promised them (missions left B_k / E_k: a cap on
+    E_k keeps that promise). Lowering the heavier nodes' weight w moves the min-max design
+    along its Pareto front towards sparing the others; the largest w whose design meets
+    the caps is the longest life for the heavier nodes that keeps the promise, found by
+    bisection on log2 w (`SPARE_STEPS` designs). If even the smallest w breaks a cap, the
+    others are spared as far as the design can (its design at that w)."""
+    capped = ~np.isnan(cap_j)
+
+    def design(log2_w: float) -> Plan:
+        b = np.where(capped, energy_j, energy_j / 2.0**log2_w)  # w_k ~ 1 / B_k
+        return plan_scheme(scenario, "adaptive", battery_j=b, start_m=start_m)
+
+    def keeps(plan: Plan) -> bool:
+        e = plan.node_energy_j()[capped]
+        return plan.feasible and bool(np.all(e <= cap_j[capped] * (1 + CAP_TOLERANCE)))
+
+    plan = design(0.0)
+    if keeps(plan) or not plan.feasible or not capped.any():
+        return plan
+    lo, hi, best = -SPARE_LOG2, 0.0, None  # keeps at lo (assumed), not at hi
+    for _ in range(SPARE_STEPS):
+        mid = (lo + hi) / 2
+        trial = design(mid)
+        lo, hi, best = (mid, hi, trial) if keeps(trial) else (lo, mid, best)
+    return best if best is not None else design(-SPARE_LOG2)
+
+
+def model_drain(config: Config, world: World) -> ModelDrain | None:
+    """The nodes' battery models at their rated capacities, drained by what they meter
+    (`wsnsim.estimators.ModelDrain`); None for lossless linear tanks, whose gauge falls by
+    the metered energy alone."""
+    batteries = node_batteries(config.battery, config.sensors.count)
+    if all(isinstance(b, LinearBattery) and not b.self_discharge_per_month for b in batteries):
+        return None
+    r = world.radio
+    awake = np.array([r.idle_power_w, r.wakeup_power_w, r.asleep_power_w])
+    powers = np.column_stack([world.tx_draw_w, np.tile(awake, (len(batteries), 1))])
+    return ModelDrain(batteries, powers, world.settings.period_s)
 
 
 def mission_drain_j(world: World, plan: Plan) -> np.ndarray:
@@ -201,6 +265,7 @@ class AdaptiveLoop:
     _period: np.ndarray = field(init=False, repr=False)  # a period's data per node, bits
     _since: int = 0  # the mission the plan in force was made at
     _over: bool = False  # the plan in force was made for more than a period's data
+    _cap_j: np.ndarray | None = field(default=None, repr=False)  # `Knowledge.cap_j`
     _started: bool = False  # asked at the first mission yet
 
     def __post_init__(self) -> None:
@@ -213,6 +278,7 @@ class AdaptiveLoop:
         self._assumed, self._alive = cap, np.ones(k, bool)
         self._drain = mission_drain_j(self._world, self.plan)
         self.estimates = Estimates.nominal(self.config)
+        self.estimates.model = model_drain(self.config, self._world)
 
     def _believed_j(self, report: NetworkReport) -> np.ndarray:
         """The reported energies on the capacities the loop believes (the gauge's SoC x
@@ -263,6 +329,19 @@ class AdaptiveLoop:
             return None
         return self._replan(report, why, tested)
 
+    def _caps(self) -> np.ndarray | None:
+        """Per node, the radiated energy per mission it may spend at most, J (NaN: no cap):
+        once some node's load is found above the one planned, the others keep what the
+        plan then in force gave them (`spared_design`); None while no load is above."""
+        est = self.estimates
+        heavier = est.load_in_use > Estimates.nominal(self.config).load_in_use
+        if not heavier.any():
+            return None
+        if self._cap_j is None:
+            self._cap_j = self.flown[-1][1].node_energy_j()
+        self._cap_j = np.where(heavier, np.nan, self._cap_j)
+        return self._cap_j
+
     def _replan(
         self, report: NetworkReport, why: str, tested: dict[str, np.ndarray]
     ) -> Plan | None:
@@ -270,7 +349,9 @@ class AdaptiveLoop:
         est = self.estimates
         evidence = est.evidence(tested)
         est.accept(tested)
-        know = est.knowledge(report, self.config)
+        if tested["outage"].any() and self.config.simulation.arq:
+            est.refit_channel(self.flown[-1][1], self.config)
+        know = replace(est.knowledge(report, self.config), cap_j=self._caps())
         t0 = time.perf_counter()
         warm = self.flown[-1][1] if self.config.simulation.replan.warm_start else None
         if know.empty:  # nothing corrected: the planner as without estimators

@@ -4,15 +4,22 @@ Pure numpy over (K,) arrays, one value per node; `wsnsim.adaptive` asks them at 
 mission start. Each estimator checks a value the plan assumes (nominal until rejected)
 against the evidence:
 
-- capacity: a linear battery's capacity from the energy the node meters (time in each
-  radio state x its power, as Contiki's Energest) against its fuel gauge's SoC, rounded
-  down to whole steps: sure bounds (`capacity_bounds`), no statistics. Only for linear
-  batteries: a Peukert or KiBaM gauge reads the nominal or available charge, which the
-  metered drain does not predict (rate effects; KiBaM's wells level out slower than an
-  hour), so there the drift trigger alone watches the energies;
+- capacity: the battery's capacity from the energy the node meters (time in each radio
+  state x its power, as Contiki's Energest) against its fuel gauge's SoC, rounded down to
+  whole steps: sure bounds (`capacity_bounds`), no statistics. A linear battery's gauge
+  falls by the metered energy over the capacity; for the other models (Peukert's rate
+  effect, KiBaM's wells, self-discharge) the loop drains the node's own battery model,
+  as metered, at two large capacities (`ModelDrain`): every model's gauge reads
+  a - b / C at capacity C, so the model's own drain b takes the metered energy's place;
 - offered load: the mean bits per period, a z test with the assumed model's variance
   (Poisson packets; fixed traffic has none) (`load_rejects`);
 - outage: blocks in outage over blocks sent, Clopper-Pearson bounds (`outage_bounds`).
+  Where a test rejects the design's outage rate and ARQ resends what fails, the loop also
+  fits the channel: the Rician factor whose law gives the pooled outage rate at the rates'
+  fading threshold (`rician_k`, one parameter from one statistic), and picks the outage
+  target whose rates deliver the most bits per block under that law over the blocks the
+  plan uses (`goodput_eps`): a block costs the same energy whatever its rate, so that is
+  also the most bits per joule. Then it replans at those rates.
 
 The tests run at every report for the first 8 missions, then each time the data has grown
 by a quarter (`TEST_SCHEDULE`), and each spends its error as (1 - CONFIDENCE) / (n (n + 1))
@@ -22,28 +29,37 @@ with probability at most 1 - CONFIDENCE per node and estimator.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.optimize import brentq
 from scipy.special import betaincinv, ndtri
 
+from wsnsim.channel import RicianFading, fading_law
 from wsnsim.targets import per_period_bits, poisson_quantile
 
 if TYPE_CHECKING:
     from wsnsim.config import Config
+    from wsnsim.energy import BatteryModel
+    from wsnsim.plan import Plan
     from wsnsim.sim import NetworkReport
 
 __all__ = [
     "CONFIDENCE",
     "Estimates",
     "Knowledge",
+    "ModelDrain",
     "capacity_bounds",
+    "goodput_eps",
     "load_rejects",
     "margin_bits",
     "outage_bounds",
     "period_bits",
+    "rician_k",
     "spent_confidence",
 ]
 
@@ -52,12 +68,44 @@ FUEL_GAUGE_RESOLUTION = 0.01  # the SoC step nodes report in (wsnsim.energy.repo
 GAUGE_STEPS = 2  # a drift must exceed this many steps, J, besides `on_drift`: two readings
 CONFIDENCE = 0.99  # that a test of a node's load or outage never rejects a true value, per run
 # a capacity is corrected only when it lies this far (relative) outside the gauge's bounds:
-# self-discharge and the rate effects of non-linear batteries are not in the metered energy
+# the load `ModelDrain` rebuilds from the meter is the burst's states in one order, not the
+# blocks' interleaving, and a battery may not be the model the config names
 CAPACITY_TOLERANCE = 0.03
 # tests at every report for the first 8, then each time the data grew by a quarter: the
 # evidence grows as sqrt(n), so tests in between add little and would cost every mission
 TEST_SCHEDULE = (8, 1.25)
 LOAD_TOL = 1e-9  # relative: a deterministic load differs from the assumed one beyond rounding
+K_MAX = 1e3  # a Rician factor beyond which the fit takes the channel for unfaded
+# the outage targets `goodput_eps` chooses from: past 0.6 a block fails more often than not
+# for a rate gain of a few per cent at any SNR the planner schedules
+EPS_GRID = np.arange(1, 601) * 1e-3
+
+
+def rician_k(outage: float, threshold: float) -> float:
+    """The Rician factor K whose unit-mean fading power falls below `threshold` with
+    probability `outage`: F_K(threshold) = outage, K in [0, K_MAX] (0 where the outage is
+    Rayleigh's or worse, K_MAX where below K_MAX's). F_K(g) falls with K for g < 1."""
+
+    def gap(k: float) -> float:
+        return float(RicianFading(k).cdf(threshold)) - outage
+
+    if gap(0.0) <= 0.0:
+        return 0.0
+    if gap(K_MAX) >= 0.0:
+        return K_MAX
+    return float(brentq(gap, 0.0, K_MAX, xtol=1e-9, rtol=1e-12))
+
+
+def goodput_eps(law: object, snr: np.ndarray, blocks: np.ndarray) -> float:
+    """The outage target eps (`EPS_GRID`) whose rates log2(1 + F^{-1}(eps) snr) deliver the
+    most bits over blocks at SNR `snr` (linear, before fading), `blocks` of each: the sum
+    of blocks x (1 - eps) log2(1 + F^{-1}(eps) snr), with F the fading `law` (a
+    `wsnsim.channel.FadingLaw`). With ARQ a block in outage is resent, so this eps also
+    gives the most delivered bits per joule."""
+    g = np.asarray(law.ppf(EPS_GRID))[:, None]  # type: ignore[attr-defined]
+    s, n = np.ravel(snr), np.ravel(blocks).astype(float)
+    bits = (1.0 - EPS_GRID[:, None]) * np.log2(1.0 + g * s[None, :]) @ n
+    return float(EPS_GRID[int(np.argmax(bits))])
 
 
 def spent_confidence(n: int | np.ndarray, confidence: float = CONFIDENCE) -> np.ndarray:
@@ -111,6 +159,60 @@ def outage_bounds(
     return np.where(n > 0, lo, 0.0), np.where(n > 0, hi, 1.0)
 
 
+SHADOW_SCALE = (1e3, 2e3)  # `ModelDrain`'s capacities, x the rated: never near empty
+
+
+@dataclass
+class ModelDrain:
+    """Each node's battery model drained by the load its meter saw, at two capacities
+    (`SHADOW_SCALE` x the rated). The gauge's true SoC is a - b / C at capacity C: a tank
+    (linear, Peukert) holds C soc0 e^(-lambda t) less a drain that does not depend on C,
+    KiBaM is a linear ODE whose start is proportional to C, and its gauge reads the
+    available well's height. So the two shadows give a (the SoC at no load) and b (the
+    model's own drain, J), (K,) each, as long as the load is the metered one."""
+
+    batteries: list[BatteryModel]  # one per node, the rated capacity
+    powers_w: np.ndarray  # (K, 4): TX, idle, wake-up and asleep power, W (metered states)
+    period_s: float  # a round: the burst, then asleep for the rest, s
+    shadows: list[list[BatteryModel]] = field(init=False)
+    states: list[list[object]] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.shadows = [
+            [dataclasses.replace(b, capacity_j=b.capacity_j * s) for s in SHADOW_SCALE]  # type: ignore[type-var]
+            for b in self.batteries
+        ]
+        self.states = [[m.initial() for m in pair] for pair in self.shadows]
+
+    def drain(self, by_state_j: np.ndarray) -> None:
+        """One round's metered energy per radio state (K, 4), J: wake-up, TX and idle each
+        for its energy over its power, then asleep for the rest of the round."""
+        for k, pair in enumerate(self.shadows):
+            e, p = np.asarray(by_state_j[k], float), self.powers_w[k]
+            t = np.divide(e, p, out=np.zeros(4), where=p > 0)
+            t[3] = max(self.period_s - t[:3].sum(), 0.0)
+            w = np.divide(e, t, out=np.zeros(4), where=t > 0)
+            for i in (2, 0, 1, 3):
+                self.states[k] = [
+                    m.drain(x, w[i], t[i]) for m, x in zip(pair, self.states[k], strict=True)
+                ]
+
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b), (K,) each: the gauge's true SoC is a - b / C at capacity C, J."""
+        from wsnsim.energy import reported_energy_j  # the energy package imports no estimator
+
+        c = np.array([[m.capacity_j for m in pair] for pair in self.shadows])
+        held = np.array(
+            [
+                [reported_energy_j(m, x, 0.0) for m, x in zip(pair, xs, strict=True)]
+                for pair, xs in zip(self.shadows, self.states, strict=True)
+            ]
+        )
+        soc = held / c
+        b = (soc[:, 1] - soc[:, 0]) / (1.0 / c[:, 0] - 1.0 / c[:, 1])
+        return soc[:, 0] + b / c[:, 0], b
+
+
 @dataclass
 class Estimates:
     """What the loop has learnt of each node (K,) from the reports, against the values its
@@ -124,6 +226,9 @@ class Estimates:
     outage_in_use: np.ndarray  # per block, at the planned rates
     # the gauge's SoC follows the metered drain (a linear battery): else no capacity test
     linear: bool = True
+    design_eps: float = 0.0  # the outage target the rates in use are designed for
+    fading: dict[str, object] | None = None  # the fitted law they are designed for (None: planned)
+    model: ModelDrain | None = None  # the battery model's drain (None: a lossless linear tank)
     used_j: np.ndarray = field(init=False)  # metered energy drawn so far, J
     cap_lo: np.ndarray = field(init=False)  # the gauge's bounds on the capacity so far, J
     cap_hi: np.ndarray = field(init=False)
@@ -158,7 +263,7 @@ class Estimates:
         eps = np.full(k, config.link.outage_target)
         soc0 = config.battery.per_node("initial_soc", k)
         linear = config.battery.kind == "linear"
-        return cls(cap, cap.copy(), soc0, load, packet, eps, linear)
+        return cls(cap, cap.copy(), soc0, load, packet, eps, linear, config.link.outage_target)
 
     def observe(self, report: NetworkReport) -> None:
         """Take in one mission's report (its optional fields; a report without them adds
@@ -168,6 +273,8 @@ class Estimates:
         self.missions += 1
         alive = report.alive
         self.used_j += report.used_j
+        if self.model is not None and report.used_by_state_j is not None:
+            self.model.drain(report.used_by_state_j)
         self.soc = np.where(alive, report.soc, self.soc)
         if report.generated_bits is not None:
             x = report.generated_bits * alive
@@ -176,6 +283,11 @@ class Estimates:
         if report.blocks_sent is not None and report.blocks_outage is not None:
             self.sent += report.blocks_sent
             self.outages += report.blocks_outage
+
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b), (K,) each: the gauge's true SoC is a - b / C at capacity C (`ModelDrain`;
+        a lossless linear tank: the SoC it started at and the metered energy, J)."""
+        return (self.soc0, self.used_j) if self.model is None else self.model.affine()
 
     # the estimates, (K,) each
     def capacity_j(self) -> np.ndarray:
@@ -208,8 +320,9 @@ class Estimates:
         self.next_test = self.missions + 1 if self.missions < dense else later
         level = spent_confidence(self.tests)
         capacity = none
-        if self.linear:
-            lo, hi = capacity_bounds(self.used_j, self.soc0, self.soc, FUEL_GAUGE_RESOLUTION)
+        if self.linear or self.model is not None:
+            soc0, drawn = self.affine()
+            lo, hi = capacity_bounds(drawn, soc0, self.soc, FUEL_GAUGE_RESOLUTION)
             self.cap_lo = np.where(alive, np.maximum(self.cap_lo, lo), self.cap_lo)
             self.cap_hi = np.where(alive, np.minimum(self.cap_hi, hi), self.cap_hi)
             cap = self.capacity_in_use
@@ -230,6 +343,20 @@ class Estimates:
         )
         self.load_in_use = np.where(rejected["load"], self.load_bits(), self.load_in_use)
         self.outage_in_use = np.where(rejected["outage"], self.outage_rate(), self.outage_in_use)
+
+    def refit_channel(self, plan: Plan, config: Config) -> None:
+        """After a rejected outage rate: the Rician law fitted to the pooled outage rate at
+        the fading threshold of the rates in use (`rician_k`), the outage target delivering
+        the most bits per block under it over the blocks of `plan` (`goodput_eps`), and
+        the outage counts restarted for the rates that target gives."""
+        planned = config.link.fading if self.fading is None else SimpleNamespace(**self.fading)
+        threshold = float(fading_law(planned).ppf(self.design_eps))
+        k = rician_k(float(self.outages.sum() / max(self.sent.sum(), 1.0)), threshold)
+        snr = np.expm1(np.log(2.0) * plan.rate_bps_hz) / threshold
+        self.fading = {"model": "rician", "k_factor": k}
+        self.design_eps = goodput_eps(RicianFading(k), snr, plan.blocks)
+        self.outage_in_use = np.full(len(self.outage_in_use), self.design_eps)
+        self.sent, self.outages = np.zeros_like(self.sent), np.zeros_like(self.outages)
 
     def evidence(self, rejected: dict[str, np.ndarray]) -> str:
         """What each rejection rests on, one clause a node and estimator."""
@@ -277,14 +404,17 @@ class Estimates:
         energy = period = outage = None
         moved = self.capacity_in_use != self.capacity_nominal
         if moved.any() and report.soc is not None:
-            held = np.maximum(self.capacity_in_use * self.soc0 - self.used_j, MIN_ENERGY_J)
+            soc0, drawn = self.affine()
+            held = np.maximum(self.capacity_in_use * soc0 - drawn, MIN_ENERGY_J)
             energy = np.where(moved & report.alive, held, report.energy_j)
         nominal = Estimates.nominal(config)
         if np.any(self.load_in_use != nominal.load_in_use):
             period = period_bits(config, self.load_in_use)
-        if np.any(self.outage_in_use != nominal.outage_in_use):
+        if np.any(self.outage_in_use != self.design_eps):
             outage = self.outage_in_use
-        return Knowledge(energy, period, outage)
+        if self.fading is None:
+            return Knowledge(energy, period, outage)
+        return Knowledge(energy, period, outage, fading=self.fading, outage_target=self.design_eps)
 
 
 def period_bits(config: Config, load_bits: np.ndarray) -> np.ndarray:
@@ -325,8 +455,14 @@ class Knowledge:
     energy_j: np.ndarray | None = None  # B_k, J (else the reported energies)
     period_bits: np.ndarray | None = None  # a period's data per node, bits
     outage: np.ndarray | None = None  # each node's outage rate at the planned rates
+    # radiated energy per mission a node may spend at most, J (NaN: no cap): what the plan
+    # in force promised the nodes whose load is not above the one planned (`wsnsim.adaptive`)
+    cap_j: np.ndarray | None = None
+    fading: dict[str, object] | None = None  # the law to design the rates for (`link.fading`)
+    outage_target: float | None = None  # and their outage target (`link.outage_target`)
 
     @property
     def empty(self) -> bool:
         """Nothing corrected."""
-        return self.energy_j is None and self.period_bits is None and self.outage is None
+        fields = (self.energy_j, self.period_bits, self.outage, self.cap_j, self.fading)
+        return all(f is None for f in fields)

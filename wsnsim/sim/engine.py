@@ -82,6 +82,8 @@ class NetworkReport:
     # what else the nodes tell (None where a caller does not give it), (K,) each:
     soc: np.ndarray | None = None  # the fuel gauge's state of charge, in its steps
     used_j: np.ndarray | None = None  # drawn last round by the node's own metering, J
+    # the same by radio state (K, 4), J, in `wsnsim.results.ENERGY_STATE_COLUMNS` order
+    used_by_state_j: np.ndarray | None = None
     generated_bits: np.ndarray | None = None  # sensed for this mission (the offered load)
     delivered_bits: np.ndarray | None = None  # delivered in the last mission
     blocks_sent: np.ndarray | None = None  # in the last mission
@@ -337,6 +339,7 @@ class _Run:
             alive=alive,
             soc=held / true,
             used_j=np.sum([col[c] for c in ENERGY_STATE_COLUMNS], axis=0),
+            used_by_state_j=np.stack([col[c] for c in ENERGY_STATE_COLUMNS], axis=1),
             generated_bits=new.generated * alive,
             delivered_bits=col["bits_delivered"],
             blocks_sent=col["blocks_sent"],
