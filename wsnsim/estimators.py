@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import betaincinv, ndtri
 
-from wsnsim.channel import RicianFading, fading_law
+from wsnsim.channel import FadingLaw, RicianFading, fading_law
 from wsnsim.targets import per_period_bits, poisson_quantile
 
 if TYPE_CHECKING:
@@ -96,13 +96,12 @@ def rician_k(outage: float, threshold: float) -> float:
     return float(brentq(gap, 0.0, K_MAX, xtol=1e-9, rtol=1e-12))
 
 
-def goodput_eps(law: object, snr: np.ndarray, blocks: np.ndarray) -> float:
+def goodput_eps(law: FadingLaw, snr: np.ndarray, blocks: np.ndarray) -> float:
     """The outage target eps (`EPS_GRID`) whose rates log2(1 + F^{-1}(eps) snr) deliver the
     most bits over blocks at SNR `snr` (linear, before fading), `blocks` of each: the sum
-    of blocks x (1 - eps) log2(1 + F^{-1}(eps) snr), with F the fading `law` (a
-    `wsnsim.channel.FadingLaw`). With ARQ a block in outage is resent, so this eps also
+    of blocks x (1 - eps) log2(1 + F^{-1}(eps) snr), with F the fading `law`. With ARQ a block in outage is resent, so this eps also
     gives the most delivered bits per joule."""
-    g = np.asarray(law.ppf(EPS_GRID))[:, None]  # type: ignore[attr-defined]
+    g = np.asarray(law.ppf(EPS_GRID))[:, None]
     s, n = np.ravel(snr), np.ravel(blocks).astype(float)
     bits = (1.0 - EPS_GRID[:, None]) * np.log2(1.0 + g * s[None, :]) @ n
     return float(EPS_GRID[int(np.argmax(bits))])

@@ -119,6 +119,7 @@ def test_the_margin_for_an_outage_rate_is_the_traffic_modules_at_eps():
 def _tables(result):
     out = {n: getattr(result, n) for n in ("rounds", "lifetime", "summary", "delay", "nodes")}
     out["replans"] = result.replans.drop(columns=["solve_s"])
+    out["replan_nodes"] = result.replan_nodes
     return out
 
 
