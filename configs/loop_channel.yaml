@@ -1,8 +1,10 @@
 # Closed loop where the plan's model is wrong (2): the planner designs for Rician fading
 # (K = 10) with the ARQ margin for its outage target (eps = 1 %), the real channel is
 # Rayleigh, so a block fails 21 % of the time at the planned rates and the open loop's
-# queues grow. `adaptive` estimates each node's outage rate and replans with the margin
-# for it. Paper layout, T = 50 s, paper radio, linear 36.45 J, until the last node is dead.
+# queues grow. `adaptive` estimates each node's outage rate, fits the Rician factor to it
+# (K = 0 here) and replans at the rates that deliver the most bits per joule under the
+# fitted law (outage target near 30 %), with the ARQ margin for that target. Paper layout,
+# T = 50 s, paper radio, linear 36.45 J, until the last node is dead.
 #   wsnsim run configs/loop_channel.yaml --out runs/loop_channel
 seed: 2018
 sensors:

@@ -1,8 +1,9 @@
 # Closed loop where the plan's model is wrong (3): node 0 offers 1.5 times the Poisson load
 # the planner is told (simulation.traffic_scale), so under the open loop its queue grows.
 # `adaptive` estimates each node's mean load per period (a z test against the Poisson
-# model) and replans with node 0's data target for what it measured. Paper layout,
-# T = 50 s, paper radio, linear 36.45 J, until the last node is dead.
+# model) and replans with node 0's data target for what it measured; node 0 carries its
+# extra load itself: the other nodes keep the energy per mission the plan gave them.
+# Paper layout, T = 50 s, paper radio, linear 36.45 J, until the last node is dead.
 #   wsnsim run configs/loop_traffic.yaml --out runs/loop_traffic
 seed: 2018
 sensors:

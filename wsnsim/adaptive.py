@@ -17,6 +17,15 @@ assumes. A replan uses
   (`wsnsim.targets.per_period_bits`, for the estimated load where the test rejected the
   configured one), with the configured ARQ margin (`traffic.arq_margin`, for the estimated
   outage rate where the test rejected eps), so a plan carries what is waiting;
+- rates: where the test rejected the outage rate and ARQ resends what fails, rates for the
+  Rician law fitted to the outage seen, at the outage target that delivers the most bits
+  per block (so per joule) under it (`wsnsim.estimators.goodput_eps`): under Rayleigh
+  fading the Rician design's rates fail 21 % of the time, and a target near 30 % at the
+  distances a 50 s mission serves from delivers 4 % more per block;
+- sharing: once a node's load is found above the one planned, the other nodes keep the
+  radiated energy per mission the plan in force gave them, and the heavier node gets the
+  longest life that leaves them (`spared_design`): the plain lifetime objective would
+  spread its extra load's energy over every node and shorten the lives the plan promised;
 - when: `simulation.replan`: at a death, when a node's energy leaves the course the plan
   predicted (its TX draw and its sleep, `mission_drain_j`) by more than `on_drift` of what
   it had, and beyond the fuel gauge's rounding, and every N missions if asked (not by
@@ -37,12 +46,14 @@ plan with `planner.objective: lifetime` has it too (configs/lifetime_adaptive.ya
 death 30 -> 50 missions either way, and no replan). The loop pays where the plan's model
 is wrong (benchmarks/bench_loop.py, five seeds): capacities spread 25 % around the rated
 one, first death 1.36 times the open-loop lifetime design's and 0.98 times the oracle's;
-a channel worse than planned or a node with more load, queues kept stable where the open
-loop's grow. Where the world is as planned it flies the open loop's plan. Where sleep
-dominates the draw (ESP8266: 10.7 J an hour against about 2.7 J of TX) more replans do
-not buy more: the objective's B_k are energies, so a node that falls behind its share by
-sleeping is spared further at the others' cost (every mission: half the nodes dead at 99
-missions, not 102).
+a Rayleigh channel under a Rician plan, every queue stable where the open loop's grow, at
+0.98 times its energy per delivered bit; node 0 with 1.5 times its load, its queue stable
+and the other nodes' first death no sooner than under the open loop (1.08 times), node 0
+paying for its own load (first death 0.67 times the open loop's). Where the world is as
+planned it flies the open loop's plan. Where sleep dominates the draw (ESP8266: 10.7 J an
+hour against about 2.7 J of TX) more replans do not buy more: the objective's B_k are
+energies, so a node that falls behind its share by sleeping is spared further at the
+others' cost (every mission: half the nodes dead at 99 missions, not 102).
 """
 
 from __future__ import annotations

@@ -23,8 +23,10 @@ FAST = partial(replan, scheme="static")  # the loop's machinery with a quick LP 
     failures=st.sampled_from([0.0, 20.0, 200.0]),
     seed=st.integers(0, 10_000),
     scale=st.sampled_from(["1", "[1.5, 1, 0.7, 1]"]),
+    fading=st.sampled_from(["null", "{model: rayleigh}"]),
+    kind=st.sampled_from(["linear", "kibam"]),
 )
-def test_the_loop_never_schedules_a_dead_node(spread, failures, seed, scale):
+def test_the_loop_never_schedules_a_dead_node(spread, failures, seed, scale, fading, kind):
     config = load_config(
         str(PAPER_DEFAULTS),
         [
@@ -35,6 +37,9 @@ def test_the_loop_never_schedules_a_dead_node(spread, failures, seed, scale):
             f"simulation.capacity_spread={spread}",
             f"simulation.failures_per_year={failures}",
             f"simulation.traffic_scale={scale}",
+            f"simulation.fading={fading}",
+            "simulation.arq=true",
+            f"battery.kind={kind}",
         ],
     )
     plan = plan_scheme(build(config), "static")
