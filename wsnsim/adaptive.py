@@ -360,6 +360,8 @@ class AdaptiveLoop:
         est = self.estimates
         evidence = est.evidence(tested)
         est.accept(tested)
+        # the rates in force and the evidence at them, should the plan for new rates fail
+        flown_rates = (est.fading, est.design_eps, est.outage_in_use, est.sent, est.outages)
         if tested["outage"].any() and self.config.simulation.arq:
             est.refit_channel(self.flown[-1][1], self.config)
         know = replace(est.knowledge(report, self.config), cap_j=self._caps())
@@ -390,7 +392,8 @@ class AdaptiveLoop:
         for k in range(len(energy)):
             first = {"scheme": self.plan.scheme, "round": report.mission + 1, "node": k}
             self.node_rows.append(first | {c: float(v[k]) for c, v in per_node.items()})
-        if not plan.feasible:  # keep flying the plan in force
+        if not plan.feasible:  # keep flying the plan in force, at its rates
+            est.fading, est.design_eps, est.outage_in_use, est.sent, est.outages = flown_rates
             return None
         self._assumed = self._believed_j(report) if know.energy_j is None else know.energy_j.copy()
         self._drain = mission_drain_j(self._world, plan)
