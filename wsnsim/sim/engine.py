@@ -65,6 +65,7 @@ class SimulationResult:
     # per scheme, per node (LogHistogram; None without delays)
     delay_histograms: dict[str, Sequence[Any] | None] | None = None
     replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
+    replan_nodes: pd.DataFrame | None = None  # per (replan, node): what the loop estimated
     nodes: pd.DataFrame | None = None  # per (scheme, node): the world's truth and the deaths
 
 
@@ -81,6 +82,8 @@ class NetworkReport:
     # what else the nodes tell (None where a caller does not give it), (K,) each:
     soc: np.ndarray | None = None  # the fuel gauge's state of charge, in its steps
     used_j: np.ndarray | None = None  # drawn last round by the node's own metering, J
+    # the same by radio state (K, 4), J, in `wsnsim.results.ENERGY_STATE_COLUMNS` order
+    used_by_state_j: np.ndarray | None = None
     generated_bits: np.ndarray | None = None  # sensed for this mission (the offered load)
     delivered_bits: np.ndarray | None = None  # delivered in the last mission
     blocks_sent: np.ndarray | None = None  # in the last mission
@@ -341,6 +344,7 @@ class _Run:
             alive=alive,
             soc=held / true,
             used_j=np.sum([col[c] for c in ENERGY_STATE_COLUMNS], axis=0),
+            used_by_state_j=np.stack([col[c] for c in ENERGY_STATE_COLUMNS], axis=1),
             generated_bits=new.generated * alive,
             delivered_bits=col["bits_delivered"],
             blocks_sent=col["blocks_sent"],
@@ -474,6 +478,9 @@ def write_simulation(
         writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
     if replans is not None:
         writers["replans.csv"] = lambda p: replans.to_csv(p, index=False)
+    if result.replan_nodes is not None:
+        replan_nodes = result.replan_nodes
+        writers["replan_nodes.csv"] = lambda p: replan_nodes.to_csv(p, index=False)
     if result.nodes is not None:
         nodes = result.nodes
         writers["nodes.csv"] = lambda p: nodes.to_csv(p, index=False)
