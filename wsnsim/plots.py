@@ -117,7 +117,7 @@ def plot_trajectories(
     if failed:
         title += f"\ninfeasible, not drawn: {', '.join(failed)}"
     return plot_trajectory_overlay(
-        tracks, cfg.sensor_positions_m(), cfg.uav.start_m, cfg.uav.end_m, path, title
+        tracks, cfg.sensor_positions_m(), cfg.uav.starts_m()[0], cfg.uav.ends_m()[0], path, title
     )
 
 

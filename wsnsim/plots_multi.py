@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 
 from wsnsim.plan import Plan
 from wsnsim.plots import _direction_arrows, new_figure, node_label, save_figure
@@ -44,7 +45,7 @@ def _binding(q: np.ndarray, d_min: float) -> list[tuple[np.ndarray, np.ndarray, 
     return out
 
 
-def _panel(ax: object, plan: Plan, label: str) -> None:
+def _panel(ax: Axes, plan: Plan, label: str) -> None:
     """One scheme's UAV tracks, nodes coloured by the UAV that collects most of their data."""
     q = plan.trajectories_m
     cfg = plan.config

@@ -12,7 +12,7 @@ then lists them in the manifest.
 from __future__ import annotations
 
 import shutil
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -101,7 +101,12 @@ def _against(
     log_x, reverse_x = _log_axis(axis), isinstance(axis, Range) and axis.start > axis.stop
     csv, png = dest / f"{name}.csv", dest / f"{name}.png"
     data.to_csv(csv, index=False)
-    draw = {"theta": plot_theta, "lifetime": plot_lifetime, "uav_energy": plot_uav_energy}[fig.kind]
+    drawers: dict[str, Callable[..., Path]] = {
+        "theta": plot_theta,
+        "lifetime": plot_lifetime,
+        "uav_energy": plot_uav_energy,
+    }
+    draw = drawers[fig.kind]
     draw(data, x, png, log_x=log_x, reverse_x=reverse_x, title=fig.title)
     return [png, csv]
 
@@ -150,7 +155,12 @@ def _trajectories(
     config = _config_of(folder / "cells" / cells["cell_id"].iloc[0])
     title = fig.title or f"UAV trajectories ({fig.scheme})"
     plot_trajectory_overlay(
-        tracks, config.sensor_positions_m(), config.uav.start_m, config.uav.end_m, png, title
+        tracks,
+        config.sensor_positions_m(),
+        config.uav.starts_m()[0],
+        config.uav.ends_m()[0],
+        png,
+        title,
     )
     return [png, csv]
 

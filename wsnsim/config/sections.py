@@ -207,7 +207,7 @@ class Uav(_Frozen):
     def _points(self, key: str) -> tuple[Point, ...]:
         v = getattr(self, key)
         if isinstance(v[0], tuple):
-            return v  # type: ignore[return-value]
+            return v
         if self.count == 1:
             return (v,)
         # one point for all: side by side across the flight, d_min apart, centred on it

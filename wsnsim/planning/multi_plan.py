@@ -11,6 +11,7 @@ between slot points) and each UAV within its own `uav.battery_j`.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -102,7 +103,7 @@ def _check_batteries(scenario: Scenario, design: MultiDesign) -> None:
 
 def _uav_fields(
     scenario: Scenario, q: np.ndarray, x: np.ndarray, blocks: np.ndarray
-) -> dict[str, np.ndarray]:
+) -> dict[str, Any]:
     """The Plan's arrays of U UAVs: the UAV-axis ones and the one-UAV views (`wsnsim.plan`)."""
     rates = multi_rates(scenario, q)
     serving = np.argmax(blocks, axis=1)  # UAV 0 where a node has no block
@@ -122,7 +123,11 @@ def plan_several(scenario: Scenario, scheme: str) -> Plan:
     """Design `scheme` for the config's U > 1 UAVs: its Plan, feasible or with the reason it
     is not (as `design.plan_scheme`)."""
     t0 = time.perf_counter()
-    base = {"scheme": scheme, "config": scenario.config, "lower_bound_j": scenario.lower_bound_j()}
+    base: dict[str, Any] = {
+        "scheme": scheme,
+        "config": scenario.config,
+        "lower_bound_j": scenario.lower_bound_j(),
+    }
     try:
         d = _design(scenario, scheme)
         _check_batteries(scenario, d)

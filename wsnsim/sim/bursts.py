@@ -93,7 +93,7 @@ def colour_slot(blocks: np.ndarray, per_slot: int) -> np.ndarray:
     return at_node[:, None, :] == np.arange(u_n)[None, :, None]
 
 
-def _positions(blocks: np.ndarray, per_slot: int) -> tuple[np.ndarray, np.ndarray]:
+def _positions(blocks: np.ndarray, per_slot: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Every block of a mission: (global position m L + l, UAV) per node, (K lists of (n,)
     arrays). In a slot where each node sends to one UAV, each UAV's nodes follow the
     single-UAV rule (`block_offsets`); where a node sends to several, `colour_slot`."""
@@ -105,12 +105,12 @@ def _positions(blocks: np.ndarray, per_slot: int) -> tuple[np.ndarray, np.ndarra
     lanes = np.arange(per_slot)
     for k in range(k_n):
         pos, uav = [], []
-        for m in np.flatnonzero(blocks[k].sum(axis=0)):
+        for m in map(int, np.flatnonzero(blocks[k].sum(axis=0))):
             if m in coloured:
-                u, lane = np.nonzero(coloured[m][k])
+                by, lane = np.nonzero(coloured[m][k])
                 order = np.argsort(lane, kind="stable")
                 pos.append(m * per_slot + lanes[lane[order]])
-                uav.append(u[order])
+                uav.append(by[order])
                 continue
             u = int(np.argmax(blocks[k, :, m]))
             first = m * per_slot + offsets[k, u, m]
