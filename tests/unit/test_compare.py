@@ -229,7 +229,9 @@ def test_any_result_column_perturbed_beyond_the_tolerance_is_reported(
     key = data.draw(st.sampled_from(sorted(tables)))
     golden = tables[key]
     column = data.draw(
-        st.sampled_from([c.name for c in TABLES[key].columns if c.kind != "ignored"])
+        st.sampled_from(  # those of several UAVs only are absent here by design
+            [c.name for c in TABLES[key].columns if c.kind != "ignored" and c.name in golden]
+        )
     )
     row = data.draw(st.integers(0, len(golden) - 1))
     new = _perturb(golden[column].iloc[row], fraction, sign)
