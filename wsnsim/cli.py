@@ -278,6 +278,7 @@ _OUTPUTS = {
     "delay.csv": "per scheme and node: packet delay, age of information, queue stability",
     "delay.png": "distribution of packet delays per scheme",
     "nodes.csv": "per scheme and node: position, planned and true capacity, failure, death",
+    "trace.parquet": "one row per radio-state interval of a node: time, state, energy, bits, battery",
     "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
     "sweep.parquet": "one row per cell and scheme (sweep.csv too when small)",
     "statistics.csv": "per swept point and scheme: n, n_feasible, mean, std, 95 % interval",

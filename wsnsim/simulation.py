@@ -22,6 +22,7 @@ from wsnsim.sim.arrivals import TrafficSource
 from wsnsim.sim.engine import Controller, SimulationResult
 from wsnsim.sim.engine import simulate as simulate_world
 from wsnsim.sim.radio_states import RadioProfile
+from wsnsim.sim.trace import TraceTooLarge, estimate_rows
 from wsnsim.sim.world import Link, Settings, Truth, UavSpec, World
 
 __all__ = [
@@ -60,7 +61,12 @@ def simulate(
         if plan.feasible:
             check_plan(config, plan)
     checked = {s: _checking(config, c) for s, c in (controllers or {}).items()}
-    return simulate_world(world, plans, progress, checked, plan_params(plans))
+    try:
+        if world.settings.trace:
+            estimate_rows(world, plans)
+        return simulate_world(world, plans, progress, checked, plan_params(plans))
+    except TraceTooLarge as err:
+        raise ConfigError(str(err)) from None
 
 
 def _checking(config: Config, controller: Controller) -> Controller:
@@ -159,6 +165,7 @@ def build_world(config: Config) -> World:
             transmit=sim.transmit,
             arq=sim.arq,
             delay=sim.delay,
+            trace=sim.trace,
             period_s=sim.period_s,
             missions=sim.missions,
             until=sim.until,

@@ -357,6 +357,14 @@ class Simulation(_Frozen):
         default=False,
         description="track each packet's delay and the age of information (delay.csv)",
     )
+    # off by default: rows per radio-state interval of every node, memory and disk that a
+    # lifetime study's tables do not need
+    trace: bool = Field(
+        default=False,
+        description="write trace.parquet: one row per radio-state interval of every node "
+        "(time, round, node, UAV, state, duration, energy, bits, battery); at most 2,000,000 "
+        "rows, a longer run is refused",
+    )
     replan: Replan = Field(
         default_factory=lambda: Replan(),
         description="the adaptive scheme's rule (other schemes never replan)",

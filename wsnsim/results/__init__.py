@@ -21,6 +21,7 @@ from wsnsim.results.build import (
     rounds_table,
     schedule_table,
     simulation_summary,
+    trace_table,
     trajectory_table,
 )
 from wsnsim.results.columns import (
@@ -78,6 +79,7 @@ __all__ = [
     "rounds_table",
     "schedule_table",
     "simulation_summary",
+    "trace_table",
     "trajectory_table",
     "write_output_reference",
 ]

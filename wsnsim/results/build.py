@@ -38,6 +38,7 @@ __all__ = [
     "rounds_table",
     "schedule_table",
     "simulation_summary",
+    "trace_table",
     "trajectory_table",
 ]
 
@@ -121,6 +122,7 @@ class SimulationRecord:
     uav_warning: str = ""
     delays: Sequence[Any] | None = None  # per node, a wsnsim.sim.delay.LogHistogram
     death_cause: Sequence[str] = ()  # per node: "battery", "failure" or "" (alive)
+    trace: dict[str, np.ndarray] | None = None  # the trace table's columns but scheme and uav
 
 
 def _energy_j(r: SimulationRecord) -> np.ndarray:
@@ -149,6 +151,19 @@ def rounds_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
         frames.append(frame(TABLES["rounds"], cols | r.params))
     if not frames:
         return frame(TABLES["rounds"], [])
+    return pd.concat(frames, ignore_index=True)
+
+
+def trace_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
+    """One row per (scheme, radio-state interval of a node), in the order they were booked;
+    one UAV (index 0)."""
+    frames = [
+        frame(TABLES["trace"], {"scheme": r.scheme, "uav": 0, **r.trace})
+        for r in records
+        if r.feasible and r.trace is not None
+    ]
+    if not frames:
+        return frame(TABLES["trace"], [])
     return pd.concat(frames, ignore_index=True)
 
 

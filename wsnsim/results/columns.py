@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from wsnsim.results.schema import SIMULATED, Column, Table, timing
 from wsnsim.results.sweep_tables import SWEEP_TABLES
+from wsnsim.results.trace_columns import trace_declaration
 
 __all__ = [
     "DELAY_COLUMNS",
@@ -566,6 +567,7 @@ TABLES: dict[str, Table] = {
             ),
             keys=("scheme", "node"),
         ),
+        trace_declaration(_SCHEME, _NODE),
         *SWEEP_TABLES,
     )
 }

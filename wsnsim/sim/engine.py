@@ -36,10 +36,12 @@ from wsnsim.results import (
     nodes_table,
     rounds_table,
     simulation_summary,
+    trace_table,
 )
 from wsnsim.sim.arrivals import Arrivals
 from wsnsim.sim.bursts import bursts
 from wsnsim.sim.node import AOI_KEYS, Clock, Node
+from wsnsim.sim.trace import Trace
 from wsnsim.sim.uav import Uav, depletion_s, plan_warnings, uav_process
 from wsnsim.sim.world import World
 
@@ -66,6 +68,7 @@ class SimulationResult:
     delay_histograms: dict[str, Sequence[Any] | None] | None = None
     replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
     nodes: pd.DataFrame | None = None  # per (scheme, node): the world's truth and the deaths
+    trace: pd.DataFrame | None = None  # per radio-state interval (simulation.trace)
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +138,7 @@ def simulate(
         delay_table(records),
         {r.scheme: r.delays for r in records if r.feasible},
         nodes=nodes,
+        trace=trace_table(records) if world.settings.trace else None,
     )
 
 
@@ -276,6 +280,9 @@ class _Run:
         self.book = _Book(self.nodes, self.rated_j.tolist())
         self.failure_s = np.full(k, math.inf) if truth is None else truth.failure_s
         self.flown = _Commands(Uav.for_bursts(mission, depletion_s(world.uav, plan.trajectory_m)))
+        self.trace = Trace() if settings.trace else None
+        for node in self.nodes:
+            node.trace = self.trace
 
     # --------------------------------------------------------------- events
     def _on_death(self, node: Node) -> None:
@@ -299,6 +306,8 @@ class _Run:
                     node.settle(now)
             self.book.close(now)
         self.book.open(now)
+        if self.trace is not None:
+            self.trace.round = n + 1
         new = self.world.traffic.arrive(
             self.traffic_rng,
             np.array([node.queue.buffer_bits for node in nodes]),
@@ -412,6 +421,7 @@ class _Run:
             if self.world.settings.delay
             else None,
             death_cause=[node.death_cause for node in self.nodes],
+            trace=None if self.trace is None else self.trace.columns(),
         )
 
 
@@ -430,7 +440,7 @@ def _fail(node: Node, env: simpy.Environment, _: object) -> None:
 
 def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path]:
     """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv, alive.png,
-    energy_by_state.png and (with delays tracked) delay.png.
+    energy_by_state.png, (with delays tracked) delay.png and (traced) trace.parquet.
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
@@ -448,6 +458,9 @@ def write_simulation(result: SimulationResult, out_dir: str | Path) -> list[Path
     }
     if delay is not None:
         writers["delay.csv"] = lambda p: delay.to_csv(p, index=False)
+    if result.trace is not None:
+        trace = result.trace
+        writers["trace.parquet"] = lambda p: trace.to_parquet(p, index=False)
     writers["alive.png"] = lambda p: plot_alive(result.rounds, p)
     writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
     if replans is not None:

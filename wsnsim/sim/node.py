@@ -44,7 +44,7 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import simpy
@@ -57,6 +57,9 @@ from wsnsim.sim.delay import BIT_TOL
 from wsnsim.sim.link import deliver
 from wsnsim.sim.queue import AOI_KEYS, Queue
 from wsnsim.sim.radio_states import STATES, RadioProfile
+
+if TYPE_CHECKING:
+    from wsnsim.sim.trace import Trace
 
 __all__ = ["AOI_KEYS", "TALLIES", "TIME_TOL_S", "Clock", "InFlight", "Node", "Phase"]
 
@@ -174,6 +177,7 @@ class Node:
         self.env: simpy.Environment  # set by `start`
         self.flight: InFlight | None = None
         self._success_all = np.zeros(0, bool)  # this mission's blocks not in outage, in order
+        self.trace: Trace | None = None  # records every booking when set (simulation.trace)
 
     @property
     def alive(self) -> bool:
@@ -241,14 +245,20 @@ class Node:
             self.expire()  # empty now (or within rounding of now): dead before what comes
             return
         self.state = self.battery.drain(self.state, p, dt)
-        self.tally["energy_sleep_j"] += p * dt
+        energy = p * dt
+        self.tally["energy_sleep_j"] += energy
+        if self.trace is not None:
+            self.trace.sleep(self, self.t_last, dt, energy)
         self.t_last = now
 
     def expire(self) -> None:
         """Sleep until the battery is empty, and die then."""
         t_empty = self.battery.time_to_empty_s(self.state, self.asleep_power_w)
         self.state = self.battery.drain(self.state, self.asleep_power_w, t_empty)
-        self.tally["energy_sleep_j"] += self.asleep_power_w * t_empty
+        energy = self.asleep_power_w * t_empty
+        self.tally["energy_sleep_j"] += energy
+        if self.trace is not None:
+            self.trace.sleep(self, self.t_last, t_empty, energy)
         self.die(self.t_last + t_empty)
 
     # --------------------------------------------------------------- commands and timers
@@ -371,6 +381,7 @@ class Node:
         plan = f.plan
         b, load = plan.burst, plan.load
         stop = f.stop_s
+        overlap = None  # each segment's time booked, s (None: all of it)
         if elapsed_s is None and stop is None:
             energy, done, self.state = plan.energy_j, b.blocks, f.end_state
         else:
@@ -388,7 +399,7 @@ class Node:
                 done = f.stop_blocks
             else:
                 done = int(np.searchsorted(b.block_end_s, elapsed + TIME_TOL_S, side="right"))
-        tally = self.tally
+        tally, got = self.tally, 0.0
         for key, e in zip(_ENERGY_KEYS, energy, strict=True):
             tally[key] += e
         if done:
@@ -399,6 +410,8 @@ class Node:
             tally["bits_lost"] += taken - got
             tally["blocks_sent"] += done
             tally["blocks_outage"] += done - int(np.count_nonzero(success))
+        if self.trace is not None:
+            self.trace.burst(self, f, overlap, got)
         self.flight, self.t_last = None, now
 
     def fail(self, now: float) -> None:

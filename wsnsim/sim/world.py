@@ -62,6 +62,7 @@ class Settings:
     transmit: str = "schedule"  # every planned block ("schedule") or only the bits held
     arq: bool = True  # outage bits stay buffered (True) or are lost
     delay: bool = False  # per-packet delay and age of information
+    trace: bool = False  # one row per radio-state interval of every node (wsnsim.sim.trace)
     period_s: float = 3600.0  # one mission starts every period_s
     missions: int | None = 1  # no mission from this round on; None: unlimited
     until: str | None = None  # stop at the first, half or all deaths ("first_dead", ...)
