@@ -11,9 +11,11 @@ or a buffer running dry, a block's share depends on the blocks before it). So pe
 bit for bit in the simulator's order (each burst's segments summed per state, that sum
 added to the round's), and to float rounding (a few ulp) in any other order.
 
-Rows are kept as one flat array of floats (8 per row; 64 bytes), so a run refuses a
-trace beyond `MAX_TRACE_ROWS` rows: up front from the plans (`estimate_rows`), and, as
-the estimate assumes nominal drains, again while it runs (`TraceTooLarge`).
+Rows are kept in memory as one flat array of floats (8 a row, 64 bytes) and written
+once at the end, like every other table; so a trace is bounded, to `MAX_TRACE_ROWS`
+rows (a file one pandas session reads whole), and a longer run is refused: up front
+from the plans (`estimate_rows`), and, as that estimate assumes nominal drains, again
+while it runs (`TraceTooLarge`).
 """
 
 from __future__ import annotations
@@ -101,13 +103,14 @@ class Trace:
         battery, t0, start = node.battery, flight.t_wake_s, load.start_s.tolist()
         # the state after each segment; the model's closed forms evaluated at each segment's
         # end may differ by an ulp from the next, so held within [what it ends at, before]
-        held = [
+        between = [
             battery.remaining_j(battery.drain_load(flight.state0, load, t)[0])
             for t in start[1 : last + 1]
         ]
         end = battery.remaining_j(node.state)
-        held = np.maximum(np.minimum.accumulate([battery.remaining_j(flight.state0), *held]), end)
-        held = [*held[1:].tolist(), end]
+        before = battery.remaining_j(flight.state0)
+        bounded = np.maximum(np.minimum.accumulate([before, *between]), end)
+        held = [*bounded[1:].tolist(), end]
         for i in range(last + 1):
             self.values.extend(
                 (
@@ -142,7 +145,7 @@ def estimate_rows(world: World, plans: Sequence[Plan]) -> float:
     limit = math.inf if settings.missions is None else float(settings.missions)
     if settings.duration_s is not None:
         limit = min(limit, math.ceil(settings.duration_s / settings.period_s))
-    needed = {None: None, "first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}
+    needed = {"first_dead": 1, "half_dead": (k + 1) // 2, "all_dead": k}.get(settings.until or "")
     total = 0.0
     for plan in plans:
         if not plan.feasible:
@@ -158,8 +161,8 @@ def estimate_rows(world: World, plans: Sequence[Plan]) -> float:
         with np.errstate(divide="ignore"):
             lives = np.where(energy > 0, np.ceil(held / energy), math.inf)
         missions = np.minimum(lives, limit)
-        if needed[settings.until] is not None:
-            missions = np.minimum(missions, np.sort(lives)[needed[settings.until] - 1])
+        if needed is not None:  # the run stops at this many deaths
+            missions = np.minimum(missions, np.sort(lives)[needed - 1])
         total += float(per_mission @ missions) if np.all(np.isfinite(missions)) else math.inf
     if total > MAX_TRACE_ROWS:
         raise _too_large(total, "the run would write about")
