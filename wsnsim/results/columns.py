@@ -12,6 +12,7 @@ from wsnsim.results.common import _FEASIBLE, _NODE, _REASON, _SCHEME
 from wsnsim.results.loop_tables import LOOP_TABLES
 from wsnsim.results.schema import SIMULATED, Column, Table, timing
 from wsnsim.results.sweep_tables import SWEEP_TABLES
+from wsnsim.results.trace_columns import trace_declaration
 
 __all__ = [
     "DELAY_COLUMNS",
@@ -520,6 +521,7 @@ TABLES: dict[str, Table] = {
             ),
             keys=("scheme", "node"),
         ),
+        trace_declaration(_SCHEME, _NODE),
         *SWEEP_TABLES,
     )
 }

@@ -36,10 +36,12 @@ from wsnsim.results import (
     nodes_table,
     rounds_table,
     simulation_summary,
+    trace_table,
 )
 from wsnsim.sim.arrivals import Arrivals
 from wsnsim.sim.bursts import bursts
 from wsnsim.sim.node import AOI_KEYS, Clock, Node
+from wsnsim.sim.trace import Trace
 from wsnsim.sim.uav import Uav, fleet_orders, plan_warnings, uav_process
 from wsnsim.sim.world import World
 
@@ -67,6 +69,7 @@ class SimulationResult:
     replans: pd.DataFrame | None = None  # the closed loop's replans (wsnsim.adaptive)
     replan_nodes: pd.DataFrame | None = None  # per (replan, node): what the loop estimated
     nodes: pd.DataFrame | None = None  # per (scheme, node): the world's truth and the deaths
+    trace: pd.DataFrame | None = None  # per radio-state interval (simulation.trace)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,6 +141,7 @@ def simulate(
         delay_table(records),
         {r.scheme: r.delays for r in records if r.feasible},
         nodes=nodes,
+        trace=trace_table(records) if world.settings.trace else None,
     )
 
 
@@ -284,6 +288,9 @@ class _Run:
         self.book = _Book(self.nodes, self.rated_j.tolist())
         self.failure_s = np.full(k, math.inf) if truth is None else truth.failure_s
         self.flown = [_Commands(u) for u in fleet_orders(world.fleet, plan.trajectories_m, mission)]
+        self.trace = Trace() if settings.trace else None
+        for node in self.nodes:
+            node.trace = self.trace
 
     # --------------------------------------------------------------- events
     def _on_death(self, node: Node) -> None:
@@ -307,6 +314,8 @@ class _Run:
                     node.settle(now)
             self.book.close(now)
         self.book.open(now)
+        if self.trace is not None:
+            self.trace.round = n + 1
         new = self.world.traffic.arrive(
             self.traffic_rng,
             np.array([node.queue.buffer_bits for node in nodes]),
@@ -429,6 +438,7 @@ class _Run:
             if self.world.settings.delay
             else None,
             death_cause=[node.death_cause for node in self.nodes],
+            trace=None if self.trace is None else self.trace.columns(),
         )
 
 
@@ -452,9 +462,9 @@ def _fail(node: Node, env: simpy.Environment, _: object) -> None:
 def write_simulation(
     result: SimulationResult, out_dir: str | Path, figures: bool = True
 ) -> list[Path]:
-    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv and, with
-    `figures`, alive.png, energy_by_state.png and (with delays tracked) delay.png (each
-    figure in every chosen format, `wsnsim.formats`).
+    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv, (traced)
+    trace.parquet and, with `figures`, alive.png, energy_by_state.png and (with delays
+    tracked) delay.png (each figure in every chosen format, `wsnsim.formats`).
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
@@ -471,6 +481,9 @@ def write_simulation(
     }
     if delay is not None:
         writers["delay.csv"] = lambda p: delay.to_csv(p, index=False)
+    if result.trace is not None:
+        trace = result.trace
+        writers["trace.parquet"] = lambda p: trace.to_parquet(p, index=False)
     if figures:  # matplotlib only when drawing: sweep cells skip it unless asked
         from wsnsim.plots import plot_alive, plot_energy_by_state
 
