@@ -357,6 +357,7 @@ _OUTPUTS = {
     "delay.csv": "per scheme and node: packet delay, age of information, queue stability",
     "delay.png": "distribution of packet delays per scheme",
     "nodes.csv": "per scheme and node: position, planned and true capacity, failure, death",
+    "uavs.csv": "several UAVs: per scheme and UAV, propulsion energy and depletion",
     "trace.parquet": "one row per radio-state interval of a node: time, state, energy, bits, battery",
     "replans.csv": "each replan of the adaptive scheme: round, trigger, theta, solve time",
     "replan_nodes.csv": "per replan of the adaptive scheme and node: what the loop estimated",

@@ -10,6 +10,7 @@ import pytest
 import wsnsim
 import wsnsim.results
 from wsnsim.config import ConfigError
+from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import load_plan, save_plan
 from wsnsim.sim.bursts import colour_slot
 
@@ -110,14 +111,24 @@ def test_two_uavs_on_the_paper_layout_through_the_config(tmp_path: Path) -> None
     assert load_plan(path) == opt
     table = wsnsim.results.trajectory_table(opt)
     assert list(table["uav"].unique()) == [0, 1] and len(table) == 2 * opt.slots
+    uavs = result.uavs  # per UAV: its own propulsion (Zeng et al. 2019), summed in summary
+    assert uavs is not None and list(uavs["uav"]) == [0, 1, 0, 1]
+    for plan in plans:
+        mine = uavs[uavs["scheme"] == plan.scheme]
+        expected = [uav_energy_j(config, q) for q in plan.trajectories_m]
+        assert np.allclose(mine["propulsion_j"], expected, rtol=1e-12)
+        total = result.summary.set_index("scheme").loc[plan.scheme, "uav_energy_j"]
+        assert np.isclose(mine["propulsion_j"].sum(), total, rtol=1e-12)
+    assert (uavs["depleted_missions"] == 0).all() and uavs["battery_j"].isna().all()
 
 
 def test_one_uav_plan_has_no_uav_column() -> None:
-    config = _load("planner.schemes=[straight]")
+    config = _load("planner.schemes=[straight]", "simulation.missions=1", "simulation.until=null")
     plan = wsnsim.make_plans(config)[0]
     assert plan.n_uavs == 1 and plan.uav_x.size == 0
     assert "uav" not in wsnsim.results.trajectory_table(plan)
     assert "uav" not in wsnsim.results.schedule_table(plan)
+    assert wsnsim.run(config, [plan])[0].uavs is None  # no uavs.csv with one UAV
 
 
 def test_multi_uav_sweep_reduced(tmp_path: Path) -> None:

@@ -23,6 +23,7 @@ from wsnsim.results.build import (
     simulation_summary,
     trace_table,
     trajectory_table,
+    uavs_table,
 )
 from wsnsim.results.columns import (
     DELAY_COLUMNS,
@@ -81,5 +82,6 @@ __all__ = [
     "simulation_summary",
     "trace_table",
     "trajectory_table",
+    "uavs_table",
     "write_output_reference",
 ]

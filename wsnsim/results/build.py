@@ -40,6 +40,7 @@ __all__ = [
     "simulation_summary",
     "trace_table",
     "trajectory_table",
+    "uavs_table",
 ]
 
 SECONDS_PER_DAY = 86400.0
@@ -131,6 +132,9 @@ class SimulationRecord:
     delays: Sequence[Any] | None = None  # per node, a wsnsim.sim.delay.LogHistogram
     death_cause: Sequence[str] = ()  # per node: "battery", "failure" or "" (alive)
     trace: dict[str, np.ndarray] | None = None  # the trace table's columns but the scheme
+    # several UAVs: per UAV (U,) propulsion_j, battery_j (NaN: unlimited), depleted_missions,
+    # depleted_s (the first depletion, NaN: never); None with one UAV
+    uavs: dict[str, np.ndarray] | None = None
 
 
 def _energy_j(r: SimulationRecord) -> np.ndarray:
@@ -327,6 +331,18 @@ def delay_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
 def replans_table(rows: Iterable[dict[str, object]]) -> pd.DataFrame:
     """The closed loop's replans (wsnsim.adaptive), one row each."""
     return frame(TABLES["replans"], rows)
+
+
+def uavs_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
+    """Per (scheme, UAV) of a run with several UAVs: propulsion energy per mission, on-board
+    energy, and the missions in which it ran out."""
+    rows = [
+        {"scheme": r.scheme, "uav": u, **{c: v[u] for c, v in r.uavs.items()}, **r.params}
+        for r in records
+        if r.feasible and r.uavs is not None
+        for u in range(len(r.uavs["propulsion_j"]))
+    ]
+    return frame(TABLES["uavs"], rows)
 
 
 def nodes_table(

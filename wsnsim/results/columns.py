@@ -501,6 +501,22 @@ TABLES: dict[str, Table] = {
         ),
         *LOOP_TABLES,
         Table(
+            "uavs",
+            "`uavs.csv`",
+            "`wsnsim simulate`, `run` with several UAVs (`uav.count` > 1; `summary.csv` sums them)",
+            "per (scheme, UAV)",
+            (
+                _SCHEME,
+                _UAV,
+                Column("propulsion_j", "float", "J", "propulsion energy per mission"),
+                Column("battery_j", "float", "J", "on-board energy per mission; empty: unlimited"),
+                Column("depleted_missions", "int", "", "missions in which it ran out"),
+                Column("depleted_s", "float", "s", "when it first ran out; empty: never"),
+                *_PARAMETERS,
+            ),
+            keys=("scheme", "uav"),
+        ),
+        Table(
             "nodes",
             "`nodes.csv`",
             "`wsnsim simulate`, `run`",

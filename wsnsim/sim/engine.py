@@ -37,6 +37,7 @@ from wsnsim.results import (
     rounds_table,
     simulation_summary,
     trace_table,
+    uavs_table,
 )
 from wsnsim.sim.arrivals import Arrivals
 from wsnsim.sim.bursts import bursts
@@ -70,6 +71,7 @@ class SimulationResult:
     replan_nodes: pd.DataFrame | None = None  # per (replan, node): what the loop estimated
     nodes: pd.DataFrame | None = None  # per (scheme, node): the world's truth and the deaths
     trace: pd.DataFrame | None = None  # per radio-state interval (simulation.trace)
+    uavs: pd.DataFrame | None = None  # per (scheme, UAV), several UAVs only
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,6 +144,7 @@ def simulate(
         {r.scheme: r.delays for r in records if r.feasible},
         nodes=nodes,
         trace=trace_table(records) if world.settings.trace else None,
+        uavs=uavs_table(records) if len(world.fleet) > 1 else None,
     )
 
 
@@ -415,9 +418,24 @@ class _Run:
     def record(self, params: dict[str, object]) -> SimulationRecord:
         """Fly the plan; its record, labelled with `params`."""
         per_round = self._fly()
-        plan, uav = self.plan, self.world.uav
+        plan = self.plan
         depleted = sorted(d for per_uav in self.depleted for d in per_uav)  # (mission, s)
         trajectories = plan.trajectories_m
+        fleet = self.world.fleet
+        propulsion = [
+            mission_energy_j(s.propulsion, q, s.slot_s)
+            for s, q in zip(fleet, trajectories, strict=True)
+        ]
+        uavs = None
+        if len(fleet) > 1:
+            uavs = {
+                "propulsion_j": np.array(propulsion),
+                "battery_j": np.array(
+                    [math.nan if s.battery_j is None else s.battery_j for s in fleet]
+                ),
+                "depleted_missions": np.array([len({n for n, _ in d}) for d in self.depleted]),
+                "depleted_s": np.array([d[0][1] if d else math.nan for d in self.depleted]),
+            }
         return SimulationRecord(
             scheme=plan.scheme,
             feasible=True,
@@ -428,9 +446,7 @@ class _Run:
             round_s=np.array(self.book.length_s),
             death_s=np.array([node.death_s for node in self.nodes]),
             theta_design_j=plan.theta_block_j,
-            uav_energy_j=sum(mission_energy_j(uav.propulsion, q, uav.slot_s) for q in trajectories)
-            if len(trajectories) > 1
-            else mission_energy_j(uav.propulsion, plan.trajectory_m, uav.slot_s),
+            uav_energy_j=sum(propulsion) if len(trajectories) > 1 else propulsion[0],
             uav_depleted_missions=len({n for n, _ in depleted}),
             uav_depleted_s=depleted[0][1] if depleted else math.nan,
             uav_warning="; ".join(filter(None, map(plan_warnings, self.world.fleet, trajectories))),
@@ -439,6 +455,7 @@ class _Run:
             else None,
             death_cause=[node.death_cause for node in self.nodes],
             trace=None if self.trace is None else self.trace.columns(),
+            uavs=uavs,
         )
 
 
@@ -481,6 +498,9 @@ def write_simulation(
     }
     if delay is not None:
         writers["delay.csv"] = lambda p: delay.to_csv(p, index=False)
+    if result.uavs is not None:
+        uavs = result.uavs
+        writers["uavs.csv"] = lambda p: uavs.to_csv(p, index=False)
     if result.trace is not None:
         trace = result.trace
         writers["trace.parquet"] = lambda p: trace.to_parquet(p, index=False)
