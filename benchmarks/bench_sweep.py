@@ -129,7 +129,8 @@ def main() -> None:
         report(Path(tmp) / "probe")
         report_s = time.perf_counter() - t1
         cell_s = list(np.diff(stamps))  # the first stamp: before the first cell
-        output = compute_cell(expand(config)[0], config.sweep.simulate, config.sweep.cell_figures)
+        figs = ("png",) if config.sweep.cell_figures else ()
+        output = compute_cell(expand(config)[0], config.sweep.simulate, figs)
         pickled = len(pickle.dumps(output))
         t2 = time.perf_counter()
         pickle.loads(pickle.dumps(output))

@@ -40,6 +40,7 @@ import numpy as np
 import pandas as pd
 
 from wsnsim.config import Config, ConfigError, Sweep, validate
+from wsnsim.formats import FIGURE_FORMATS, chosen_formats, figure_formats
 from wsnsim.grid import (
     CELL_COLUMNS,
     WALL_TIME_COLUMNS,
@@ -146,7 +147,10 @@ class CellOutput:
 
 
 def compute_cell(
-    cell: Cell, simulate: bool = False, figures: bool = False, scratch_in: Path | None = None
+    cell: Cell,
+    simulate: bool = False,
+    figures: Sequence[str] = (),
+    scratch_in: Path | None = None,
 ) -> CellOutput:
     """Plan (and simulate) one cell in a private scratch folder; return its rows and files.
 
@@ -157,6 +161,8 @@ def compute_cell(
     folder); the sweep's own process uses its `cells/` folder, where a run
     killed mid-cell leaves a marked dot-folder that the next run removes.
     A cell that raises gives one row per scheme with the error as reason and no files.
+    `figures`: the formats to draw the cell's own figures in (`wsnsim.formats`; the
+    command's, passed on, since a worker process has not chosen any); empty: none.
     """
     scratch = Path(
         tempfile.mkdtemp(prefix=".scratch-" if scratch_in else "wsnsim-cell-", dir=scratch_in)
@@ -165,10 +171,11 @@ def compute_cell(
     try:
         (scratch / STAGING_MARK).touch()
         plans = make_plans(cell.config)
-        write_plans(plans, scratch, figures)
-        rows = _with_params(plan_summary(plans), cell)
-        if simulate:
-            rows = _with_simulation(rows, cell.config, plans, scratch, figures)
+        with figure_formats(figures or FIGURE_FORMATS[:1]):
+            write_plans(plans, scratch, bool(figures))
+            rows = _with_params(plan_summary(plans), cell)
+            if simulate:
+                rows = _with_simulation(rows, cell.config, plans, scratch, bool(figures))
         rows.to_parquet(scratch / CELL_TABLE, index=False)
         files = {
             p.relative_to(scratch).as_posix(): p.read_bytes()
@@ -199,7 +206,7 @@ def store_cell(
 
 # --------------------------------------------------------------------------- execution
 def _completed(
-    tasks: list[tuple[Cell, Path]], simulate: bool, figures: bool,
+    tasks: list[tuple[Cell, Path]], simulate: bool, figures: Sequence[str],
     workers: int, client: Any, dask: bool,
 ) -> Iterator[tuple[Cell, CellOutput]]:  # fmt: skip
     """Compute the tasks on at most one worker per task; yield (cell, output) as each
@@ -217,7 +224,7 @@ def _completed(
 
 
 def _completed_local(
-    tasks: list[tuple[Cell, Path]], simulate: bool, figures: bool, workers: int
+    tasks: list[tuple[Cell, Path]], simulate: bool, figures: Sequence[str], workers: int
 ) -> Iterator[tuple[Cell, CellOutput]]:
     """`workers` local processes; this process computes cells too until the first one returns.
 
@@ -279,7 +286,11 @@ def _scheduler(address: str | None) -> Iterator[Any]:
 
 
 def _completed_dask(
-    tasks: list[tuple[Cell, Path]], simulate: bool, figures: bool, workers: int, client: Any
+    tasks: list[tuple[Cell, Path]],
+    simulate: bool,
+    figures: Sequence[str],
+    workers: int,
+    client: Any,
 ) -> Iterator[tuple[Cell, CellOutput]]:
     """The cells on Dask (`client`, else a local cluster of `workers` processes); their
     outputs come back to this process, which writes the folders."""
@@ -508,10 +519,11 @@ def _run_sweep(
     if progress:
         progress(done, total, None if todo else 0.0)
     failed: dict[str, pd.DataFrame] = {}
+    cell_figures = chosen_formats() if sweep.cell_figures else ()
     t0 = time.perf_counter()
     parallel = min(workers, len(todo)) > 1 or dask
     for n, (cell, output) in enumerate(
-        _completed(todo, sweep.simulate, sweep.cell_figures, workers, client, dask), start=1
+        _completed(todo, sweep.simulate, cell_figures, workers, client, dask), start=1
     ):
         store_cell(cell, out / "cells" / cell.id, output, argv)
         if output.files is None:

@@ -91,3 +91,20 @@ def test_dask_workers_elsewhere_write_nothing(
     same(table, serial)
     assert len(list((client_dir / "s" / "cells").glob("[!.]*/cell.parquet"))) == 4
     assert list(worker_dir.iterdir()) == []
+
+
+def test_cell_figures_in_the_chosen_formats_on_workers(tmp_path) -> None:
+    """Worker processes draw a cell's own figures in the command's formats (they have not
+    chosen any themselves); without cell_figures a simulated cell draws none."""
+    from wsnsim.formats import figure_formats
+
+    two = [*TINY[:4], "sweep.axes.sensors.data_bits=[2.0e6, 4.0e6]"]
+    drawn, bare = load_config(PAPER, [*two, "sweep.cell_figures=true"]), load_config(PAPER, two)
+    with figure_formats("png,svg"):
+        run_sweep(drawn, tmp_path / "drawn", workers=2)
+        run_sweep(bare, tmp_path / "bare", workers=2)
+    for cell in (tmp_path / "drawn" / "cells").glob("[!.]*"):
+        assert {p.name for p in cell.glob("alive.*")} == {"alive.png", "alive.svg"}
+        assert (cell / "straight" / "schedule.svg").is_file()
+    for cell in (tmp_path / "bare" / "cells").glob("[!.]*"):
+        assert not list(cell.rglob("*.png")) and not list(cell.rglob("*.svg"))
