@@ -285,7 +285,7 @@ _OUTPUTS = {
 }
 _SCHEME_FILES = {
     "trajectory.csv": "UAV position per slot",
-    "schedule.csv": "wake-up share, blocks and rate per slot and node",
+    "schedule.parquet": "wake-up share, blocks and rate per slot and node scheduled",
     "plan.npz": "the plan (for simulate --plan)",
     "schedule.png": "the wake-up schedule",
 }

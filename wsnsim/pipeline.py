@@ -49,7 +49,7 @@ def make_plans(
 
 
 def write_plans(plans: Sequence[Plan], out: str | Path, figures: bool = True) -> None:
-    """`plan_summary.csv`, per scheme `trajectory.csv`, `schedule.csv`, `plan.npz`, and figures,
+    """`plan_summary.csv`, per scheme `trajectory.csv`, `schedule.parquet`, `plan.npz`, and figures,
     into the folder `out` (made if missing).
 
     `figures=False` skips the PNGs (about 0.6 s for three schemes), as sweeps do by default.
@@ -64,7 +64,7 @@ def write_plans(plans: Sequence[Plan], out: str | Path, figures: bool = True) ->
         d = out / plan.scheme
         d.mkdir(exist_ok=True)
         trajectory_table(plan).to_csv(d / "trajectory.csv", index=False)
-        schedule_table(plan).to_csv(d / "schedule.csv", index=False)
+        schedule_table(plan).to_parquet(d / "schedule.parquet", index=False)
         save_plan(plan, d / "plan.npz")
         if figures and plan.feasible:
             plot_schedule(plan, d / "schedule.png")

@@ -18,6 +18,7 @@ from typing import get_args
 
 import numpy as np
 
+from wsnsim import plan_npz
 from wsnsim.config import Config, ConfigError, Scheme, validate
 
 __all__ = ["Plan", "load_plan", "save_plan"]
@@ -124,16 +125,36 @@ def _same(a: object, b: object) -> bool:
 
 
 def save_plan(plan: Plan, path: str | Path) -> Path:
-    """Write `plan` to `path` (.npz): arrays as is, scalars and config as JSON."""
+    """Write `plan` to `path` (.npz): scalars and config as JSON, the schedule arrays on their
+    support (`wsnsim.plan_npz`), the others as is."""
     path = Path(path)
     meta = {
         f.name: getattr(plan, f.name) for f in fields(plan) if f.name not in (*_ARRAYS, "config")
     }
     meta["config"] = plan.config.model_dump(mode="json")
-    arrays = {name: getattr(plan, name) for name in _ARRAYS}
+    arrays = {name: getattr(plan, name) for name in _ARRAYS if name not in plan_npz.DENSE}
+    schedule = plan_npz.encode(
+        plan.x,
+        plan.blocks,
+        plan.rate_bps_hz,
+        _expected_rates(plan.config, plan.trajectory_m, plan.x.shape),
+    )
     with path.open("wb") as fh:
-        np.savez(fh, meta=np.array(json.dumps(meta, allow_nan=True)), **arrays)
+        np.savez(fh, meta=np.array(json.dumps(meta, allow_nan=True)), **arrays, **schedule)
     return path
+
+
+def _expected_rates(
+    config: Config, trajectory_m: np.ndarray, shape: tuple[int, ...]
+) -> np.ndarray | None:
+    """The rates (4) on `trajectory_m` that a reader recomputes, bps/Hz, (K, M); None when
+    the trajectory or the schedule's `shape` are not those of `config`."""
+    k, m = config.sensors.count, config.mission.slots
+    if trajectory_m.shape != (m, 2) or trajectory_m.dtype.kind != "f" or shape != (k, m):
+        return None
+    from wsnsim.scenario import build
+
+    return build(config).rates(trajectory_m)
 
 
 # Refused before anything is read. A schedule array of 1,000 nodes and 4,000 slots is 32 MB;
@@ -148,13 +169,21 @@ def _refuse(path: Path, why: str) -> ConfigError:
     return ConfigError(f"{path}: not a usable wsnsim plan ({why})")
 
 
+def _members(names: set[str]) -> set[str]:
+    """The members a plan file of the layout that `names` are of must hold exactly."""
+    dense = {"meta", *_ARRAYS}
+    if not plan_npz.is_sparse(names):
+        return dense  # written by an earlier release
+    return (dense - set(plan_npz.DENSE)) | set(plan_npz.SPARSE)
+
+
 def _check_members(path: Path) -> None:
     """The .npz holds exactly the expected .npy members, each with a header that matches
     its real size (a hand-made header may claim terabytes), before anything is read."""
     try:
         with zipfile.ZipFile(path) as zf:
             infos = {i.filename: i for i in zf.infolist()}
-            want = {f"{n}.npy" for n in ("meta", *_ARRAYS)}
+            want = {f"{n}.npy" for n in _members({i.removesuffix(".npy") for i in infos})}
             if set(infos) != want:
                 odd = sorted(set(infos) ^ want)[0]
                 raise _refuse(path, f"unexpected or missing member {odd[:40]!r}")
@@ -241,6 +270,18 @@ def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config:
         raise _refuse(path, "its rates do not match its own layout and trajectory")
 
 
+def _dense(path: Path, arrays: dict[str, np.ndarray], config: Config) -> dict[str, np.ndarray]:
+    """The Plan's arrays from the members of a sparse plan file."""
+    trajectory = arrays["trajectory_m"]
+    try:
+        schedule = plan_npz.decode(
+            arrays, lambda shape: _expected_rates(config, trajectory, shape), _MAX_PLAN_BYTES
+        )
+    except ValueError as err:
+        raise _refuse(path, str(err)) from None
+    return {n: arrays[n] for n in _ARRAYS if n not in plan_npz.DENSE} | schedule
+
+
 def load_plan(path: str | Path) -> Plan:
     """Read a Plan written by `save_plan`; refuse (ConfigError, naming the file and the reason)
     a file that is truncated, random, hand-edited into values wsnsim never writes, or whose
@@ -252,7 +293,7 @@ def load_plan(path: str | Path) -> Plan:
     try:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
-            arrays = {name: data[name] for name in _ARRAYS}
+            arrays = {name: data[name] for name in data.files if name != "meta"}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, RecursionError) as err:
         raise _refuse(path, f"{type(err).__name__}: {str(err)[:80]}") from None
     if not isinstance(meta, dict) or set(meta) != {*_META_FIELDS, "config"}:
@@ -271,6 +312,8 @@ def load_plan(path: str | Path) -> Plan:
         raise _refuse(path, "outer_iterations is not a non-negative integer")
     if meta["scheme"] not in get_args(Scheme):
         raise _refuse(path, f"unknown scheme {meta['scheme'][:30]!r}")
+    if plan_npz.is_sparse(arrays):
+        arrays = _dense(path, arrays, config)
     _check_values(path, meta, arrays, config)
     meta["config"] = config
     return Plan(**meta, **arrays)

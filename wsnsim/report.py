@@ -162,7 +162,7 @@ def _schedules(
     for row in cells.itertuples():
         name = figure_name(fig, sweep) + (f"_{row.cell_id}" if len(cells) > 1 else "")
         d = folder / "cells" / row.cell_id / fig.scheme
-        pd.read_csv(d / "schedule.csv").assign(cell=row.cell, cell_id=row.cell_id).to_csv(
+        pd.read_parquet(d / "schedule.parquet").assign(cell=row.cell, cell_id=row.cell_id).to_csv(
             dest / f"{name}.csv", index=False
         )
         paths += [

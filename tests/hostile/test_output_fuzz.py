@@ -25,7 +25,7 @@ COMMANDS = {
     "sweep": ["sweep", str(PAPER), *PLAN, "--set", GRID],
 }
 NAMES = ["static", "plan_summary.csv", "alive.png", "cells", "sweep.csv", "notes.txt", "lnk",
-         "static/plan.npz", "static/schedule.csv", "manifest.json", "theta_data_bits.png",
+         "static/plan.npz", "static/schedule.parquet", "manifest.json", "theta_data_bits.png",
          "out", ".out.wsnsim-lock", ".out.staging-x"]  # fmt: skip
 WHERE = ["out", "out", "out", "", "out/static", "out/cells"]
 TARGETS = ["outside", "outside/f.txt", "out", "out/static", "nowhere", "../outside/f.txt"]

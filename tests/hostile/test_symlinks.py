@@ -58,7 +58,7 @@ def elsewhere(tmp_path: Path) -> Path:
     d = tmp_path / "elsewhere"
     d.mkdir()
     (d / "plan.npz").write_text("my own plan")
-    (d / "schedule.csv").write_text("my own table")
+    (d / "schedule.parquet").write_text("my own table")
     (d / "keep.txt").write_text("keep me")
     return d
 

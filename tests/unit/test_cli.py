@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -65,9 +66,14 @@ def test_plan_writes_tables_figures_and_plans(tmp_path) -> None:
     } <= set(summary.columns)
     traj = pd.read_csv(out / "straight" / "trajectory.csv")
     assert list(traj.columns) == ["slot", "time_s", "x_m", "y_m"] and len(traj) == 200
-    sched = pd.read_csv(out / "static" / "schedule.csv")
+    sched = pd.read_parquet(out / "static" / "schedule.parquet")
     assert list(sched.columns) == ["slot", "node", "x", "blocks", "rate_bps_hz"]
-    assert len(sched) == 800
+    static = load_plan(out / "static" / "plan.npz")
+    scheduled = np.count_nonzero((static.x != 0) | (static.blocks != 0))
+    assert 0 < len(sched) == scheduled < 800  # only the scheduled (slot, node) pairs
+    assert sched.set_index(["slot", "node"]).index.is_monotonic_increasing
+    assert np.array_equal(sched["x"], static.x[sched["node"], sched["slot"]])
+    assert np.array_equal(sched["blocks"], static.blocks[sched["node"], sched["slot"]])
     assert (out / "manifest.json").stat().st_size > 0
     assert not list(out.rglob("*.png"))  # figures only on request (--figures, run, report)
     assert main([*args, "--figures"]) == 0

@@ -215,7 +215,7 @@ def tables(runs) -> dict[str, pd.DataFrame]:
         "delay": pd.read_csv(folder / "delay.csv"),
         "rounds": pd.read_parquet(folder / "rounds.parquet"),
         "trajectory": pd.read_csv(folder / "straight" / "trajectory.csv"),
-        "schedule": pd.read_csv(folder / "static" / "schedule.csv"),
+        "schedule": pd.read_parquet(folder / "static" / "schedule.parquet"),
     }
 
 

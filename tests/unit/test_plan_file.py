@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tracemalloc
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +59,83 @@ def test_a_history_that_expands_beyond_its_bound_is_refused_unread(
 def test_a_long_but_plausible_history_still_loads(straight_plan_file: Path, tmp_path: Path) -> None:
     path = _with_history(straight_plan_file, tmp_path / "long.npz", 100_000)
     assert len(load_plan(path).eta_history) == 100_000
+
+
+# written by wsnsim 0.1.0 (`save_plan` of the paper's optimised plan): every array dense
+RELEASE_PLAN = ROOT / "tests" / "unit" / "data" / "plan_release_0.1.0.npz"
+_SCHEDULE = ("x", "blocks", "rate_bps_hz")
+
+
+def _same_arrays(a: object, b: object, names: tuple[str, ...]) -> None:
+    for name in names:
+        got, want = getattr(a, name), getattr(b, name)
+        assert got.dtype == want.dtype and got.shape == want.shape, name
+        assert np.array_equal(got.view(np.uint8), want.view(np.uint8)), name  # bit for bit
+
+
+def test_a_plan_written_by_the_release_loads_unchanged(tmp_path: Path) -> None:
+    plan = load_plan(RELEASE_PLAN)
+    with np.load(RELEASE_PLAN) as raw:
+        for name in (*_SCHEDULE, "trajectory_m", "theta_history_j"):
+            assert np.array_equal(getattr(plan, name), raw[name]), name
+    assert plan.scheme == "optimized" and plan.feasible
+    again = load_plan(save_plan(plan, tmp_path / "plan.npz"))
+    assert again == plan
+    _same_arrays(again, plan, (*_SCHEDULE, "trajectory_m"))
+    assert (tmp_path / "plan.npz").stat().st_size < RELEASE_PLAN.stat().st_size / 2
+
+
+def test_every_scheme_reads_back_exactly_and_stores_its_schedule_on_its_support(
+    tmp_path: Path,
+) -> None:
+    config = load_config(ROOT / "configs" / "paper.yaml", ["planner.schemes=[optimized, static]"])
+    for plan in make_plans(config):
+        path = save_plan(plan, tmp_path / f"{plan.scheme}.npz")
+        again = load_plan(path)
+        assert again == plan
+        _same_arrays(again, plan, (*_SCHEDULE, "trajectory_m", "eta_history"))
+        with np.load(path) as z:
+            support = np.flatnonzero((plan.x != 0) | (plan.blocks != 0))
+            assert np.array_equal(z["support"], support)
+            assert len(z["rate_values"]) == len(support)  # the rest is recomputed exactly
+
+
+def test_rates_off_the_recomputed_ones_are_kept_exactly(
+    straight_plan_file: Path, tmp_path: Path
+) -> None:
+    plan = load_plan(straight_plan_file)
+    rate = plan.rate_bps_hz.copy()
+    rate[0, -1] *= 1 + 1e-12  # a slot the straight flight leaves node 0 unscheduled in
+    assert plan.x[0, -1] == 0
+    odd = replace(plan, rate_bps_hz=rate)
+    again = load_plan(save_plan(odd, tmp_path / "odd.npz"))
+    assert again.rate_bps_hz[0, -1] == rate[0, -1] != plan.rate_bps_hz[0, -1]
+    _same_arrays(again, odd, _SCHEDULE)
+
+
+def _edited(src: Path, dst: Path, **members: np.ndarray) -> Path:
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files} | members
+    with dst.open("wb") as fh:
+        np.savez(fh, **arrays)
+    return dst
+
+
+@pytest.mark.parametrize(
+    ("members", "message"),
+    [
+        ({"shape": np.array([10**6, 10**6])}, r"shape \(1000000, 1000000\) expands to 2\.4e\+13"),
+        ({"support": np.array([0, 10**9])}, "support is not increasing indices below 800"),
+        ({"support": np.array([5, 3])}, "support is not increasing indices"),
+        ({"x_support": np.zeros(1)}, r"x_support has \(1,\) values for"),
+        ({"rate_values": np.zeros(1)}, r"rate_values has \(1,\) values for"),
+        ({"rate_index": np.array([1.5])}, "rate_index is not a list of indices"),
+        ({"support": np.zeros(0, np.int64)}, "values for 0 indices"),
+    ],
+)
+def test_a_broken_sparse_schedule_is_refused_naming_its_member(
+    straight_plan_file: Path, tmp_path: Path, members: dict, message: str
+) -> None:
+    path = _edited(straight_plan_file, tmp_path / "bad.npz", **members)
+    with pytest.raises(ConfigError, match=message):
+        load_plan(path)

@@ -84,16 +84,17 @@ def trajectory_table(plan: Plan) -> pd.DataFrame:
 
 
 def schedule_table(plan: Plan) -> pd.DataFrame:
-    """`slot, node, x, blocks, rate_bps_hz`: one row per (slot, node), long format."""
-    k, m = plan.x.shape
+    """`slot, node, x, blocks, rate_bps_hz`: one row per (slot, node) where the node is
+    scheduled (x or blocks nonzero), by slot then node; every other pair is zero."""
+    slot, node = np.nonzero(((plan.x != 0) | (plan.blocks != 0)).T)  # row-major: slot first
     columns = {
-        "slot": np.tile(np.arange(m), k),
-        "node": np.repeat(np.arange(k), m),
-        "x": plan.x.ravel(),
-        "blocks": plan.blocks.ravel(),
-        "rate_bps_hz": plan.rate_bps_hz.ravel(),
+        "slot": slot,
+        "node": node,
+        "x": plan.x[node, slot],
+        "blocks": plan.blocks[node, slot],
+        "rate_bps_hz": plan.rate_bps_hz[node, slot],
     }
-    return frame(TABLES["schedule"], columns).sort_values(["slot", "node"], ignore_index=True)
+    return frame(TABLES["schedule"], columns)
 
 
 # =========================================================================== simulation

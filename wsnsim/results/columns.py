@@ -237,9 +237,10 @@ TABLES: dict[str, Table] = {
         ),
         Table(
             "schedule",
-            "`<scheme>/schedule.csv`",
+            "`<scheme>/schedule.parquet`",
             "`wsnsim plan`, `run`",
-            "per (slot, node)",
+            "per (slot, node) in which the node is scheduled (x or blocks nonzero), by slot "
+            "then node; every pair not listed has x = 0 and blocks = 0 (its rate is in plan.npz)",
             (
                 Column("slot", "int", "", "slot index m, from 0"),
                 _NODE,

@@ -30,7 +30,7 @@ SWEEP_TABLES = (
         "`summary.csv` and `lifetime.csv` (each column once). The figures' data "
         "(`<figure>.csv` next to each `<figure>.png`) are these rows with a `series` "
         "column (the legend label of the other swept keys); trajectory and schedule "
-        "figures' data are `trajectory.csv`/`schedule.csv` rows with `cell`, `cell_id` "
+        "figures' data are `trajectory.csv`/`schedule.parquet` rows with `cell`, `cell_id` "
         "(and `label`, the legend entry).",
         keys=("cell", "scheme"),
     ),
