@@ -1,33 +1,57 @@
-"""Planner at scale: one optimised design of K random SNs over M slots, in its own process.
+"""Planner at scale: a whole `wsnsim plan` of K random SNs over M slots, in its own process.
 
     python benchmarks/bench_scale.py K M [T_s]
 
-K SNs uniform in a 2 km square (layout seed 1), 0.1 Mbit each, T = M x 0.5 s unless
-given, the default (best) start; prints one markdown row: K, M, wall s, peak MiB, outer
-iterations, theta over the lower bound. The config's fixed guard on sensors x slots
-(`wsnsim.config.base.MAX_NODE_SLOTS`) is lifted for this process only.
+K SNs uniform in a 2 km square (layout seed 1), 0.1 Mbit each, T = M x 0.5 s unless given,
+the default (best) start, the paper's three schemes (optimized, straight, static), written
+to a temporary folder as `wsnsim plan` does (`wsnsim.cli.main`, in this process). Prints
+one markdown row: K, M, design s (make_plans), write s (write_plans), the write's share of
+the total, total s (the process from its start, imports included), peak RSS MiB
+(getrusage), the files per scheme (plan.npz and schedule.parquet, kB, summed over the
+schemes), the optimised design's outer iterations and theta over the lower bound. The peak
+RSS of these rows is what `wsnsim.config.base.design_bytes` is fitted to.
 """
 
 from __future__ import annotations
 
-import resource
-import sys
 import time
-from pathlib import Path
+
+T0 = time.perf_counter()  # before the imports: the process's whole time
+
+import functools  # noqa: E402
+import resource  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import wsnsim.config.root as config_root  # noqa: E402
-from wsnsim.config import load_config  # noqa: E402
-from wsnsim.planning import plan_scheme  # noqa: E402
-from wsnsim.scenario import build  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import wsnsim.pipeline as pipeline  # noqa: E402
+from wsnsim.cli import main as wsnsim_main  # noqa: E402
+
+SPENT: dict[str, float] = {}
+
+
+def _timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(fn)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            SPENT[name] = SPENT.get(name, 0.0) + time.perf_counter() - t0
+
+    return run
 
 
 def main() -> None:
     k, m = int(sys.argv[1]), int(sys.argv[2])
     duration = float(sys.argv[3]) if len(sys.argv) > 3 else m * 0.5
-    config_root.MAX_NODE_SLOTS = max(config_root.MAX_NODE_SLOTS, k * m)
     overrides = [
         f"sensors.random={{count: {k}, side_m: 2000, seed: 1}}",
         f"mission.duration_s={duration}",
@@ -35,12 +59,27 @@ def main() -> None:
         "planner.initial_trajectory=best",
         "simulation.missions=1",
     ]
-    t0 = time.perf_counter()
-    plan = plan_scheme(build(load_config(ROOT / "configs" / "paper.yaml", overrides)), "optimized")
-    wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    ratio = plan.theta_j / plan.lower_bound_j if plan.feasible else float("nan")
-    print(f"| {k} | {m} | {wall:.1f} | {peak:.0f} | {plan.outer_iterations} | {ratio:.4f} |")
+    # the CLI imports these from the module when it runs: timed where it calls them
+    pipeline.make_plans = _timed("design", pipeline.make_plans)
+    pipeline.write_plans = _timed("write", pipeline.write_plans)
+    with tempfile.TemporaryDirectory(prefix="bench_scale") as tmp:
+        out = Path(tmp) / "plan"
+        sets = [a for o in overrides for a in ("--set", o)]
+        code = wsnsim_main(
+            ["plan", str(ROOT / "configs" / "paper.yaml"), *sets, "--out", str(out), "-q"]
+        )
+        total = time.perf_counter() - T0
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        npz = sum(p.stat().st_size for p in out.glob("*/plan.npz")) / 1e3
+        parquet = sum(p.stat().st_size for p in out.glob("*/schedule.parquet")) / 1e3
+        row = pd.read_csv(out / "plan_summary.csv").set_index("scheme").loc["optimized"]
+    assert code == 0, code
+    design, write = SPENT["design"], SPENT["write"]
+    ratio = row.theta_j / row.lower_bound_j
+    print(
+        f"| {k} | {m} | {design:.1f} | {write:.2f} | {write / total:.1%} | {total:.1f} | "
+        f"{peak:.0f} | {npz:.0f} | {parquet:.0f} | {row.outer_iterations} | {ratio:.4f} |"
+    )
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """How a Plan's schedule arrays are laid out in its `.npz` file.
 
 The schedule x_k[m] and the blocks N_k[m] are zero outside a few (node, slot) pairs, so a
-plan file stores only their support (flat indices into the (K, M) arrays) and the values
-there. The designed rate R_k[m] is the rate (4) on the plan's trajectory: it is stored on the
+plan file stores only their support (flat indices into the (K, M) arrays, where either is not
++0) and the values there. The designed rate R_k[m] is the rate (4) on the plan's trajectory: it is stored on the
 support, and elsewhere only where it differs from the rate recomputed from the trajectory
 (bit for bit), so a plan reads back exactly. Plan files of the earlier layout (the three
 arrays dense) are read too.
@@ -30,7 +30,7 @@ def encode(
 ) -> dict[str, np.ndarray]:
     """The members storing `x`, `blocks` and `rate` (one shape); `expected_rate` (that shape,
     or None): the rates a reader recomputes, those equal to it off the support not stored."""
-    support = np.flatnonzero((x != 0) | (blocks != 0))
+    support = np.flatnonzero((x != 0) | np.signbit(x) | (blocks != 0))  # -0.0 kept as is
     if expected_rate is None or expected_rate.shape != rate.shape:
         differ = np.ones(rate.size, bool)
     else:  # bit for bit: NaN != NaN is stored too

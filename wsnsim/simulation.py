@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from wsnsim.channel import fading_law
-from wsnsim.config import Battery, Config, ConfigError, Radio
+from wsnsim.config import Battery, Config, ConfigError, Radio, check_simulation
 from wsnsim.energy import BatteryModel, RotaryWing, make_battery
 from wsnsim.plan import Plan
 from wsnsim.scenario import build
@@ -124,6 +124,7 @@ def build_world(config: Config) -> World:
     from `config.seed` per run, by the simulator). The planner's nominal values meet the
     truth here (`draw_truth`): the batteries hold the true capacities, the traffic is
     scaled, failures are scheduled."""
+    check_simulation(config)  # what `wsnsim plan` does not check, for every caller
     scenario = build(config)
     truth = draw_truth(config)
     radio = radio_profile(config.radio)

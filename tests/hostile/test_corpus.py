@@ -27,7 +27,10 @@ import pytest
 
 from tests.conftest import PAPER
 from wsnsim.cli import main
+from wsnsim.plan import load_plan
 
+RELEASE_ARRAYS = ("trajectory_m", "x", "blocks", "rate_bps_hz", "theta_history_j", "eta_history",
+                  "eta_outer")  # fmt: skip
 BASE = ["--set", "planner.schemes=[static]", "--set", "mission.duration_s=40"]
 MAX_S = 10.0  # in-process wall time per case; typically < 1 s (generous: CI machines are shared)
 MAX_RSS_GROWTH_KB = 500 * 1024
@@ -88,13 +91,15 @@ def _yaml_case(id: str, content: bytes | str, names: str = "bad.yaml") -> Case:
 
 
 def _rewrite_plan(change: Callable[[dict, dict], None]) -> Callable[[Path], None]:
-    """Edit plans/static/plan.npz: change(meta, arrays) mutates the dicts in place."""
+    """Edit plans/static/plan.npz: change(meta, arrays) mutates the dicts in place; written in
+    the release's layout (every array dense, as read by every later one)."""
 
     def prepare(d: Path) -> None:
         path = d / "plans" / "static" / "plan.npz"
+        plan = load_plan(path)
         with np.load(path) as z:
-            arrays = {k: z[k] for k in z.files}
-        meta = json.loads(str(arrays.pop("meta")))
+            meta = json.loads(str(z["meta"]))
+        arrays = {k: getattr(plan, k) for k in RELEASE_ARRAYS}
         change(meta, arrays)
         with path.open("wb") as fh:
             np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
@@ -189,7 +194,7 @@ def _broken_manifest_out(d: Path) -> None:
     (d / "out" / "data.csv").write_text("x\n1\n")
 
 
-HUGE_LIST = "[" + ",".join(["[1, 2]"] * 5_000) + "]"
+HUGE_LIST = "[" + ",".join(["[1, 2]"] * 20_000) + "]"
 
 CASES: list[Case] = [
     # ---------------------------------------------------------------- config values (--set)
@@ -254,12 +259,12 @@ CASES: list[Case] = [
     # ---------------------------------------------------------------- resources
     Case("slots-1e7", _plan_cmd("mission.duration_s=5e6", "simulation.period_s=1e7"), "mission.duration_s / mission.slot_s"),
     Case("blocks-1e12", _plan_cmd("mission.blocks_per_slot=1e12"), "mission.blocks_per_slot"),
-    Case("slot-blocks", _plan_cmd("mission.blocks_per_slot=100000", "mission.duration_s=100"), "blocks_per_slot"),
+    Case("slot-blocks", _run_cmd("mission.blocks_per_slot=100000", "mission.duration_s=100"), "blocks_per_slot"),
     Case("slot-tiny", _plan_cmd("mission.slot_s=1e-9"), "mission.duration_s / mission.slot_s"),
     Case("nodes-1e5", _plan_cmd("sensors.random={count: 100000}"), "sensors.random.count"),
     Case("missions-1e7", _plan_cmd("simulation.missions=1e7"), "simulation.missions"),
-    Case("sim-duration-huge", _plan_cmd("simulation.duration_s=1e14"), "simulation"),
-    Case("period-over-slot", _plan_cmd("simulation.period_s=1e12"), "simulation.period_s / mission.slot_s"),
+    Case("sim-duration-huge", _run_cmd("simulation.duration_s=1e14"), "simulation"),
+    Case("period-over-slot", _run_cmd("simulation.period_s=1e12"), "simulation.period_s / mission.slot_s"),
     Case("until-never-ends", _run_cmd("simulation.missions=null", "simulation.until=first_dead", "battery.capacity_j=1e12"), "simulation.until"),
     Case("iterations-1e9", _plan_cmd("planner.max_outer_iterations=1e9"), "planner.max_outer_iterations"),
     Case("replicates-1e8", _plan_cmd("sweep.replicates=1e8"), "sweep.replicates"),

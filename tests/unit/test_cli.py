@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from tests.conftest import PAPER
+from tests.unit.test_config import SIMULATION_ONLY
 from wsnsim.cli import main
 from wsnsim.plan import load_plan
 
@@ -47,6 +48,19 @@ def test_console_script_runs_as_module(tmp_path) -> None:
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("overrides", [o for o, _ in SIMULATION_ONLY])
+def test_plan_accepts_what_only_a_simulation_refuses(tmp_path, capsys, overrides) -> None:
+    sets = [a for o in [*overrides, "planner.schemes=[static]"] for a in ("--set", o)]
+    assert main(["plan", str(PAPER), *sets, "--out", str(tmp_path / "plan"), "-q"]) == 0
+    message = dict((tuple(o), m) for o, m in SIMULATION_ONLY)[tuple(overrides)]
+    capsys.readouterr()
+    for command in (["run"], ["simulate", "--plan", str(tmp_path / "plan")]):
+        out = tmp_path / command[0]
+        assert main([command[0], str(PAPER), *command[1:], *sets, "--out", str(out)]) == 2
+        assert capsys.readouterr().err == f"wsnsim: error: {message}\n"
+        assert not out.exists()
 
 
 def test_plan_writes_tables_figures_and_plans(tmp_path) -> None:

@@ -169,6 +169,56 @@ def test_resource_limits_name_the_key_and_the_limit() -> None:
         check_simulation(load_config(PAPER.parent / name))
 
 
+# what only a simulation needs, each with the message the config gave when it refused it itself
+SIMULATION_ONLY = [
+    (["radio.profile=cc2420"], "sensors.tx_power_w: the cc2420 radio transmits from -25 to 0 dBm "
+     "(3.16e-06 to 0.001 W); node 0 asks for 20 dBm (0.1 W) (radio.profile: cc2420)"),
+    (["simulation.period_s=99"], "simulation.period_s must be >= mission.duration_s + "
+     "radio.wakeup_s (missions may not overlap)"),
+    (["radio.profile=custom", "radio.wakeup_s=0.6"],
+     "radio.wakeup_s must be shorter than mission.slot_s"),
+    (["simulation.missions=2000000"], "config: simulation: 2000000 missions x 4 sensors is 8e+06 "
+     "node-rounds; at most 5e+06 (simulation.missions, duration_s)"),
+    (["mission.blocks_per_slot=100000"],
+     "config: mission slots x blocks_per_slot is 2e+07; at most 1e+07"),
+    (["simulation.period_s=1e12"], "simulation.period_s / mission.slot_s is 2e+12; at most 1e+09"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("overrides", "message"), SIMULATION_ONLY)
+def test_simulation_only_checks_refuse_a_simulation_not_a_plan(overrides, message) -> None:
+    from wsnsim.simulation import build_world
+
+    config = load_config(PAPER, overrides)  # planning needs none of these
+    for check in (check_simulation, build_world):  # the CLI's check, and the Python API's
+        with pytest.raises(ConfigError) as err:
+            check(config)
+        assert str(err.value) == message
+
+
+def _layout(count: int, duration_s: float) -> list[str]:
+    return [f"sensors.random={{count: {count}, side_m: 2000, seed: 1}}",
+            f"mission.duration_s={duration_s}", "sensors.data_bits=1e5"]  # fmt: skip
+
+
+def test_the_size_guard_weighs_the_memory_a_design_needs_against_the_machines(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from wsnsim.config.base import design_bytes, memory_bytes
+
+    assert load_config(PAPER, _layout(2000, 2000.0)).sensors.count == 2000  # K = 2000, M = 4000
+    assert design_bytes(2000, 4000) < memory_bytes() < 2**50
+    monkeypatch.setattr("wsnsim.config.root.memory_bytes", lambda: 2.0 * 2**30)
+    load_config(PAPER, _layout(100, 2000.0))
+    with pytest.raises(ConfigError) as err:
+        load_config(PAPER, _layout(2000, 2000.0))
+    message = str(err.value)
+    assert message.startswith("sensors.random.count, mission.duration_s / mission.slot_s: ")
+    assert "K = 2000 nodes over M = 4000 slots needs about " in message
+    need = f"{design_bytes(2000, 4000) / 2**30:.3g} GiB, more than the 2 GiB of memory"
+    assert need in message and "\n" not in message
+
+
 def test_error_lines_are_bounded() -> None:
     big = "[" + ",".join(["[1, 2]"] * 3000) + "]"
     with pytest.raises(ConfigError) as info:

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from tests.conftest import PAPER_DEFAULTS
 from wsnsim.cli import main
-from wsnsim.config import ConfigError, load_config
+from wsnsim.config import ConfigError, check_simulation, load_config
 from wsnsim.energy.radios import RADIOS
 from wsnsim.planning import plan_scheme
 from wsnsim.scenario import build
@@ -193,23 +193,16 @@ def test_a_power_within_the_tolerance_of_a_level_draws_exactly_that_level():
     ],
 )
 def test_link_the_radio_cannot_run_is_a_config_error(overrides, key, what):
+    config = load_config(PAPER, overrides)  # a plan needs no radio
     with pytest.raises(ConfigError) as err:
-        load_config(PAPER, overrides)
+        check_simulation(config)
     message = str(err.value)
     assert f"{key}: " in message and what in message and "\n" not in message
 
 
 def test_cli_exits_2_naming_the_key(tmp_path, capsys):
-    code = main(
-        [
-            "plan",
-            "configs/paper.yaml",
-            "--set",
-            "radio.profile=cc2420",
-            "--out",
-            str(tmp_path / "x"),
-        ]
-    )
+    code = main(["run", "configs/paper.yaml", "--set", "radio.profile=cc2420", "--out",
+                 str(tmp_path / "x")])  # fmt: skip
     assert code == 2
     assert "sensors.tx_power_w" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

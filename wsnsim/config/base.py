@@ -3,7 +3,9 @@ model that checks every numeric field."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Annotated, Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, model_validator
@@ -18,10 +20,11 @@ class ConfigError(ValueError):
 # Checked at validation, before anything is allocated; each error names the key and the limit.
 MAX_MAGNITUDE = 1.0e15  # |value| of any float key (1e308 overflows squares and sums)
 MAX_DB = 400.0  # |value| of any *_db / *_dbm key
-MAX_NODES = 1_000  # sensors
+# sensors: the arrays a design needs are bounded by memory (`design_bytes`); this bounds the
+# config's per-node lists and the starts' work per node pair (nearest-neighbour tours)
+MAX_NODES = 10_000
 MAX_SLOTS = 100_000  # mission.duration_s / mission.slot_s
 MAX_BLOCKS_PER_SLOT = 100_000
-MAX_NODE_SLOTS = 2_000_000  # K M: the planner's arrays
 MAX_SLOT_BLOCKS = 10_000_000  # M L: fading draws per mission
 MAX_PERIOD_SLOTS = 1.0e9  # simulation.period_s / mission.slot_s (timing resolution)
 MAX_NODE_MISSIONS = 5_000_000  # K x missions: rows of the rounds table
@@ -39,6 +42,35 @@ MAX_POISSON_MEAN = 1.0e18  # packets per node and mission: numpy's Poisson sampl
 # receiver decodes (GPS tracks at about -30 dB in its band); log2(1 + SNR) would lose its
 # digits to rounding
 MIN_SNR_DB = -100.0
+
+# Peak memory of a whole `wsnsim plan` (the paper's three schemes designed and written) as
+# bytes = BASE + PER_NODE_SLOT K M + PER_NODE_OR_SLOT (K + M), fitted to the peak RSS
+# (getrusage) of `benchmarks/bench_scale.py --memory`: K = 100 to 2000, M = 1000 to 8000.
+DESIGN_BYTES_BASE = 200e6
+DESIGN_BYTES_PER_NODE_SLOT = 200.0
+DESIGN_BYTES_PER_NODE_OR_SLOT = 0.0
+
+
+def design_bytes(nodes: int, slots: int) -> float:
+    """The memory that planning `nodes` SNs over `slots` slots needs at its peak, bytes."""
+    return (
+        DESIGN_BYTES_BASE
+        + DESIGN_BYTES_PER_NODE_SLOT * nodes * slots
+        + DESIGN_BYTES_PER_NODE_OR_SLOT * (nodes + slots)
+    )
+
+
+def memory_bytes() -> float:
+    """The memory this process may use at most, bytes: the machine's physical memory, or its
+    cgroup's limit if lower (a container). Not the memory free now: that moves with other
+    processes, and a config valid on a machine must stay valid there."""
+    have = float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    for limit in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            have = min(have, float(Path(limit).read_text().split()[0]))
+        except (OSError, ValueError, IndexError):
+            pass  # no such controller, or "max": no limit
+    return have
 
 
 def _numeric(annotation: Any) -> bool:

@@ -1,13 +1,18 @@
 """The checks only a simulation needs: `wsnsim plan` validates what planning needs (the
-`Config` model); `simulate`, `run` and a simulating sweep also call `check_simulation`,
-before anything is planned or simulated."""
+`Config` model); `simulate`, `run`, a simulating sweep and every world the simulator builds
+(`wsnsim.simulation.build_world`) also call `check_simulation`, before anything is planned or
+simulated."""
 
 from __future__ import annotations
+
+import math
 
 from wsnsim.config.base import (
     MAX_MISSION_PACKETS,
     MAX_NODE_MISSIONS,
+    MAX_PERIOD_SLOTS,
     MAX_POISSON_MEAN,
+    MAX_SLOT_BLOCKS,
     ConfigError,
 )
 from wsnsim.config.errors import bounded
@@ -18,12 +23,62 @@ __all__ = ["check_simulation"]
 
 def check_simulation(config: Config) -> Config:
     """`config` if it can be simulated within the limits, else raise a one-line ConfigError:
-    a run bounded only by deaths must end, and the packets of a mission must fit in memory."""
-    for problem in (_never_ends, _packets):
+    missions that do not overlap, a radio that runs the link, draws and rounds that fit in
+    memory, a run bounded only by deaths that ends, the packets of a mission in memory."""
+    for problem in (_timing, _radio_runs_link, _resources, _never_ends, _packets):
         message = problem(config)
         if message:
             raise ConfigError(bounded(message))
     return config
+
+
+def _timing(config: Config) -> str | None:
+    """The wake-up fits in a slot, and one mission ends before the next begins."""
+    wakeup_s = config.radio.values()["wakeup_s"]
+    if wakeup_s >= config.mission.slot_s:
+        return "radio.wakeup_s must be shorter than mission.slot_s"
+    if config.simulation.period_s < config.mission.duration_s + wakeup_s:
+        return (
+            "simulation.period_s must be >= mission.duration_s + radio.wakeup_s "
+            "(missions may not overlap)"
+        )
+    return None
+
+
+def _radio_runs_link(config: Config) -> str | None:
+    """A datasheet radio must transmit the link's powers at its bandwidth and best rate."""
+    sheet = config.radio.datasheet()
+    if sheet is None:
+        return None
+    from wsnsim.energy.radios import link_problem
+
+    power = config.per_node("tx_power_w")
+    problem = link_problem(sheet, power, config.link.bandwidth_hz, config.peak_rates_bps_hz())
+    if problem is None:
+        return None
+    return f"{problem[0]}: {problem[1]} (radio.profile: {sheet.name})"
+
+
+def _resources(config: Config) -> str | None:
+    """The fading draws of a mission, the timing resolution and the rounds table fit."""
+    mission, sim, k = config.mission, config.simulation, config.sensors.count
+    limits = (
+        (mission.slots * mission.blocks_per_slot, MAX_SLOT_BLOCKS,
+         "config: mission slots x blocks_per_slot"),
+        (sim.period_s / mission.slot_s, MAX_PERIOD_SLOTS, "simulation.period_s / mission.slot_s"),
+    )  # fmt: skip
+    for value, limit, what in limits:
+        if value > limit:
+            return f"{what} is {value:.3g}; at most {limit:.3g}"
+    bounds = (sim.missions, sim.duration_s and math.ceil(sim.duration_s / sim.period_s))
+    missions = [n for n in bounds if n]
+    if missions and k * min(missions) > MAX_NODE_MISSIONS:
+        return (
+            f"config: simulation: {min(missions)} missions x {k} sensors is "
+            f"{k * min(missions):.3g} node-rounds; at most {MAX_NODE_MISSIONS:.3g} "
+            "(simulation.missions, duration_s)"
+        )
+    return None
 
 
 def _never_ends(config: Config) -> str | None:

@@ -1,8 +1,9 @@
 """The whole scenario, `Config`, and the checks across its sections.
 
-Two checks need physics: a datasheet radio must run the link, and a run bounded only by
-deaths must end. They use `wsnsim.channel`, `wsnsim.energy.radios` and `wsnsim.targets`,
-none of which imports the config at run time, so there is no import circle.
+The checks that need physics (an SNR a receiver can use, nodes a mission can reach) use
+`wsnsim.channel` and `wsnsim.targets`, neither of which imports the config at run time, so
+there is no import circle. What only a simulation needs is checked by
+`wsnsim.config.check_simulation`, not here: `wsnsim plan` does not refuse a config for it.
 """
 
 from __future__ import annotations
@@ -12,14 +13,7 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field, model_validator
 
-from wsnsim.config.base import (
-    MAX_NODE_MISSIONS,
-    MAX_NODE_SLOTS,
-    MAX_PERIOD_SLOTS,
-    MAX_SLOT_BLOCKS,
-    MIN_SNR_DB,
-    _Frozen,
-)
+from wsnsim.config.base import MIN_SNR_DB, _Frozen, design_bytes, memory_bytes
 from wsnsim.config.sections import Link, Mission, Planner, Sensors, Uav
 from wsnsim.config.simulation import (
     Battery,
@@ -61,52 +55,17 @@ class Config(_Frozen):
     )
 
     @model_validator(mode="after")
-    def _timing(self) -> Config:
-        wakeup_s = self.radio.values()["wakeup_s"]
-        if wakeup_s >= self.mission.slot_s:
-            raise ValueError("radio.wakeup_s must be shorter than mission.slot_s")
-        if self.simulation.period_s < self.mission.duration_s + wakeup_s:
-            raise ValueError(
-                "simulation.period_s must be >= mission.duration_s + radio.wakeup_s "
-                "(missions may not overlap)"
-            )
-        return self
-
-    @model_validator(mode="after")
-    def _radio_runs_link(self) -> Config:
-        sheet = self.radio.datasheet()
-        if sheet is None:
-            return self
-        from wsnsim.energy.radios import link_problem
-
-        power = self.per_node("tx_power_w")
-        problem = link_problem(sheet, power, self.link.bandwidth_hz, self.peak_rates_bps_hz())
-        if problem is not None:
-            raise ValueError(f"{problem[0]}: {problem[1]} (radio.profile: {sheet.name})")
-        return self
-
-    @model_validator(mode="after")
-    def _resources(self) -> Config:
+    def _memory(self) -> Config:
+        """The design's arrays must fit in the memory this machine has."""
         k, m = self.sensors.count, self.mission.slots
-        limits = (
-            (k * m, MAX_NODE_SLOTS, "sensors x mission slots"),
-            (m * self.mission.blocks_per_slot, MAX_SLOT_BLOCKS, "mission slots x blocks_per_slot"),
-            (self.simulation.period_s / self.mission.slot_s, MAX_PERIOD_SLOTS,
-             "simulation.period_s / mission.slot_s"),
-        )  # fmt: skip
-        for value, limit, what in limits:
-            if value > limit:
-                raise ValueError(f"{what} is {value:.3g}; at most {limit:.3g}")
-        sim = self.simulation
-        missions = [
-            n
-            for n in (sim.missions, sim.duration_s and math.ceil(sim.duration_s / sim.period_s))
-            if n
-        ]
-        if missions and k * min(missions) > MAX_NODE_MISSIONS:
+        need, have = design_bytes(k, m), memory_bytes()
+        if need > have:
+            where = "sensors.positions_m" if self.sensors.positions_m else "sensors.random.count"
             raise ValueError(
-                f"simulation: {min(missions)} missions x {k} sensors is {k * min(missions):.3g} "
-                f"node-rounds; at most {MAX_NODE_MISSIONS:.3g} (simulation.missions, duration_s)"
+                f"{where}, mission.duration_s / mission.slot_s: planning K = {k} nodes over "
+                f"M = {m} slots needs about {need / 2**30:.3g} GiB, more than the "
+                f"{have / 2**30:.3g} GiB of memory this machine has (physical, or its "
+                "cgroup's limit): fewer nodes or fewer, longer slots"
             )
         return self
 
