@@ -14,7 +14,7 @@ import math
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import get_args
+from typing import Any, get_args
 
 import numpy as np
 
@@ -132,23 +132,17 @@ def save_plan(plan: Plan, path: str | Path) -> Path:
         f.name: getattr(plan, f.name) for f in fields(plan) if f.name not in (*_ARRAYS, "config")
     }
     meta["config"] = plan.config.model_dump(mode="json")
-    arrays = {name: getattr(plan, name) for name in _ARRAYS if name not in plan_npz.DENSE}
-    schedule = plan_npz.encode(
-        plan.x,
-        plan.blocks,
-        plan.rate_bps_hz,
-        _expected_rates(plan.config, plan.trajectory_m, plan.x.shape),
-    )
+    members: dict[str, Any] = {name: getattr(plan, name) for name in _ARRAYS}
+    x, blocks, rate = (members.pop(name) for name in plan_npz.DENSE)
+    members |= plan_npz.encode(x, blocks, rate)
     with path.open("wb") as fh:
-        np.savez(fh, meta=np.array(json.dumps(meta, allow_nan=True)), **arrays, **schedule)
+        np.savez(fh, meta=np.array(json.dumps(meta, allow_nan=True)), **members)
     return path
 
 
-def _expected_rates(
-    config: Config, trajectory_m: np.ndarray, shape: tuple[int, ...]
-) -> np.ndarray | None:
-    """The rates (4) on `trajectory_m` that a reader recomputes, bps/Hz, (K, M); None when
-    the trajectory or the schedule's `shape` are not those of `config`."""
+def _rates(config: Config, trajectory_m: np.ndarray, shape: tuple[int, ...]) -> np.ndarray | None:
+    """The rates (4) of `config`'s nodes on `trajectory_m`, bps/Hz, (K, M); None when the
+    trajectory or the schedule's `shape` are not those of `config`."""
     k, m = config.sensors.count, config.mission.slots
     if trajectory_m.shape != (m, 2) or trajectory_m.dtype.kind != "f" or shape != (k, m):
         return None
@@ -275,7 +269,7 @@ def _dense(path: Path, arrays: dict[str, np.ndarray], config: Config) -> dict[st
     trajectory = arrays["trajectory_m"]
     try:
         schedule = plan_npz.decode(
-            arrays, lambda shape: _expected_rates(config, trajectory, shape), _MAX_PLAN_BYTES
+            arrays, lambda shape: _rates(config, trajectory, shape), _MAX_PLAN_BYTES
         )
     except ValueError as err:
         raise _refuse(path, str(err)) from None

@@ -2,10 +2,11 @@
 
 The schedule x_k[m] and the blocks N_k[m] are zero outside a few (node, slot) pairs, so a
 plan file stores only their support (flat indices into the (K, M) arrays, where either is not
-+0) and the values there. The designed rate R_k[m] is the rate (4) on the plan's trajectory: it is stored on the
-support, and elsewhere only where it differs from the rate recomputed from the trajectory
-(bit for bit), so a plan reads back exactly. Plan files of the earlier layout (the three
-arrays dense) are read too.
++0) and the values there, and the designed rate R_k[m] there too. Everywhere else the rate
+is the rate (4) on the plan's trajectory, recomputed when the file is read: a planner's
+rates are exactly that (`Scenario.rates`), so its plans read back bit for bit, and no block
+is ever sent at a rate off the support. Plan files of the earlier layout (the three arrays
+dense) are read too.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 __all__ = ["DENSE", "SPARSE", "decode", "encode", "is_sparse"]
 
 DENSE = ("x", "blocks", "rate_bps_hz")  # the arrays the layout stores sparsely
-SPARSE = ("shape", "support", "x_support", "blocks_support", "rate_index", "rate_values")
+SPARSE = ("shape", "support", "x_support", "blocks_support", "rate_support")
 
 
 def is_sparse(members: Collection[str]) -> bool:
@@ -25,64 +26,47 @@ def is_sparse(members: Collection[str]) -> bool:
     return "support" in members
 
 
-def encode(
-    x: np.ndarray, blocks: np.ndarray, rate: np.ndarray, expected_rate: np.ndarray | None
-) -> dict[str, np.ndarray]:
-    """The members storing `x`, `blocks` and `rate` (one shape); `expected_rate` (that shape,
-    or None): the rates a reader recomputes, those equal to it off the support not stored."""
+def encode(x: np.ndarray, blocks: np.ndarray, rate: np.ndarray) -> dict[str, np.ndarray]:
+    """The members storing `x`, `blocks` and `rate` (one shape) on their support."""
     support = np.flatnonzero((x != 0) | np.signbit(x) | (blocks != 0))  # -0.0 kept as is
-    if expected_rate is None or expected_rate.shape != rate.shape:
-        differ = np.ones(rate.size, bool)
-    else:  # bit for bit: NaN != NaN is stored too
-        differ = rate.ravel().view(np.uint64) != expected_rate.ravel().view(np.uint64)
-    differ[support] = True
-    rate_index = np.flatnonzero(differ)
     return {
         "shape": np.array(x.shape, np.int64),
         "support": support,
         "x_support": x.ravel()[support],
         "blocks_support": blocks.ravel()[support],
-        "rate_index": rate_index,
-        "rate_values": rate.ravel()[rate_index],
+        "rate_support": rate.ravel()[support],
     }
 
 
 def decode(
     members: Mapping[str, np.ndarray],
-    expected_rate: Callable[[tuple[int, ...]], np.ndarray | None],
+    rates: Callable[[tuple[int, ...]], np.ndarray | None],
     max_bytes: int,
 ) -> dict[str, np.ndarray]:
-    """`x`, `blocks` and `rate_bps_hz` from the members `encode` wrote; `expected_rate(shape)`
-    gives the recomputed rates (None where they cannot be). Raises ValueError naming what is
+    """`x`, `blocks` and `rate_bps_hz` from the members `encode` wrote; `rates(shape)` gives
+    the rate (4) on the trajectory (None where it cannot). Raises ValueError naming what is
     wrong with a member, before allocating more than `max_bytes` for the three arrays."""
-    shape = members["shape"]
+    shape, support = members["shape"], members["support"]
     if shape.dtype.kind not in "iu" or shape.ndim != 1 or (shape < 0).any():
         raise ValueError("shape is not a list of sizes")
     dims = tuple(int(n) for n in shape)
     size = int(np.prod(shape, dtype=object))
     if 3 * 8 * size > max_bytes:
         raise ValueError(f"shape {dims} expands to {3 * 8 * size:.3g} bytes")
-    support, index = members["support"], members["rate_index"]
-    for name, ix, values in (
-        ("support", support, ("x_support", "blocks_support")),
-        ("rate_index", index, ("rate_values",)),
-    ):
-        if ix.dtype.kind not in "iu" or ix.ndim != 1:
-            raise ValueError(f"{name} is not a list of indices")
-        if len(ix) and (ix[0] < 0 or ix[-1] >= size or (np.diff(ix.astype(np.int64)) <= 0).any()):
-            raise ValueError(f"{name} is not increasing indices below {size}")
-        for v in values:
-            if members[v].shape != ix.shape:
-                raise ValueError(f"{v} has {members[v].shape} values for {len(ix)} indices")
+    if support.dtype.kind not in "iu" or support.ndim != 1:
+        raise ValueError("support is not a list of indices")
+    steps = np.diff(support.astype(np.int64))
+    if len(support) and (support[0] < 0 or support[-1] >= size or (steps <= 0).any()):
+        raise ValueError(f"support is not increasing indices below {size}")
+    for name in ("x_support", "blocks_support", "rate_support"):
+        if members[name].shape != support.shape:
+            raise ValueError(f"{name} has {members[name].shape} values for {len(support)} indices")
+    rate = rates(dims)
+    if rate is None or rate.shape != dims:
+        raise ValueError("its rates cannot be recomputed: trajectory or shape not its config's")
     x = np.zeros(size, members["x_support"].dtype)
     blocks = np.zeros(size, members["blocks_support"].dtype)
+    rate = rate.astype(members["rate_support"].dtype).ravel()  # a copy
     x[support], blocks[support] = members["x_support"], members["blocks_support"]
-    if len(index) == size:
-        rate = np.empty(size, members["rate_values"].dtype)
-    else:
-        expected = expected_rate(dims)
-        if expected is None or expected.shape != dims:
-            raise ValueError("rate_index leaves out rates that cannot be recomputed")
-        rate = expected.astype(members["rate_values"].dtype).ravel()
-    rate[index] = members["rate_values"]
+    rate[support] = members["rate_support"]
     return {"x": x.reshape(dims), "blocks": blocks.reshape(dims), "rate_bps_hz": rate.reshape(dims)}

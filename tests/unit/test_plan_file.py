@@ -97,20 +97,21 @@ def test_every_scheme_reads_back_exactly_and_stores_its_schedule_on_its_support(
         with np.load(path) as z:
             support = np.flatnonzero((plan.x != 0) | (plan.blocks != 0))
             assert np.array_equal(z["support"], support)
-            assert len(z["rate_values"]) == len(support)  # the rest is recomputed exactly
+            assert len(z["rate_support"]) == len(support)  # the rest is recomputed exactly
 
 
-def test_rates_off_the_recomputed_ones_are_kept_exactly(
+def test_rates_are_kept_where_scheduled_and_are_the_rate_4_elsewhere(
     straight_plan_file: Path, tmp_path: Path
 ) -> None:
     plan = load_plan(straight_plan_file)
+    (k, m), (j, n) = np.argwhere(plan.blocks > 0)[0], np.argwhere(plan.x == 0)[0]
     rate = plan.rate_bps_hz.copy()
-    rate[0, -1] *= 1 + 1e-12  # a slot the straight flight leaves node 0 unscheduled in
-    assert plan.x[0, -1] == 0
-    odd = replace(plan, rate_bps_hz=rate)
-    again = load_plan(save_plan(odd, tmp_path / "odd.npz"))
-    assert again.rate_bps_hz[0, -1] == rate[0, -1] != plan.rate_bps_hz[0, -1]
-    _same_arrays(again, odd, _SCHEDULE)
+    rate[k, m] *= 1 + 1e-9  # scheduled: kept as given
+    rate[j, n] *= 1 + 1e-9  # never sent at: read back as the rate (4) on the trajectory
+    again = load_plan(save_plan(replace(plan, rate_bps_hz=rate), tmp_path / "odd.npz"))
+    assert again.rate_bps_hz[k, m] == rate[k, m] != plan.rate_bps_hz[k, m]
+    assert again.rate_bps_hz[j, n] == plan.rate_bps_hz[j, n]
+    _same_arrays(again, plan, ("x", "blocks"))
 
 
 def _edited(src: Path, dst: Path, **members: np.ndarray) -> Path:
@@ -128,8 +129,9 @@ def _edited(src: Path, dst: Path, **members: np.ndarray) -> Path:
         ({"support": np.array([0, 10**9])}, "support is not increasing indices below 800"),
         ({"support": np.array([5, 3])}, "support is not increasing indices"),
         ({"x_support": np.zeros(1)}, r"x_support has \(1,\) values for"),
-        ({"rate_values": np.zeros(1)}, r"rate_values has \(1,\) values for"),
-        ({"rate_index": np.array([1.5])}, "rate_index is not a list of indices"),
+        ({"rate_support": np.zeros(1)}, r"rate_support has \(1,\) values for"),
+        ({"support": np.array([1.5])}, "support is not a list of indices"),
+        ({"shape": np.array([4, 400])}, "rates cannot be recomputed"),
         ({"support": np.zeros(0, np.int64)}, "values for 0 indices"),
     ],
 )
