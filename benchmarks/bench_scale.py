@@ -6,7 +6,8 @@ K SNs uniform in a 2 km square (layout seed 1), 0.1 Mbit each, T = M x 0.5 s unl
 the default (best) start, the paper's three schemes (optimized, straight, static), written
 to a temporary folder as `wsnsim plan` does (`wsnsim.cli.main`, in this process). Prints
 one markdown row: K, M, design s (make_plans), write s (write_plans), the write's share of
-the total, total s (the process from its start, imports included), peak RSS MiB
+the total, total s (the process from its start, imports included), its CPU s (user and
+system: less moved by other processes on a shared machine than the wall times), peak RSS MiB
 (getrusage), the files per scheme (plan.npz and schedule.parquet, kB, summed over the
 schemes), the optimised design's outer iterations and theta over the lower bound. The peak
 RSS of these rows is what `wsnsim.config.base.design_bytes` is fitted to.
@@ -69,7 +70,8 @@ def main() -> None:
             ["plan", str(ROOT / "configs" / "paper.yaml"), *sets, "--out", str(out), "-q"]
         )
         total = time.perf_counter() - T0
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        cpu, peak = usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
         npz = sum(p.stat().st_size for p in out.glob("*/plan.npz")) / 1e3
         parquet = sum(p.stat().st_size for p in out.glob("*/schedule.parquet")) / 1e3
         row = pd.read_csv(out / "plan_summary.csv").set_index("scheme").loc["optimized"]
@@ -78,7 +80,7 @@ def main() -> None:
     ratio = row.theta_j / row.lower_bound_j
     print(
         f"| {k} | {m} | {design:.1f} | {write:.2f} | {write / total:.1%} | {total:.1f} | "
-        f"{peak:.0f} | {npz:.0f} | {parquet:.0f} | {row.outer_iterations} | {ratio:.4f} |"
+        f"{cpu:.1f} | {peak:.0f} | {npz:.0f} | {parquet:.0f} | {row.outer_iterations} | {ratio:.4f} |"
     )
 
 

@@ -16,9 +16,14 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from wsnsim.config.base import (
+    DESIGN_BYTES_BASE,
+    DESIGN_BYTES_PER_NODE_OR_SLOT,
+    DESIGN_BYTES_PER_NODE_SLOT,
     MAX_MISSION_PACKETS,
     MAX_NODE_MISSIONS,
+    MAX_PERIOD_SLOTS,
     MAX_POISSON_MEAN,
+    MAX_SLOT_BLOCKS,
     MIN_SNR_DB,
 )
 from wsnsim.config.errors import _models_in, _union_tag
@@ -55,16 +60,24 @@ a test keeps both in step. A key is written in its YAML section or as a dotted
 config with its resolved value. Units are in the key names (SI; dB values stay in dB).
 Numbers must be finite, at most 1e15 in magnitude (dB keys: 400), and not booleans;
 unknown keys are refused. Checks across keys (a whole number of slots, an end point in
-reach, a radio that can run the link, bounded runs) are in the descriptions; two more: each
+reach) are in the descriptions; three more: the design's arrays must fit in memory (about
+{DESIGN_BYTES_BASE / 1e6:.0f} MB + {DESIGN_BYTES_PER_NODE_SLOT:.0f} B per node and slot +
+{DESIGN_BYTES_PER_NODE_OR_SLOT:.0f} B per node or slot, against the machine's physical memory or
+its cgroup's limit), each
 node's SNR from directly above, P_k beta_0 F^-1(eps) / (sigma^2 Gamma H^alpha), must be at
 least {MIN_SNR_DB:g} dB (below what any receiver decodes), and a node no trajectory can fly
 over (|w_k - q_0| + |w_k - q_F| > V_max (T - delta_t)) must be able to send its data for the
 whole mission from the closest point a trajectory reaches, else the layout is refused with
 the least T that flies over it.
 
-`wsnsim simulate`, `run` and a simulating sweep also check what only a simulation needs
-(`wsnsim.config.check_simulation`; `wsnsim plan` does not): a run bounded only by deaths
-must end within {MAX_NODE_MISSIONS:.0e} node-missions; with `simulation.delay` the packets
+`wsnsim simulate`, `run`, a simulating sweep and the simulator itself also check what only
+a simulation needs (`wsnsim.config.check_simulation`; `wsnsim plan` does not): the radio's
+wake-up shorter than a slot and `simulation.period_s` at least the mission and the wake-up
+(missions do not overlap); a datasheet radio that can run the link (its power levels, the
+bandwidth and the best planned bit rate); at most {MAX_SLOT_BLOCKS:.0e} fading blocks a
+mission and {MAX_PERIOD_SLOTS:.0e} slots a period; at most {MAX_NODE_MISSIONS:.0e}
+node-missions (`simulation.missions`, `duration_s`); a run bounded only by deaths must end
+within {MAX_NODE_MISSIONS:.0e} node-missions; with `simulation.delay` the packets
 one mission generates, all nodes together (Poisson: the 1 - 1e-9 quantile of the count),
 are at most {MAX_MISSION_PACKETS:.0e} (each is held in memory, about 60 B); a Poisson mean
 is at most {MAX_POISSON_MEAN:.0e} packets per node and mission.
