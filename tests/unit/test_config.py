@@ -208,14 +208,14 @@ def test_the_size_guard_weighs_the_memory_a_design_needs_against_the_machines(
 
     assert load_config(PAPER, _layout(2000, 2000.0)).sensors.count == 2000  # K = 2000, M = 4000
     assert design_bytes(2000, 4000) < memory_bytes() < 2**50
-    monkeypatch.setattr("wsnsim.config.root.memory_bytes", lambda: 2.0 * 2**30)
+    monkeypatch.setattr("wsnsim.config.root.memory_bytes", lambda: 1.0 * 2**30)
     load_config(PAPER, _layout(100, 2000.0))
     with pytest.raises(ConfigError) as err:
         load_config(PAPER, _layout(2000, 2000.0))
     message = str(err.value)
     assert message.startswith("sensors.random.count, mission.duration_s / mission.slot_s: ")
     assert "K = 2000 nodes over M = 4000 slots needs about " in message
-    need = f"{design_bytes(2000, 4000) / 2**30:.3g} GiB, more than the 2 GiB of memory"
+    need = f"{design_bytes(2000, 4000) / 2**30:.3g} GiB, more than the 1 GiB of memory"
     assert need in message and "\n" not in message
 
 

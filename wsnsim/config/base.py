@@ -43,12 +43,16 @@ MAX_POISSON_MEAN = 1.0e18  # packets per node and mission: numpy's Poisson sampl
 # digits to rounding
 MIN_SNR_DB = -100.0
 
-# Peak memory of a whole `wsnsim plan` (the paper's three schemes designed and written) as
-# bytes = BASE + PER_NODE_SLOT K M + PER_NODE_OR_SLOT (K + M), fitted to the peak RSS
-# (getrusage) of `benchmarks/bench_scale.py --memory`: K = 100 to 2000, M = 1000 to 8000.
-DESIGN_BYTES_BASE = 200e6
-DESIGN_BYTES_PER_NODE_SLOT = 200.0
-DESIGN_BYTES_PER_NODE_OR_SLOT = 0.0
+# Peak memory of a whole `wsnsim plan` (the paper's three schemes designed and written):
+# bytes = BASE + PER_NODE_SLOT K M + PER_NODE K + PER_SLOT M. The peak RSS (getrusage) of
+# `benchmarks/bench_scale.py` at K = 10 to 2000, M = 1000 to 8000 (ten sizes, 160 to 1529
+# MiB; the interpreter and libraries alone about 140 MiB) has the least-squares fit 102 MB +
+# 67 B K M + 442 kB K + 7 kB M; these constants lie above it, 1.1 to 1.5 times every peak
+# measured (the feasibility phase and longer Algorithm 2 runs need more than the tour).
+DESIGN_BYTES_BASE = 170e6
+DESIGN_BYTES_PER_NODE_SLOT = 100.0
+DESIGN_BYTES_PER_NODE = 450e3
+DESIGN_BYTES_PER_SLOT = 10e3
 
 
 def design_bytes(nodes: int, slots: int) -> float:
@@ -56,7 +60,8 @@ def design_bytes(nodes: int, slots: int) -> float:
     return (
         DESIGN_BYTES_BASE
         + DESIGN_BYTES_PER_NODE_SLOT * nodes * slots
-        + DESIGN_BYTES_PER_NODE_OR_SLOT * (nodes + slots)
+        + DESIGN_BYTES_PER_NODE * nodes
+        + DESIGN_BYTES_PER_SLOT * slots
     )
 
 

@@ -17,8 +17,9 @@ from pydantic.fields import FieldInfo
 
 from wsnsim.config.base import (
     DESIGN_BYTES_BASE,
-    DESIGN_BYTES_PER_NODE_OR_SLOT,
+    DESIGN_BYTES_PER_NODE,
     DESIGN_BYTES_PER_NODE_SLOT,
+    DESIGN_BYTES_PER_SLOT,
     MAX_MISSION_PACKETS,
     MAX_NODE_MISSIONS,
     MAX_PERIOD_SLOTS,
@@ -60,10 +61,11 @@ a test keeps both in step. A key is written in its YAML section or as a dotted
 config with its resolved value. Units are in the key names (SI; dB values stay in dB).
 Numbers must be finite, at most 1e15 in magnitude (dB keys: 400), and not booleans;
 unknown keys are refused. Checks across keys (a whole number of slots, an end point in
-reach) are in the descriptions; three more: the design's arrays must fit in memory (about
-{DESIGN_BYTES_BASE / 1e6:.0f} MB + {DESIGN_BYTES_PER_NODE_SLOT:.0f} B per node and slot +
-{DESIGN_BYTES_PER_NODE_OR_SLOT:.0f} B per node or slot, against the machine's physical memory or
-its cgroup's limit), each
+reach) are in the descriptions; three more: a design must fit in memory (an upper estimate
+of the peak of a whole `wsnsim plan`, {DESIGN_BYTES_BASE / 1e6:.0f} MB +
+{DESIGN_BYTES_PER_NODE_SLOT:.0f} B K M + {DESIGN_BYTES_PER_NODE / 1e3:.0f} kB K +
+{DESIGN_BYTES_PER_SLOT / 1e3:.0f} kB M for K nodes and M slots, against the machine's physical
+memory or its cgroup's limit), each
 node's SNR from directly above, P_k beta_0 F^-1(eps) / (sigma^2 Gamma H^alpha), must be at
 least {MIN_SNR_DB:g} dB (below what any receiver decodes), and a node no trajectory can fly
 over (|w_k - q_0| + |w_k - q_F| > V_max (T - delta_t)) must be able to send its data for the
