@@ -153,6 +153,7 @@ def _rates(config: Config, trajectory_m: np.ndarray, shape: tuple[int, ...]) -> 
 
 # Refused before anything is read. A schedule array of 1,000 nodes and 4,000 slots is 32 MB;
 # a history holds one float per iteration, and a million iterations is days of solving.
+# (The sparse layout's members are small; its schedule expands to the config's K x M.)
 _MAX_PLAN_BYTES = 512 << 20  # all members of a plan file together, expanded
 _MAX_HISTORY_BYTES = 8 << 20  # each of theta_history_j, eta_history, eta_outer
 _HISTORIES = ("theta_history_j", "eta_history", "eta_outer")
@@ -265,11 +266,14 @@ def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config:
 
 
 def _dense(path: Path, arrays: dict[str, np.ndarray], config: Config) -> dict[str, np.ndarray]:
-    """The Plan's arrays from the members of a sparse plan file."""
-    trajectory = arrays["trajectory_m"]
+    """The Plan's arrays from the members of a sparse plan file, of the shape its config
+    gives (whose size the config bounds by the machine's memory)."""
+    trajectory, k, m = arrays["trajectory_m"], config.sensors.count, config.mission.slots
+    if arrays["shape"].tolist() != [k, m]:
+        raise _refuse(path, f"its schedule's shape is not ({k}, {m}), its config's")
     try:
         schedule = plan_npz.decode(
-            arrays, lambda shape: _rates(config, trajectory, shape), _MAX_PLAN_BYTES
+            arrays, lambda shape: _rates(config, trajectory, shape), 3 * 8 * k * m
         )
     except ValueError as err:
         raise _refuse(path, str(err)) from None

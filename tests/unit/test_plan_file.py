@@ -125,13 +125,14 @@ def _edited(src: Path, dst: Path, **members: np.ndarray) -> Path:
 @pytest.mark.parametrize(
     ("members", "message"),
     [
-        ({"shape": np.array([10**6, 10**6])}, r"shape \(1000000, 1000000\) expands to 2\.4e\+13"),
+        ({"shape": np.array([10**6, 10**6])}, r"schedule's shape is not \(4, 200\), its config's"),
         ({"support": np.array([0, 10**9])}, "support is not increasing indices below 800"),
         ({"support": np.array([5, 3])}, "support is not increasing indices"),
         ({"x_support": np.zeros(1)}, r"x_support has \(1,\) values for"),
         ({"rate_support": np.zeros(1)}, r"rate_support has \(1,\) values for"),
         ({"support": np.array([1.5])}, "support is not a list of indices"),
-        ({"shape": np.array([4, 400])}, "rates cannot be recomputed"),
+        ({"shape": np.array([4.0, 200.0])}, "shape is not a list of sizes"),
+        ({"trajectory_m": np.zeros((200, 2), np.int64)}, "rates cannot be recomputed"),
         ({"support": np.zeros(0, np.int64)}, "values for 0 indices"),
     ],
 )
