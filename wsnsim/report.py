@@ -153,6 +153,16 @@ def _trajectories(
     return [png, csv]
 
 
+def _schedule_rows(folder: Path) -> pd.DataFrame:
+    """A scheme folder's schedule table; in a cell the previous release wrote (a sweep resumes
+    with it), its `schedule.csv` of every pair, cut to the scheduled ones as written now."""
+    old = folder / "schedule.csv"
+    if (folder / "schedule.parquet").exists() or not old.exists():
+        return pd.read_parquet(folder / "schedule.parquet")
+    rows = pd.read_csv(old)
+    return rows[(rows["x"] != 0) | (rows["blocks"] != 0)].reset_index(drop=True)
+
+
 def _schedules(
     fig: SweepFigure, sweep: Sweep, table: pd.DataFrame, folder: Path, dest: Path
 ) -> list[Path]:
@@ -162,7 +172,7 @@ def _schedules(
     for row in cells.itertuples():
         name = figure_name(fig, sweep) + (f"_{row.cell_id}" if len(cells) > 1 else "")
         d = folder / "cells" / row.cell_id / fig.scheme
-        pd.read_parquet(d / "schedule.parquet").assign(cell=row.cell, cell_id=row.cell_id).to_csv(
+        _schedule_rows(d).assign(cell=row.cell, cell_id=row.cell_id).to_csv(
             dest / f"{name}.csv", index=False
         )
         paths += [

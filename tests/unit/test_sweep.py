@@ -381,3 +381,27 @@ def test_replicates_write_statistics_over_their_feasible_replicates(tmp_path: Pa
                 assert row.theta_j_ci_high == pytest.approx(ok.mean() + half)
     assert "solve_s_mean" not in stats and "seed_mean" not in stats
     assert "statistics.csv" in json.loads((tmp_path / "s" / "manifest.json").read_text())["files"]
+
+
+def test_a_schedule_figure_redraws_from_a_cell_the_previous_release_wrote(tmp_path) -> None:
+    """Its cells, resumed, hold schedule.csv with every (slot, node) pair, not the parquet."""
+    from wsnsim.plan import load_plan
+
+    config = load_config(
+        PAPER.parent / "paper_fig1.yaml", ["sweep.axes={mission.duration_s: [50]}"]
+    )
+    out = tmp_path / "fig1"
+    run_sweep(config, out)
+    drawn = pd.read_csv(out / "fig1b.csv")
+    (scheme,) = out.glob("cells/*/optimized")
+    plan = load_plan(scheme / "plan.npz")
+    k, m = plan.x.shape
+    every = pd.DataFrame({"slot": np.tile(np.arange(m), k), "node": np.repeat(np.arange(k), m),
+                          "x": plan.x.ravel(), "blocks": plan.blocks.ravel(),
+                          "rate_bps_hz": plan.rate_bps_hz.ravel()})  # fmt: skip
+    every.sort_values(["slot", "node"]).to_csv(scheme / "schedule.csv", index=False)
+    (scheme / "schedule.parquet").unlink()
+    (out / "fig1b.csv").unlink()
+    report(out)
+    assert 0 < len(drawn) < k * m
+    pd.testing.assert_frame_equal(pd.read_csv(out / "fig1b.csv"), drawn)
