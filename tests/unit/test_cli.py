@@ -7,10 +7,12 @@ import signal
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from tests.conftest import PAPER
+from tests.unit.test_config import SIMULATION_ONLY
 from wsnsim.cli import main
 from wsnsim.plan import load_plan
 
@@ -48,6 +50,19 @@ def test_console_script_runs_as_module(tmp_path) -> None:
     assert r.stderr.count("\n") == 1
 
 
+@pytest.mark.parametrize("overrides", [o for o, _ in SIMULATION_ONLY])
+def test_plan_accepts_what_only_a_simulation_refuses(tmp_path, capsys, overrides) -> None:
+    sets = [a for o in [*overrides, "planner.schemes=[static]"] for a in ("--set", o)]
+    assert main(["plan", str(PAPER), *sets, "--out", str(tmp_path / "plan"), "-q"]) == 0
+    message = dict((tuple(o), m) for o, m in SIMULATION_ONLY)[tuple(overrides)]
+    capsys.readouterr()
+    for command in (["run"], ["simulate", "--plan", str(tmp_path / "plan")]):
+        out = tmp_path / command[0]
+        assert main([command[0], str(PAPER), *command[1:], *sets, "--out", str(out)]) == 2
+        assert capsys.readouterr().err == f"wsnsim: error: {message}\n"
+        assert not out.exists()
+
+
 def test_plan_writes_tables_figures_and_plans(tmp_path) -> None:
     out = tmp_path / "run"
     args = ["plan", str(PAPER), "--out", str(out), "--set", "planner.schemes=[straight, static]"]
@@ -65,9 +80,14 @@ def test_plan_writes_tables_figures_and_plans(tmp_path) -> None:
     } <= set(summary.columns)
     traj = pd.read_csv(out / "straight" / "trajectory.csv")
     assert list(traj.columns) == ["slot", "time_s", "x_m", "y_m"] and len(traj) == 200
-    sched = pd.read_csv(out / "static" / "schedule.csv")
+    sched = pd.read_parquet(out / "static" / "schedule.parquet")
     assert list(sched.columns) == ["slot", "node", "x", "blocks", "rate_bps_hz"]
-    assert len(sched) == 800
+    static = load_plan(out / "static" / "plan.npz")
+    scheduled = np.count_nonzero((static.x != 0) | (static.blocks != 0))
+    assert 0 < len(sched) == scheduled < 800  # only the scheduled (slot, node) pairs
+    assert sched.set_index(["slot", "node"]).index.is_monotonic_increasing
+    assert np.array_equal(sched["x"], static.x[sched["node"], sched["slot"]])
+    assert np.array_equal(sched["blocks"], static.blocks[sched["node"], sched["slot"]])
     assert (out / "manifest.json").stat().st_size > 0
     assert not list(out.rglob("*.png"))  # figures only on request (--figures, run, report)
     assert main([*args, "--figures"]) == 0
