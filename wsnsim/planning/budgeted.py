@@ -181,12 +181,23 @@ def energy_bound_at(s: Scenario, trajectory_m: np.ndarray, local_m: np.ndarray) 
     return float((z[cols] @ vals + constant) * _KJ)
 
 
-def least_energy_step(s: Scenario, local_m: np.ndarray) -> tuple[np.ndarray, float]:
+def least_energy_step(
+    s: Scenario, local_m: np.ndarray, lin: Linearised | None = None
+) -> tuple[np.ndarray, float]:
     """The flyable trajectory (M, 2) m minimising the energy bound tight at `local_m`, and
-    seconds in Clarabel. Raises InfeasibleError or SolverError."""
+    seconds in Clarabel; with `lin` (the throughput bound at `local_m`), only among those
+    on which it gives every node at least its data target (ratio >= 1), so that the
+    schedule it was built for still serves them. Raises InfeasibleError or SolverError."""
     prog = Program()
     q = prog.var(2 * s.slots).reshape(s.slots, 2)
     _flight(prog, s, q, speed=False)
+    if lin is not None:
+        used, pos = np.unique(lin.m_idx, return_inverse=True)
+        sq = prog.var(len(used))
+        eta = prog.var(1)
+        node_rows(prog, s, lin, q, sq[pos], eta)
+        square_cones(prog, q[used], sq)
+        prog.add("zero", 1, 1, [(0, 0, eta, 1.0)], -np.ones((1, 1)))
     cols, vals, _ = _energy(prog, s, q, local_m)
     prog.objective = (cols, vals)
     z, seconds = prog.solve("least energy")

@@ -24,6 +24,7 @@ from wsnsim.planning.schedule import (
     spread_schedule,
 )
 from wsnsim.planning.step import run_sca
+from wsnsim.planning.ties import least_energy_of, least_energy_tie
 from wsnsim.planning.trajectory import (
     flight_infeasibility,
     flyable,
@@ -116,7 +117,7 @@ def _feasible_by_relaxed_targets(
         if eta >= 1.0 + 1e-6:
             return q, eta, seconds
         relaxed = replace(scenario, config=loose, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
-        d = optimize(relaxed, start_m=q)
+        d = _algorithm2(relaxed, q, None, None)
         seconds += d.solver_s
         eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), _ITERATE_LP)
         seconds += t
@@ -187,17 +188,26 @@ def optimize(
     None is the paper's objective; `lifetime_weights(B)` the lifetime one.
     """
     cfg = scenario.config.planner
-    if start_m is None:
-        if cfg.initial_trajectory == "best":
-            return _best_of_starts(scenario, progress, weights)
-        start_m = _default_start(scenario)
-    d = _first_design(scenario, start_m, weights)
-    rates = _iterate(scenario, d, progress, weights)
+    if start_m is None and cfg.initial_trajectory == "best":
+        d = _best_of_starts(scenario, progress, weights)
+    else:
+        start_m = _default_start(scenario) if start_m is None else start_m
+        d = _algorithm2(scenario, start_m, progress, weights)
+    least_energy_tie(scenario, d, weights, _ITERATE_LP)
     if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
         d.theta_j, d.x, t = solve_schedule(
-            scenario, rates, cfg.lp_solver, weights, candidates=d.x > 0
+            scenario, scenario.rates(d.trajectory_m), cfg.lp_solver, weights, candidates=d.x > 0
         )
         d.solver_s += t
+    return d
+
+
+def _algorithm2(
+    scenario: Scenario, start_m: np.ndarray, progress: Progress | None, weights: np.ndarray | None
+) -> Design:
+    """Algorithm 2 from `start_m` with its iterates' LP (`_ITERATE_LP`), no tie-break."""
+    d = _first_design(scenario, start_m, weights)
+    _iterate(scenario, d, progress, weights)
     return d
 
 
@@ -215,24 +225,28 @@ def _best_of_starts(
     scenario: Scenario, progress: Progress | None, weights: np.ndarray | None
 ) -> Design:
     """The best of the designs from the tour, the straight flight and the widest zigzag,
-    with the seconds of all of them; stops early once one is on the lower bound."""
+    with the seconds of all of them; once one is on the lower bound only the straight
+    flight still runs. Among designs whose theta ties with the lowest (`ties`), the one
+    of least UAV propulsion energy."""
     # the tour first: where it fits it often ends on the lower bound, and then no other
-    # start can do better (with the paper's objective)
+    # start can do better (with the paper's objective); the straight start still runs
+    # there, since on the bound the designs tie and it often flies on less energy
     tour = scenario.tour_trajectory()
+    straight = scenario.straight_trajectory()
     starts = [] if tour is None else [tour]
-    starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+    starts += [straight, zigzag_trajectory(scenario)]
     bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
     # the first start's verdict on feasibility stands; a further start that (P2) cannot
     # serve gets its own feasibility phase too: from it the design can end much lower
-    designs = [optimize(scenario, starts[0], progress, weights)]
+    designs = [_algorithm2(scenario, starts[0], progress, weights)]
     for q0 in starts[1:]:
-        if min(d.theta_j for d in designs) <= bound:
+        if min(d.theta_j for d in designs) <= bound and q0 is not straight:
             break
         try:
-            designs.append(optimize(scenario, q0, progress, weights))
+            designs.append(_algorithm2(scenario, q0, progress, weights))
         except InfeasibleError:
             continue
-    best = min(designs, key=lambda d: d.theta_j)
+    best = least_energy_of(scenario, designs)
     best.solver_s = sum(d.solver_s for d in designs)
     return best
 
