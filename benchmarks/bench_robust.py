@@ -69,6 +69,41 @@ def draw(rng: np.random.Generator) -> dict[str, object]:
     }
 
 
+def draw_wide(rng: np.random.Generator) -> dict[str, object]:
+    """One scenario of the second, wider set: K 2-30 and T from the least mission time the
+    up-front bounds allow (the hover times, each SN served from directly above, and the
+    flight q_0 -> q_F at V_max, whichever is longer) to three times it."""
+    layout = {
+        "count": int(rng.integers(2, 31)),
+        "side_m": round(float(rng.uniform(800.0, 2000.0)), 1),
+        "seed": int(rng.integers(0, 1_000_000)),
+    }
+    rest = {
+        "sensors.data_bits": round(float(rng.uniform(1.0, 40.0)), 2) * 1e6,
+        "link.outage_target": float(f"{10 ** rng.uniform(-3.0, -1.0):.3g}"),
+        "link.fading.k_factor": float(f"{10 ** rng.uniform(0.0, np.log10(30.0)):.3g}"),
+    }
+    factor = float(rng.uniform(1.0, 3.0))
+    probe = build(config({"sensors.random": layout, **rest, "mission.duration_s": 1000.0}))
+    hover_s = float(np.sum(probe.required_bps_hz / probe.overhead_rates())) * probe.slot_s
+    least_s = max(hover_s, 1600.0 / probe.config.uav.max_speed_mps + probe.slot_s)
+    duration = max(1.0, np.ceil(factor * least_s * 2) / 2)  # whole slots
+    return {
+        "uav.start_m": [-800.0, 0.0],
+        "uav.end_m": [800.0, 0.0],
+        "sensors.random": layout,
+        "mission.duration_s": float(duration),
+        **rest,
+        "planner.initial_trajectory": DEFAULT_START,
+    }
+
+
+def draws(count: int, seed: int, wide: bool) -> list[dict[str, object]]:
+    """The first `count` scenarios of a draw set (index i always the same scenario)."""
+    rng = np.random.default_rng(seed)
+    return [(draw_wide if wide else draw)(rng) for _ in range(count)]
+
+
 def config(overrides: dict[str, object]):
     return validate(apply_overrides(read_yaml(PAPER), overrides.items()))
 
@@ -170,7 +205,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="20 scenarios, every one compared")
     ap.add_argument("--count", type=int, help="number of scenarios (default 200, quick 20)")
     ap.add_argument("--compare-every", type=int, help="compare starts/solvers every N-th")
-    ap.add_argument("--seed", type=int, default=7, help="seed of the scenario generator")
+    ap.add_argument("--seed", type=int, help="seed of the scenario generator (7; --wide 2026)")
+    ap.add_argument("--wide", action="store_true", help="the second draw set (`draw_wide`)")
     ap.add_argument("--csv", type=Path, help="write one row per scenario here")
     ap.add_argument(
         "--indices",
@@ -183,13 +219,12 @@ def main() -> None:
         return
     count = args.count or (20 if args.quick else 200)
     every = args.compare_every or (1 if args.quick else 4)
-    rng = np.random.default_rng(args.seed)
+    seed = args.seed if args.seed is not None else (2026 if args.wide else 7)
     only = None if args.indices is None else {int(v) for v in args.indices.split(",")}
     if only:
         count = max(count, max(only) + 1)
     rows = []
-    for i in range(count):
-        overrides = draw(rng)  # drawn for every index, so that index i is the same scenario
+    for i, overrides in enumerate(draws(count, seed, args.wide)):
         if only is not None and i not in only:
             continue
         rows.append(run_one(i, overrides, compare=only is not None or i % every == 0))

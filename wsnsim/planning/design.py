@@ -55,6 +55,15 @@ _SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapola
 # is its; `planner.lp_solver` solves (P2) on the final trajectory: the theta and schedule
 # of the plan. The design's trajectory is then the same whichever solver is chosen.
 _ITERATE_LP = "highs"
+# The schedules Algorithm 2 steps from, in turn while the steps stall: the spread schedule
+# (HiGHS's vertex of its LP), the (P2) optimum itself (other slots bind) and the spread
+# LP's interior-point solution (Clarabel: near the centre of its optimal face, each node
+# spread over many slots). A fixed point from one is often none from another: from the
+# straight start a vertex schedule can serve each node in one slot, where the step has
+# nothing to trade, where the central one lets the trajectory move on (release 2ab87ee's
+# interior-point (P2) iterates escaped such points); Algorithm 2 stops only when every
+# one stalls.
+_STEP_SCHEDULES = ("spread", "vertex", "central")
 
 
 @dataclass
@@ -278,12 +287,14 @@ def _iterate(
     if progress:
         progress(0, d.theta_j)
     floor_j = theta_floor_j(scenario, weights) * (1 + tol)
-    vertex = False  # whether this iteration steps from the (P2) optimum itself
+    schedule = 0  # the step's schedule: index into _STEP_SCHEDULES
     for r in range(1, cfg.max_outer_iterations + 1):
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
-        q_new, step_gain, rates_new, theta, x = _block_step(scenario, d, rates, weights, r, vertex)
+        q_new, step_gain, rates_new, theta, x = _block_step(
+            scenario, d, rates, weights, r, _STEP_SCHEDULES[schedule]
+        )
         if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
             d.theta_history_j.append(d.theta_j)
             d.converged = True
@@ -298,30 +309,29 @@ def _iterate(
         if progress:
             progress(r, d.theta_j)
         stalled = decrease < tol and step_gain < tol
-        if stalled and vertex:
+        if stalled and schedule == len(_STEP_SCHEDULES) - 1:
             d.converged = True
             break
         # a stalled step from the spread schedule is not yet a fixed point of Algorithm 2:
-        # one step from the (P2) optimum x (other slots bind) decides
-        vertex = stalled
+        # one step from each other schedule of the optimal face decides
+        schedule = schedule + 1 if stalled else 0
     return rates
 
 
 def _block_step(
     scenario: Scenario, d: Design, rates: np.ndarray, weights: np.ndarray | None, r: int,
-    vertex: bool = False,
+    schedule: str = "spread",
 ) -> tuple[np.ndarray, float, np.ndarray, float, np.ndarray]:  # fmt: skip
-    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule, from the
-    (P2) optimum d.x where `vertex`) and (P2) after it: (trajectory, the step's own gain:
+    """Outer iteration r's trajectory step (Algorithm 1 from the `schedule` of
+    `_STEP_SCHEDULES`) and (P2) after it: (trajectory, the step's own gain:
     last eta over eta before the step, less 1 (the spread schedule starts above 1 by its
     margin, no gain), rates along it, theta, x); `d` records the etas and the seconds."""
     cfg = scenario.config.planner
     x_step, t0 = d.x, 0.0
-    if not vertex:
+    if schedule != "vertex":
+        lp = _ITERATE_LP if schedule == "spread" else "clarabel"
         try:
-            x_step, t0 = spread_schedule(
-                scenario, rates, d.theta_j, weights, _ITERATE_LP, support=d.x > 0
-            )
+            x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, lp, support=d.x > 0)
         except PlanningError:
             pass
     q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, cfg.tolerance, cfg.trajectory_steps)

@@ -34,9 +34,13 @@ if TYPE_CHECKING:
 
 __all__ = ["least_energy_of", "least_energy_tie"]
 
-# the phase stops once a step lowers the UAV energy by less than this (relative): a
-# front's points are read to 0.1 %, and further steps creep
+# designs whose UAV energies are within this (relative) are equal in energy: a front's
+# points are read to 0.1 %
 _ENERGY_RTOL = 1e-3
+# the phase stops once a step lowers the UAV energy by less than this (relative): each
+# step costs a conic program about as large as a trajectory step's, and later ones creep
+# (0.3 % more in all after the first step below 1 % on a random layout)
+_STEP_RTOL = 1e-2
 _MAX_STEPS = 40
 
 
@@ -83,7 +87,7 @@ def least_energy_tie(
             return
         if theta > cap:
             return
-        done = (energy - e) / energy < _ENERGY_RTOL
+        done = (energy - e) / energy < _STEP_RTOL
         d.trajectory_m, d.x, d.theta_j, energy = q, x, theta, e
         if done:
             return
