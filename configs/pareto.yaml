@@ -2,8 +2,10 @@
 # energy theta against the UAV's propulsion energy per mission, as the UAV energy budget
 # planner.uav_energy_budget_j grows from about the least any flight q_0 -> q_F can use
 # (14.75 kJ at T = 100 s, 17.77 kJ at T = 60 s: lower budgets are reported infeasible,
-# with that least energy in the reason) to above the unconstrained optimum's (99.0 kJ
-# at T = 100 s). Paper scenario otherwise.
+# with that least energy in the reason) to above the unconstrained optimum's (88.9 kJ
+# at T = 100 s and 79.0 kJ at T = 60 s, measured from the default and the straight start
+# alike: among designs of equal theta the planner takes the least UAV energy). Paper
+# scenario otherwise.
 #   wsnsim sweep configs/pareto.yaml --out runs/pareto --workers 2
 seed: 2018
 sensors:
