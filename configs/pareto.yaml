@@ -33,6 +33,8 @@ link:
 planner:
   schemes: [optimized, straight, static]
   tolerance: 1.0e-4        # kappa: a front of 18 designs in minutes (the paper's 1e-5 is slower)
+  tie_break: uav_energy     # among designs of equal theta the least UAV energy
+                           # (T = 100 s: 88.91 kJ, not 125.4; 0.34 s, not 0.06 s)
 sweep:
   axes:
     mission.duration_s: [100.0, 60.0]

@@ -36,9 +36,7 @@ def test_paper_values(plans) -> None:
 def test_theta_never_increases_and_history_is_recorded(plans) -> None:
     opt = plans["optimized"]
     h = opt.theta_history_j
-    assert len(h) == opt.outer_iterations + 1
-    # the least-energy phase after Algorithm 2 keeps theta within kappa of its last
-    assert h[-1] == pytest.approx(opt.theta_j, rel=opt.config.planner.tolerance)
+    assert len(h) == opt.outer_iterations + 1 and h[-1] == opt.theta_j
     assert np.all(np.diff(h) <= 0)
     assert h[0] == pytest.approx(plans["straight"].theta_j, rel=1e-6)  # starts from straight flight
     assert len(opt.eta_history) >= opt.outer_iterations

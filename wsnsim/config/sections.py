@@ -329,6 +329,17 @@ class Planner(_Frozen):
         description="the optimised scheme's UAV propulsion energy per mission stays within "
         "this, J; null: no limit",
     )
+    # off by default for its cost: the extra straight start on the lower bound and the
+    # least-energy steps, each a conic program about as large as a trajectory step's
+    tie_break: Literal["none", "uav_energy"] = Field(
+        default="none",
+        description="among optimised designs whose theta is within planner.tolerance of the "
+        "least: none (whichever Algorithm 2 ends on: the UAV energy depends on the start) or "
+        "uav_energy (the least UAV propulsion energy: with initial_trajectory best the "
+        "straight start runs even once a design is on the lower bound, then successive "
+        "convex steps lower the energy, theta kept within kappa; Clarabel only). Costs time: on the paper's layout at T = 100 s 0.06 -> 0.34 s, "
+        "88.96 or 125.4 -> 88.91 kJ",
+    )
 
     @field_validator("schemes", mode="before")
     @classmethod

@@ -202,7 +202,8 @@ def optimize(
     else:
         start_m = _default_start(scenario) if start_m is None else start_m
         d = _algorithm2(scenario, start_m, progress, weights)
-    least_energy_tie(scenario, d, weights, _ITERATE_LP)
+    if cfg.tie_break == "uav_energy":
+        least_energy_tie(scenario, d, weights, _ITERATE_LP)
     if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
         d.theta_j, d.x, t = solve_schedule(
             scenario, scenario.rates(d.trajectory_m), cfg.lp_solver, weights, candidates=d.x > 0
@@ -234,12 +235,13 @@ def _best_of_starts(
     scenario: Scenario, progress: Progress | None, weights: np.ndarray | None
 ) -> Design:
     """The best of the designs from the tour, the straight flight and the widest zigzag,
-    with the seconds of all of them; once one is on the lower bound only the straight
-    flight still runs. Among designs whose theta ties with the lowest (`ties`), the one
-    of least UAV propulsion energy."""
+    with the seconds of all of them; stops early once one is on the lower bound. With
+    `planner.tie_break: uav_energy` the straight flight still runs then, and among the
+    designs whose theta ties with the lowest the one of least UAV propulsion energy wins."""
     # the tour first: where it fits it often ends on the lower bound, and then no other
-    # start can do better (with the paper's objective); the straight start still runs
-    # there, since on the bound the designs tie and it often flies on less energy
+    # start can do better (with the paper's objective); but on the bound the designs tie
+    # and the straight start's often flies on less energy
+    ties = scenario.config.planner.tie_break == "uav_energy"
     tour = scenario.tour_trajectory()
     straight = scenario.straight_trajectory()
     starts = [] if tour is None else [tour]
@@ -249,13 +251,13 @@ def _best_of_starts(
     # serve gets its own feasibility phase too: from it the design can end much lower
     designs = [_algorithm2(scenario, starts[0], progress, weights)]
     for q0 in starts[1:]:
-        if min(d.theta_j for d in designs) <= bound and q0 is not straight:
+        if min(d.theta_j for d in designs) <= bound and not (ties and q0 is straight):
             break
         try:
             designs.append(_algorithm2(scenario, q0, progress, weights))
         except InfeasibleError:
             continue
-    best = least_energy_of(scenario, designs)
+    best = least_energy_of(scenario, designs) if ties else min(designs, key=lambda d: d.theta_j)
     best.solver_s = sum(d.solver_s for d in designs)
     return best
 
