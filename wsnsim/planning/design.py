@@ -24,6 +24,7 @@ from wsnsim.planning.schedule import (
     spread_schedule,
 )
 from wsnsim.planning.step import run_sca
+from wsnsim.planning.ties import least_energy_of, least_energy_tie
 from wsnsim.planning.trajectory import (
     flight_infeasibility,
     flyable,
@@ -54,6 +55,14 @@ _SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapola
 # is its; `planner.lp_solver` solves (P2) on the final trajectory: the theta and schedule
 # of the plan. The design's trajectory is then the same whichever solver is chosen.
 _ITERATE_LP = "highs"
+# The schedules Algorithm 2 steps from, in turn while the steps stall: the spread schedule
+# (HiGHS's vertex of its LP), the (P2) optimum itself (other slots bind) and the spread
+# LP's interior-point solution (Clarabel: inside its optimal face, each node spread over
+# more slots). A fixed point from one is often none from another; Algorithm 2 stops only
+# when every one stalls. The third costs about 10 % more time from the straight start and
+# on random layouts never ended higher, at times much lower or feasible where the other
+# two stalled below the data targets.
+_STEP_SCHEDULES = ("spread", "vertex", "central")
 
 
 @dataclass
@@ -116,7 +125,7 @@ def _feasible_by_relaxed_targets(
         if eta >= 1.0 + 1e-6:
             return q, eta, seconds
         relaxed = replace(scenario, config=loose, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
-        d = optimize(relaxed, start_m=q)
+        d = _algorithm2(relaxed, q, None, None)
         seconds += d.solver_s
         eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), _ITERATE_LP)
         seconds += t
@@ -179,7 +188,8 @@ def optimize(
     theta^{r+1} <= theta^r / eta^r, eta^r - 1 < kappa means no further
     block-coordinate step can lower theta by more than that fraction: the
     design is at a fixed point of Algorithm 2, not stopped by a lull in theta; a
-    stall of the step from the spread schedule is confirmed by one from the (P2) x.
+    stall of the step from the spread schedule is confirmed by one from each other
+    schedule of `_STEP_SCHEDULES`.
     It also stops once theta is within kappa of `theta_floor_j` (the lower
     bound): a global optimum, certified without another outer iteration.
 
@@ -187,17 +197,27 @@ def optimize(
     None is the paper's objective; `lifetime_weights(B)` the lifetime one.
     """
     cfg = scenario.config.planner
-    if start_m is None:
-        if cfg.initial_trajectory == "best":
-            return _best_of_starts(scenario, progress, weights)
-        start_m = _default_start(scenario)
-    d = _first_design(scenario, start_m, weights)
-    rates = _iterate(scenario, d, progress, weights)
+    if start_m is None and cfg.initial_trajectory == "best":
+        d = _best_of_starts(scenario, progress, weights)
+    else:
+        start_m = _default_start(scenario) if start_m is None else start_m
+        d = _algorithm2(scenario, start_m, progress, weights)
+    if cfg.tie_break == "uav_energy":
+        least_energy_tie(scenario, d, weights, _ITERATE_LP)
     if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
         d.theta_j, d.x, t = solve_schedule(
-            scenario, rates, cfg.lp_solver, weights, candidates=d.x > 0
+            scenario, scenario.rates(d.trajectory_m), cfg.lp_solver, weights, candidates=d.x > 0
         )
         d.solver_s += t
+    return d
+
+
+def _algorithm2(
+    scenario: Scenario, start_m: np.ndarray, progress: Progress | None, weights: np.ndarray | None
+) -> Design:
+    """Algorithm 2 from `start_m` with its iterates' LP (`_ITERATE_LP`), no tie-break."""
+    d = _first_design(scenario, start_m, weights)
+    _iterate(scenario, d, progress, weights)
     return d
 
 
@@ -215,24 +235,29 @@ def _best_of_starts(
     scenario: Scenario, progress: Progress | None, weights: np.ndarray | None
 ) -> Design:
     """The best of the designs from the tour, the straight flight and the widest zigzag,
-    with the seconds of all of them; stops early once one is on the lower bound."""
+    with the seconds of all of them; stops early once one is on the lower bound. With
+    `planner.tie_break: uav_energy` the straight flight still runs then, and among the
+    designs whose theta ties with the lowest the one of least UAV propulsion energy wins."""
     # the tour first: where it fits it often ends on the lower bound, and then no other
-    # start can do better (with the paper's objective)
+    # start can do better (with the paper's objective); but on the bound the designs tie
+    # and the straight start's often flies on less energy
+    ties = scenario.config.planner.tie_break == "uav_energy"
     tour = scenario.tour_trajectory()
+    straight = scenario.straight_trajectory()
     starts = [] if tour is None else [tour]
-    starts += [scenario.straight_trajectory(), zigzag_trajectory(scenario)]
+    starts += [straight, zigzag_trajectory(scenario)]
     bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
     # the first start's verdict on feasibility stands; a further start that (P2) cannot
     # serve gets its own feasibility phase too: from it the design can end much lower
-    designs = [optimize(scenario, starts[0], progress, weights)]
+    designs = [_algorithm2(scenario, starts[0], progress, weights)]
     for q0 in starts[1:]:
-        if min(d.theta_j for d in designs) <= bound:
+        if min(d.theta_j for d in designs) <= bound and not (ties and q0 is straight):
             break
         try:
-            designs.append(optimize(scenario, q0, progress, weights))
+            designs.append(_algorithm2(scenario, q0, progress, weights))
         except InfeasibleError:
             continue
-    best = min(designs, key=lambda d: d.theta_j)
+    best = least_energy_of(scenario, designs) if ties else min(designs, key=lambda d: d.theta_j)
     best.solver_s = sum(d.solver_s for d in designs)
     return best
 
@@ -264,12 +289,14 @@ def _iterate(
     if progress:
         progress(0, d.theta_j)
     floor_j = theta_floor_j(scenario, weights) * (1 + tol)
-    vertex = False  # whether this iteration steps from the (P2) optimum itself
+    schedule = 0  # the step's schedule: index into _STEP_SCHEDULES
     for r in range(1, cfg.max_outer_iterations + 1):
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
-        q_new, step_gain, rates_new, theta, x = _block_step(scenario, d, rates, weights, r, vertex)
+        q_new, step_gain, rates_new, theta, x = _block_step(
+            scenario, d, rates, weights, r, _STEP_SCHEDULES[schedule]
+        )
         if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
             d.theta_history_j.append(d.theta_j)
             d.converged = True
@@ -284,30 +311,29 @@ def _iterate(
         if progress:
             progress(r, d.theta_j)
         stalled = decrease < tol and step_gain < tol
-        if stalled and vertex:
+        if stalled and schedule == len(_STEP_SCHEDULES) - 1:
             d.converged = True
             break
         # a stalled step from the spread schedule is not yet a fixed point of Algorithm 2:
-        # one step from the (P2) optimum x (other slots bind) decides
-        vertex = stalled
+        # one step from each other schedule of the optimal face decides
+        schedule = schedule + 1 if stalled else 0
     return rates
 
 
 def _block_step(
     scenario: Scenario, d: Design, rates: np.ndarray, weights: np.ndarray | None, r: int,
-    vertex: bool = False,
+    schedule: str = "spread",
 ) -> tuple[np.ndarray, float, np.ndarray, float, np.ndarray]:  # fmt: skip
-    """Outer iteration r's trajectory step (Algorithm 1 from the spread schedule, from the
-    (P2) optimum d.x where `vertex`) and (P2) after it: (trajectory, the step's own gain:
+    """Outer iteration r's trajectory step (Algorithm 1 from the `schedule` of
+    `_STEP_SCHEDULES`) and (P2) after it: (trajectory, the step's own gain:
     last eta over eta before the step, less 1 (the spread schedule starts above 1 by its
     margin, no gain), rates along it, theta, x); `d` records the etas and the seconds."""
     cfg = scenario.config.planner
     x_step, t0 = d.x, 0.0
-    if not vertex:
+    if schedule != "vertex":
+        lp = _ITERATE_LP if schedule == "spread" else "clarabel"
         try:
-            x_step, t0 = spread_schedule(
-                scenario, rates, d.theta_j, weights, _ITERATE_LP, support=d.x > 0
-            )
+            x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, lp, support=d.x > 0)
         except PlanningError:
             pass
     q_new, etas, t = run_sca(scenario, x_step, d.trajectory_m, cfg.tolerance, cfg.trajectory_steps)
