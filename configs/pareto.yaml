@@ -1,4 +1,4 @@
-# The sensors-versus-UAV energy trade-off (issue 9): the optimised scheme's min-max SN
+# The sensors-versus-UAV energy trade-off: the optimised scheme's min-max SN
 # energy theta against the UAV's propulsion energy per mission, as the UAV energy budget
 # planner.uav_energy_budget_j grows from about the least any flight q_0 -> q_F can use
 # (14.75 kJ at T = 100 s, 17.77 kJ at T = 60 s: lower budgets are reported infeasible,
