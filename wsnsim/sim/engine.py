@@ -476,12 +476,21 @@ def _fail(node: Node, env: simpy.Environment, _: object) -> None:
     node.fail(env.now)
 
 
+def _write_table(table: pd.DataFrame, parquet: bool, path: Path) -> None:
+    """`table` to `path`, as Parquet or CSV."""
+    if parquet:
+        table.to_parquet(path, index=False)
+    else:
+        table.to_csv(path, index=False)
+
+
 def write_simulation(
     result: SimulationResult, out_dir: str | Path, figures: bool = True
 ) -> list[Path]:
-    """Write rounds.parquet, lifetime.csv, summary.csv, delay.csv, nodes.csv, (traced)
-    trace.parquet and, with `figures`, alive.png, energy_by_state.png and (with delays
-    tracked) delay.png (each figure in every chosen format, `wsnsim.formats`).
+    """Write rounds.parquet, lifetime.csv, summary.csv and those of delay.csv, uavs.csv,
+    trace.parquet, replans.csv, replan_nodes.csv and nodes.csv the result has; with
+    `figures`, alive.png, energy_by_state.png and (with delays tracked) delay.png (each
+    figure in every chosen format, `wsnsim.formats`).
 
     Each file is written under a temporary name and renamed, so none is left half-written.
     """
@@ -489,34 +498,28 @@ def write_simulation(
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    delay, replans = result.delay, result.replans
     histograms = {s: h for s, h in (result.delay_histograms or {}).items() if h is not None}
-    writers: dict[str, Callable[[Path], object]] = {
-        "rounds.parquet": lambda p: result.rounds.to_parquet(p, index=False),
-        "lifetime.csv": lambda p: result.lifetime.to_csv(p, index=False),
-        "summary.csv": lambda p: result.summary.to_csv(p, index=False),
+    tables = {
+        "rounds.parquet": result.rounds,
+        "lifetime.csv": result.lifetime,
+        "summary.csv": result.summary,
+        "delay.csv": result.delay,
+        "uavs.csv": result.uavs,
+        "trace.parquet": result.trace,
+        "replans.csv": result.replans,
+        "replan_nodes.csv": result.replan_nodes,
+        "nodes.csv": result.nodes,
     }
-    if delay is not None:
-        writers["delay.csv"] = lambda p: delay.to_csv(p, index=False)
-    if result.uavs is not None:
-        uavs = result.uavs
-        writers["uavs.csv"] = lambda p: uavs.to_csv(p, index=False)
-    if result.trace is not None:
-        trace = result.trace
-        writers["trace.parquet"] = lambda p: trace.to_parquet(p, index=False)
+    writers: dict[str, Callable[[Path], object]] = {
+        name: partial(_write_table, table, name.endswith(".parquet"))
+        for name, table in tables.items()
+        if table is not None
+    }
     if figures:  # matplotlib only when drawing: sweep cells skip it unless asked
         from wsnsim.plots import plot_alive, plot_energy_by_state
 
         writers["alive.png"] = lambda p: plot_alive(result.rounds, p)
         writers["energy_by_state.png"] = lambda p: plot_energy_by_state(result.rounds, p)
-    if replans is not None:
-        writers["replans.csv"] = lambda p: replans.to_csv(p, index=False)
-    if result.replan_nodes is not None:
-        replan_nodes = result.replan_nodes
-        writers["replan_nodes.csv"] = lambda p: replan_nodes.to_csv(p, index=False)
-    if result.nodes is not None:
-        nodes = result.nodes
-        writers["nodes.csv"] = lambda p: nodes.to_csv(p, index=False)
     if histograms and figures:
         from wsnsim.plots_delay import plot_delay
 
