@@ -506,29 +506,30 @@ def test_a_signal_inside_a_large_design_ends_it_at_once(tmp_path, sig: int) -> N
     assert not (tmp_path / "o").exists()
 
 
-def test_a_stalled_spread_step_is_confirmed_from_the_p2_optimum(monkeypatch) -> None:
-    # Algorithm 2 stops only after a step from the (P2) optimum itself also stalls, and the
-    # gain it tests is the step's own: the spread schedule's eta before the step is
-    # 1 + its margin, which must not count
+def test_a_stalled_spread_step_is_confirmed_from_the_other_schedules(monkeypatch) -> None:
+    # Algorithm 2 stops only after steps from the (P2) optimum itself and from the spread
+    # LP's interior-point solution also stall, and the gain it tests is the step's own:
+    # the spread schedule's eta before the step is 1 + its margin, which must not count
     from wsnsim.planning import design
 
-    calls: list[tuple[bool, float, float]] = []
+    calls: list[tuple[str, float, float]] = []
     block_step = design._block_step
 
-    def recording(scenario, d, rates, weights, r, vertex=False):
-        out = block_step(scenario, d, rates, weights, r, vertex)
-        calls.append((vertex, out[1], d.eta_history[-1] if d.eta_history else np.nan))
+    def recording(scenario, d, rates, weights, r, schedule="spread"):
+        out = block_step(scenario, d, rates, weights, r, schedule)
+        calls.append((schedule, out[1], d.eta_history[-1] if d.eta_history else np.nan))
         return out
 
     monkeypatch.setattr(design, "_block_step", recording)
     s = build(paper_config(**{"mission.duration_s": 40.0}))
     d = design.optimize(s)
-    assert d.converged and calls[-1][0] is True
+    assert d.converged
+    assert [c[0] for c in calls[-3:]] == ["spread", "vertex", "central"]
     tol = s.config.planner.tolerance
-    assert calls[-1][1] < tol and calls[-2][1] < tol
+    assert all(gain < tol for _, gain, _ in calls[-3:])
     # a spread step's last eta is above 1 by about the margin, its gain is not
-    vertex, gain, eta_last = calls[-2]
-    assert not vertex and eta_last - 1.0 > gain
+    _, gain, eta_last = calls[-3]
+    assert eta_last - 1.0 > gain
 
 
 def test_spread_schedule_falls_back_on_the_p2_support_before_every_pair(monkeypatch) -> None:
