@@ -231,8 +231,9 @@ def test_a_warm_replan_of_an_unchanged_state_is_the_same_plan_in_no_more_iterati
     cap = np.array([10.0, 20.0, 20.0, 20.0])
     objective = [np.max(p.node_energy_j() / cap) for p in (first, warm)]
     assert objective[1] == pytest.approx(objective[0], rel=1e-9)
-    # at a fixed point: a stalled step, then the one confirming step from the (P2) optimum
-    assert warm.outer_iterations <= min(2, first.outer_iterations)
+    # at a fixed point: a stalled step, then the confirming steps from the (P2) optimum and
+    # from the spread LP's interior-point solution
+    assert warm.outer_iterations <= min(3, first.outer_iterations)
     if duration_s == 50.0:
         np.testing.assert_array_equal(warm.blocks, first.blocks)
 
