@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from wsnsim.plots import SCHEME_STYLE, new_figure, save_figure
@@ -138,6 +139,17 @@ def _legend_beside(ax: Axes, offset: float = 1.02) -> None:
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(offset, 1.0), borderaxespad=0.0)
 
 
+def _finish(fig: Figure, ax: Axes, ylabel: str, title: str | None, path: Path) -> Path:
+    """A line figure against a swept key: its y label and title, y from 0, the grid, the
+    legend beside the axes; saved to `path`."""
+    ax.set(ylabel=ylabel, title=title or "")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3, which="both")
+    _legend_beside(ax)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def plot_theta(
     data: pd.DataFrame, x: str, path: Path, log_x: bool = False, reverse_x: bool = False,
     title: str | None = None,
@@ -159,12 +171,7 @@ def plot_theta(
         ax.plot(g.index.get_level_values(1), g.to_numpy(), "--", color="m", alpha=0.45 - 0.1 * i,
                 lw=3.5, zorder=1, label=label)  # fmt: skip
     _lines(ax, data, xs, "theta_j", joined=_numeric(data[x]))
-    ax.set(ylabel="min-max energy consumption θ (J)", title=title or "")
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3, which="both")
-    _legend_beside(ax)
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return _finish(fig, ax, "min-max energy consumption θ (J)", title, path)
 
 
 def plot_uav_energy(
@@ -178,12 +185,7 @@ def plot_uav_energy(
     ax = fig.add_subplot()
     xs = _x_axis(ax, data, x, log_x, reverse_x)
     _lines(ax, data, xs, "uav_energy_kj", joined=_numeric(data[x]))
-    ax.set(ylabel="UAV propulsion energy per mission (kJ)", title=title or "")
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3, which="both")
-    _legend_beside(ax)
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return _finish(fig, ax, "UAV propulsion energy per mission (kJ)", title, path)
 
 
 BUDGET_KEY = "planner.uav_energy_budget_j"
