@@ -270,9 +270,16 @@ def _check_members(path: Path) -> None:
         raise _refuse(path, f"{type(err).__name__}: {str(err)[:80]}") from None
 
 
-def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config: Config) -> None:
+def _check_values(
+    path: Path,
+    meta: dict,
+    arrays: dict[str, np.ndarray],
+    config: Config,
+    expected_rates: np.ndarray | None = None,
+) -> None:
     """Shapes, types and ranges a plan made by wsnsim always has, and rates that match the
-    plan's own scenario (a plan for another layout with the same node count does not)."""
+    plan's own scenario (a plan for another layout with the same node count does not);
+    `expected_rates`: those rates (4) on its trajectory if already computed."""
     k, m = config.sensors.count, config.mission.slots
     blocks_per_slot = config.mission.blocks_per_slot
     shapes = {
@@ -324,10 +331,11 @@ def _check_values(path: Path, meta: dict, arrays: dict[str, np.ndarray], config:
             raise _refuse(path, "theta_block_j does not match its block schedule")
     if u_n > 1:
         return  # the rates are checked on the UAV axis (`_check_uavs`)
-    from wsnsim.scenario import build
+    if expected_rates is None:
+        from wsnsim.scenario import build
 
-    expected = build(config).rates(arrays["trajectory_m"])
-    if not np.allclose(arrays["rate_bps_hz"], expected, rtol=1e-6, atol=1e-9):
+        expected_rates = build(config).rates(arrays["trajectory_m"])
+    if not np.allclose(arrays["rate_bps_hz"], expected_rates, rtol=1e-6, atol=1e-9):
         raise _refuse(path, "its rates do not match its own layout and trajectory")
 
 
@@ -356,19 +364,21 @@ def _check_uavs(path: Path, arrays: dict[str, np.ndarray], config: Config) -> No
         raise _refuse(path, "its rates do not match its own layout and trajectories")
 
 
-def _dense(path: Path, arrays: dict[str, np.ndarray], config: Config) -> dict[str, np.ndarray]:
+def _dense(
+    path: Path, arrays: dict[str, np.ndarray], config: Config
+) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
     """The Plan's arrays from the members of a sparse plan file, of the shape its config
-    gives (whose size the config bounds by the machine's memory)."""
+    gives (whose size the config bounds by the machine's memory), and the rates (4) on its
+    trajectory recomputed for them (for `_check_values`, which compares against them)."""
     trajectory, k, m = arrays["trajectory_m"], config.sensors.count, config.mission.slots
     if arrays["shape"].tolist() != [k, m]:
         raise _refuse(path, f"its schedule's shape is not ({k}, {m}), its config's")
+    rates = _rates(config, trajectory, (k, m))  # the shape is the config's (checked above)
     try:
-        schedule = plan_npz.decode(
-            arrays, lambda shape: _rates(config, trajectory, shape), 3 * 8 * k * m
-        )
+        schedule = plan_npz.decode(arrays, lambda shape: rates, 3 * 8 * k * m)
     except ValueError as err:
         raise _refuse(path, str(err)) from None
-    return {n: arrays[n] for n in _ARRAYS if n not in plan_npz.DENSE} | schedule
+    return {n: arrays[n] for n in _ARRAYS if n not in plan_npz.DENSE} | schedule, rates
 
 
 def load_plan(path: str | Path) -> Plan:
@@ -402,9 +412,10 @@ def load_plan(path: str | Path) -> Plan:
         raise _refuse(path, "outer_iterations is not a non-negative integer")
     if meta["scheme"] not in get_args(Scheme):
         raise _refuse(path, f"unknown scheme {meta['scheme'][:30]!r}")
+    expected_rates = None
     if plan_npz.is_sparse(arrays):
-        arrays = _dense(path, arrays, config)
-    _check_values(path, meta, arrays, config)
+        arrays, expected_rates = _dense(path, arrays, config)
+    _check_values(path, meta, arrays, config, expected_rates)
     if several:
         _check_uavs(path, several, config)
     elif config.uav.count > 1:
