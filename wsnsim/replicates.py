@@ -55,15 +55,13 @@ def replicate_rows(
     """The replicate's rows of replicates.csv: one per scheme, `replicate` and `seed` first,
     then the plan summary's columns and (`result`: when simulated) the summary's and the
     lifetime table's (each column once)."""
-    from wsnsim.results import plan_summary
+    from wsnsim.results import merge_by_scheme, plan_summary
 
     rows = plan_summary(plans)
     rows = pd.concat([pd.DataFrame(cell.params, index=rows.index), rows], axis=1)
-    if result is not None:
-        for extra in (result.summary, result.lifetime):
-            new = [c for c in extra.columns if c not in rows.columns]  # seed, ... once
-            rows = rows.merge(extra[["scheme", *new]], on="scheme", how="left")
-    return rows
+    if result is None:
+        return rows
+    return merge_by_scheme(rows, (result.summary, result.lifetime))
 
 
 def replicate_summary(table: pd.DataFrame) -> pd.DataFrame:

@@ -72,7 +72,7 @@ from wsnsim.outputs import (
 )
 from wsnsim.pipeline import make_plans, run, write_plans
 from wsnsim.plan import Plan
-from wsnsim.results import PLAN_SUMMARY_COLUMNS, plan_summary
+from wsnsim.results import PLAN_SUMMARY_COLUMNS, merge_by_scheme, plan_summary
 from wsnsim.workers import SCRATCH, context, init_worker, stop_workers, worker_environment
 
 __all__ = [
@@ -115,10 +115,7 @@ def _with_simulation(
 
     result, _ = run(config, plans)  # the adaptive scheme under its closed loop, as `wsnsim run`
     write_simulation(result, folder, figures)
-    for extra in (result.summary, result.lifetime):
-        new = [c for c in extra.columns if c not in rows.columns]  # scheme, seed, ... once
-        rows = rows.merge(extra[["scheme", *new]], on="scheme", how="left")
-    return rows
+    return merge_by_scheme(rows, (result.summary, result.lifetime))
 
 
 def _error_rows(config: Config, err: Exception) -> pd.DataFrame:

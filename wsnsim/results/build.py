@@ -32,6 +32,7 @@ __all__ = [
     "backlog_growth",
     "delay_table",
     "lifetime_table",
+    "merge_by_scheme",
     "nodes_table",
     "plan_summary",
     "replans_table",
@@ -332,6 +333,15 @@ def delay_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
 def replans_table(rows: Iterable[dict[str, object]]) -> pd.DataFrame:
     """The closed loop's replans (wsnsim.adaptive), one row each."""
     return frame(TABLES["replans"], rows)
+
+
+def merge_by_scheme(rows: pd.DataFrame, tables: Iterable[pd.DataFrame]) -> pd.DataFrame:
+    """`rows` (one per scheme) with the columns of each of `tables` (one row per scheme, e.g.
+    summary.csv's, lifetime.csv's) it lacks, merged on the scheme: each column once."""
+    for extra in tables:
+        new = [c for c in extra.columns if c not in rows.columns]  # scheme, seed, ... once
+        rows = rows.merge(extra[["scheme", *new]], on="scheme", how="left")
+    return rows
 
 
 def uavs_table(records: Iterable[SimulationRecord]) -> pd.DataFrame:
