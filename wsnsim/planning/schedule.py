@@ -68,31 +68,29 @@ def solve_schedule(
     count = np.maximum(need, 1)
     solvers, seconds = lp_order(solver), 0.0
     cand = np.zeros_like(rho, dtype=bool) if candidates is None else candidates & (rho > 0)
-    cand[np.arange(k_n)[:, None], order[:, : count.max()]] |= (
-        np.arange(min(count.max(), m_n))[None, :] < count[:, None]
-    )
     proven = False  # whether the max-min throughput LP has shown (P2) feasible
     while True:
+        cand[np.arange(k_n)[:, None], order[:, : count.max()]] |= (
+            np.arange(min(count.max(), m_n))[None, :] < count[:, None]
+        )
         try:
             theta, x, duals, t = _restricted_schedule(rho, energy, cand, solvers)
         except InfeasibleError:
             if cand.all():
                 raise
-            if proven:  # feasible to 1e-9, not to the restricted LP's tolerance: every pair
-                cand[:] = True
-                continue
-            # the max-min throughput LP (always feasible, solved on a few pairs too)
-            # decides: eta < 1 proves (P2) infeasible, else its schedule's pairs serve
-            # (P2); an LP over every pair proving it instead costs seconds at K = 30
-            eta, bound, x_thr, t = _max_min(rho, order, solvers, target=1.0 - 1e-9)
-            seconds += t
-            if eta < 1.0 - 1e-9:
-                raise InfeasibleError(
-                    "the data targets cannot be met on this trajectory (max-min ratio at "
-                    f"most {bound:.6g})"
-                ) from None
-            cand |= x_thr > 0
-            proven = True
+            if not proven:
+                # the max-min throughput LP on few pairs settles whether (P2) is feasible at
+                # all: proving it infeasible over every pair costs seconds at K = 30, and
+                # Algorithm 2's line search asks that of many trajectories
+                eta, bound, t = _max_min(rho, order, solvers, target=1.0 - 1e-9)
+                seconds += t
+                if eta < 1.0 - 1e-9:
+                    raise InfeasibleError(
+                        "the data targets cannot be met on this trajectory (max-min ratio "
+                        f"at most {bound:.6g})"
+                    ) from None
+                proven = True
+            count = np.minimum(2 * count, m_n)
             continue
         seconds += t
         mu, lam, nu = duals
@@ -147,16 +145,25 @@ def solve_throughput(
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
-    order = np.argsort(-rho, axis=1, kind="stable")
-    eta, _, x, seconds = _max_min(rho, order, lp_order(solver))
+    k_idx, m_idx = np.nonzero(rho > 0)
+    n = len(k_idx)
+    cols = np.arange(n)
+    nodes = np.arange(k_n)
+    a_ub = _matrix(
+        (k_n + m_n, n + 1),
+        (k_idx, cols, -rho[k_idx, m_idx]),
+        (nodes, np.full(k_n, n), np.ones(k_n)),
+        (k_n + m_idx, cols, np.ones(n)),
+    )
+    z, _, seconds = solve_lp(
+        np.r_[np.zeros(n), -1.0],
+        a_ub,
+        np.r_[np.zeros(k_n), np.ones(m_n)],
+        np.r_[np.zeros(n), -np.inf],
+        lp_order(solver),
+    )
+    eta = float(z[n])
     if spread and eta > 0:
-        # over each node's best slots, as many as could carry four times its data, and
-        # the max-min schedule's pairs (feasible at eta by construction)
-        keep = _best_pairs(rho, 4.0) | (x > 0)
-        k_idx, m_idx = np.nonzero(keep)
-        n = len(k_idx)
-        cols = np.arange(n)
-        nodes = np.arange(k_n)
         # columns [x (n), y (K)]: -rho x / eta + y <= 0, slot sums <= 1, y <= 2, y >= 1
         a2 = _matrix(
             (2 * k_n + m_n, n + k_n),
@@ -175,24 +182,25 @@ def solve_throughput(
             )
             seconds += t
         except PlanningError:
-            return eta, x, seconds  # keep the max-min optimum itself
-        x = np.zeros(rho.shape)
-        x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
+            pass  # keep the max-min optimum itself
+    x = np.zeros(rho.shape)
+    x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return eta, x, seconds
 
 
 def _max_min(
-    rho: np.ndarray, order: np.ndarray, solvers: list[str], target: float = np.inf
-) -> tuple[float, float, np.ndarray, float]:
-    """max eta s.t. sum_m x_k[m] rho_k[m] >= eta, sum_k x_k[m] <= 1, x >= 0, by column
-    generation as (P2) in `solve_schedule` (each node's best slots, as many as could
-    carry twice its data, then the pairs of negative reduced cost): (eta that x reaches,
-    an upper bound on the optimum, x (K, M), s). `rho` (K, M) the rates over each node's
-    target; `order` each row's slots, best first. It is always feasible (x = 0).
+    rho: np.ndarray, order: np.ndarray, solvers: list[str], target: float
+) -> tuple[float, float, float]:
+    """Whether max eta s.t. sum_m x_k[m] rho_k[m] >= eta, sum_k x_k[m] <= 1, x >= 0
+    reaches `target`, by column generation as (P2) in `solve_schedule` (each node's
+    best slots, as many as could carry twice its data, then the pairs of negative
+    reduced cost): (an eta some x reaches, an upper bound on the optimum, s), stopped
+    once either settles it. `rho` (K, M) the rates over each node's target; `order`
+    each row's slots, best first. Always feasible (x = 0).
 
-    The duals lam_k (summing to 1) of a restricted solve bound the optimum by
-    sum_m max_k lam_k rho_k[m] (LP duality), so the generation stops as soon as the
-    question "is eta >= `target`?" is settled either way (default: at the optimum)."""
+    Any duals lam_k >= 0 of a restricted solve bound the optimum by
+    sum_m max_k lam_k rho_k[m] / sum_k lam_k (weak duality: nu_m = max_k lam_k rho_k[m]
+    is then dual feasible), exactly, whatever the solver's tolerance."""
     k_n, m_n = rho.shape
     cand = _best_pairs(rho, 2.0, order)
     seconds = 0.0
@@ -213,14 +221,14 @@ def _max_min(
         z, u, t = solve_lp(np.r_[np.zeros(n), -1.0], a_ub, b_ub, lower, solvers)
         seconds += t
         eta, lam = float(z[n]), u[:k_n]
-        bound = float(np.max(lam[:, None] * rho, axis=0).sum()) / max(lam.sum(), 1e-300)
+        bound = float(np.max(lam[:, None] * rho, axis=0).sum() / lam.sum()) if lam.any() else np.inf
         nu = np.zeros(m_n)
         nu[slots] = u[k_n:]
         new = ~cand & (rho > 0) & (nu[None, :] - lam[:, None] * rho < -1e-9 * max(1.0, eta))
-        if not new.any() or eta >= target or bound < target:
-            x = np.zeros((k_n, m_n))
-            x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
-            return eta, (eta if not new.any() else max(bound, eta)), x, seconds
+        if not new.any():  # the restricted optimum is the optimum
+            return eta, eta, seconds
+        if eta >= target or bound < target:
+            return eta, bound, seconds
         cand |= new
 
 
