@@ -174,6 +174,55 @@ def test_column_generation_finds_the_full_lp_optimum(paper_scenario, seed: int) 
     assert np.all(x.sum(axis=0) <= 1 + 1e-6)
 
 
+def _max_min_oracle(rho: np.ndarray) -> float:
+    """max eta s.t. sum_m x_k[m] rho_k[m] >= eta, sum_k x_k[m] <= 1, x >= 0 over every
+    pair, by scipy's linprog (not the planner's code)."""
+    from scipy.optimize import linprog
+
+    k_n, m_n = rho.shape
+    n = k_n * m_n
+    a_data = np.zeros((k_n, n + 1))
+    for k in range(k_n):
+        a_data[k, k * m_n : (k + 1) * m_n] = -rho[k]
+    a_data[:, n] = 1.0
+    a_slot = np.hstack([np.tile(np.eye(m_n), k_n), np.zeros((m_n, 1))])
+    res = linprog(
+        np.r_[np.zeros(n), -1.0],
+        A_ub=np.vstack([a_data, a_slot]),
+        b_ub=np.r_[np.zeros(k_n), np.ones(m_n)],
+        bounds=[(0, None)] * n + [(None, None)],
+        method="highs",
+    )
+    return float(res.x[n])
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("eta", [0.5, 0.999, 1.001, 1.5])
+def test_p2_is_infeasible_exactly_when_the_max_min_ratio_is_below_one(
+    paper_scenario, seed: int, eta: float
+) -> None:
+    from wsnsim.planning.schedule import _max_min
+
+    s = paper_scenario
+    rng = np.random.default_rng(seed)
+    # a few good slots per node (as along a trajectory) among many poor ones
+    rates = rng.uniform(0.01, 0.1, (s.n_nodes, s.slots))
+    good = rng.integers(0, s.slots, (s.n_nodes, 3))
+    rates[np.arange(s.n_nodes)[:, None], good] = rng.uniform(2.0, 8.0, good.shape)
+    # the LP is homogeneous in the rates: scaling them scales its optimum
+    rates *= eta / _max_min_oracle(rates / s.required_bps_hz[:, None])
+    rho = rates / s.required_bps_hz[:, None]
+    reached, bound, _ = _max_min(rho, np.argsort(-rho, axis=1, kind="stable"), ["highs"], 1.0)
+    assert reached <= eta * (1 + 1e-7) and bound >= eta * (1 - 1e-7)
+    assert (reached >= 1.0) == (eta > 1.0) and (bound < 1.0) == (eta < 1.0)
+    if eta < 1.0:
+        with pytest.raises(InfeasibleError):
+            solve_schedule(s, rates)
+    else:
+        theta, _, _ = solve_schedule(s, rates)
+        assert theta == pytest.approx(_full_lp(s, rates), rel=1e-6)
+
+
 def test_tour_trajectory_visits_every_node_within_the_limits() -> None:
     s = build(paper_config(**{"sensors.random": {"count": 6, "seed": 5}}))
     q = s.tour_trajectory()
