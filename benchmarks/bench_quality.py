@@ -154,9 +154,14 @@ def report(rows: list[dict]) -> None:
           f"{(straight / best).max():.4f} |")  # fmt: skip
     print(f"| straight start / 2ab87ee straight (piqp) | {np.sum(paper <= 1.01)}/{n} | "
           f"{paper.max():.4f} |")  # fmt: skip
-    spread = lps.max(axis=1) / lps.min(axis=1) - 1
-    print(f"\n2ab87ee's LP solvers spread up to {spread.max():.3g} (relative); default design "
-          f"wall time median {np.median(times):.3f} s, worst {times.max():.2f} s")  # fmt: skip
+    # a draw 2ab87ee finds infeasible with every solver has no spread to measure
+    finite = np.isfinite(lps).all(axis=1)
+    spread = lps[finite].max(axis=1) / lps[finite].min(axis=1) - 1
+    worst = f"{spread.max():.3g}" if finite.any() else "n/a"
+    print(f"\n2ab87ee's LP solvers spread up to {worst} (relative, on the {finite.sum()} draws "
+          f"all three solve; {np.sum(~finite)} with "
+          f"an infeasible verdict from one or more); default design wall time median "
+          f"{np.median(times):.3f} s, worst {times.max():.2f} s")  # fmt: skip
 
 
 if __name__ == "__main__":
