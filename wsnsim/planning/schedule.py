@@ -82,7 +82,7 @@ def solve_schedule(
                 # the max-min throughput LP on few pairs settles whether (P2) is feasible at
                 # all: proving it infeasible over every pair costs seconds at K = 30, and
                 # Algorithm 2's line search asks that of many trajectories
-                eta, bound, t = _max_min(rho, order, solvers, target=1.0 - 1e-9)
+                eta, bound, t = _max_min(rho, order, ["highs-ipm", *solvers], 1.0 - 1e-9)
                 seconds += t
                 if eta < 1.0 - 1e-9:
                     raise InfeasibleError(

@@ -218,7 +218,7 @@ def solve_lp(
     """min c x s.t. a_ub x <= b_ub, x >= lower (lower may hold -inf): (x, u, seconds).
 
     u >= 0 are the multipliers of the rows (reduced costs are c + a_ub^T u).
-    `solvers`: names among "highs", "piqp", "clarabel", tried in order; an
+    `solvers`: names among "highs", "highs-ipm", "piqp", "clarabel", tried in order; an
     inaccurate answer passes to the next. Raises InfeasibleError when a
     solver proves the LP infeasible, SolverError when every one fails.
     """
@@ -247,7 +247,12 @@ _Answer = tuple[str, np.ndarray | None, np.ndarray | None]  # (status, x, u) of 
 
 
 def _highs(
-    c: np.ndarray, a_ub: sp.csc_array, b_ub: np.ndarray, lower: np.ndarray, stop: Stop
+    c: np.ndarray,
+    a_ub: sp.csc_array,
+    b_ub: np.ndarray,
+    lower: np.ndarray,
+    stop: Stop,
+    method: str = "simplex",
 ) -> _Answer:
     # highspy itself, not scipy's linprog: its argument checks cost four times the solve
     import highspy
@@ -267,7 +272,7 @@ def _highs(
     lp.a_matrix_.value_ = a_ub.data
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
-    h.setOptionValue("solver", "simplex")
+    h.setOptionValue("solver", method)
     h.passModel(lp)
     # HiGHS returns (status kInterrupt) within an iteration of the stop
     h.cbSimplexInterrupt += stop.poll_highs
@@ -347,4 +352,12 @@ def clarabel_solve(problem: tuple, stop: Stop) -> Any:
     return solver.solve()
 
 
-_LP = {"highs": _highs, "piqp": _piqp, "clarabel": _clarabel}
+# "highs-ipm": HiGHS's interior point with crossover, not a `planner.lp_solver` choice:
+# two to four times faster than its simplex on the degenerate max-min LPs, for answers
+# that need only an optimal value and duals, not the vertex the iterates follow
+_LP = {
+    "highs": _highs,
+    "highs-ipm": functools.partial(_highs, method="ipm"),
+    "piqp": _piqp,
+    "clarabel": _clarabel,
+}
