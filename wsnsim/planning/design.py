@@ -390,8 +390,10 @@ def _extrapolate(
         if budget is not None and uav_energy_j(scenario.config, q) > budget:
             break
         try:
+            # a trial the current schedule's pairs (and each node's best slots) cannot
+            # serve has overshot: proving no schedule at all can costs more than the trial
             theta, x, t = solve_schedule(
-                scenario, scenario.rates(q), _ITERATE_LP, weights, candidates=d.x > 0
+                scenario, scenario.rates(q), _ITERATE_LP, weights, candidates=d.x > 0, near=True
             )
         except InfeasibleError:
             break

@@ -37,6 +37,7 @@ def solve_schedule(
     solver: str = "highs",
     weights: np.ndarray | None = None,
     candidates: np.ndarray | None = None,
+    near: bool = False,
 ) -> tuple[float, np.ndarray, float]:
     """(P2) for rates R_k[m] (K, M) bps/Hz: (theta J, x (K, M), seconds in the solver).
 
@@ -56,6 +57,8 @@ def solve_schedule(
     leaves few pairs to add). The LP is built from constants at each call: with R as a K x M
     Parameter, cvxpy's DPP compilation costs more than it saves (0.55 s
     against 0.01 s at K=10, M=800) and runs out of memory at K=50, M=2000.
+    `near`: raise InfeasibleError at once where the first candidates cannot meet the
+    targets, for a caller that only wants a schedule near them (a line search's trial).
     """
     rho = _normalised(scenario, rates)
     k_n, m_n = rho.shape
@@ -76,7 +79,7 @@ def solve_schedule(
         try:
             theta, x, duals, t = _restricted_schedule(rho, energy, cand, solvers)
         except InfeasibleError:
-            if cand.all():
+            if cand.all() or near:
                 raise
             if not proven:
                 # the max-min throughput LP on few pairs settles whether (P2) is feasible at
