@@ -46,6 +46,11 @@ __all__ = [
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
 _STALL = 1e-3  # the feasibility phase's relative progress per iteration below which it stalls
 _SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapolated
+# above this many (node, slot) pairs a line-search trial that the current schedule's pairs
+# cannot serve ends the search (`_extrapolate`); at or below, the trial is decided exactly
+# (proving (P2) infeasible takes milliseconds there, and on the first draw set the rule
+# applied to every size lost up to 0.6 % of theta on 3 of 147 designs)
+_NEAR_PAIRS = 10_000
 # The LP solver of every iterate of the feasibility phase and Algorithm 2. (P2) is
 # degenerate (many x reach the optimal theta): simplex returns a vertex, interior-point
 # solvers a point near the centre of the optimal face, and the trajectory step follows
@@ -383,6 +388,7 @@ def _extrapolate(
     cfg = scenario.config.planner
     budget = cfg.uav_energy_budget_j
     step, seconds, moved = d.trajectory_m - q_old, 0.0, False
+    near = scenario.n_nodes * scenario.slots > _NEAR_PAIRS
     for j in range(1, 11):
         q = toward_straight(scenario, q_old + 2.0**j * step)  # V_max binds: second order
         if q is None or not flyable(scenario, q):
@@ -391,9 +397,10 @@ def _extrapolate(
             break
         try:
             # a trial the current schedule's pairs (and each node's best slots) cannot
-            # serve has overshot: proving no schedule at all can costs more than the trial
+            # serve has most likely overshot; on a large problem it ends the search there,
+            # as proving that no schedule at all can costs more than the rest of the search
             theta, x, t = solve_schedule(
-                scenario, scenario.rates(q), _ITERATE_LP, weights, candidates=d.x > 0, near=True
+                scenario, scenario.rates(q), _ITERATE_LP, weights, candidates=d.x > 0, near=near
             )
         except InfeasibleError:
             break
