@@ -223,6 +223,20 @@ def test_p2_is_infeasible_exactly_when_the_max_min_ratio_is_below_one(
         assert theta == pytest.approx(_full_lp(s, rates), rel=1e-6)
 
 
+def test_near_gives_up_where_the_best_slots_clash_and_exact_does_not(paper_scenario) -> None:
+    s = paper_scenario
+    # every node's best slots are the same four, which carry only half of all the data
+    # (r_k = 20 each, 4 x 10); the other slots, at 0.5, carry the rest
+    rates = np.full((s.n_nodes, s.slots), 0.5)
+    rates[:, :4] = 10.0
+    assert np.allclose(s.required_bps_hz, 20.0)
+    with pytest.raises(InfeasibleError):
+        solve_schedule(s, rates, near=True)
+    theta, x, _ = solve_schedule(s, rates)
+    assert theta == pytest.approx(_full_lp(s, rates), rel=1e-6)
+    assert np.all((x * rates).sum(axis=1) >= s.required_bps_hz * (1 - 1e-6))
+
+
 def test_tour_trajectory_visits_every_node_within_the_limits() -> None:
     s = build(paper_config(**{"sensors.random": {"count": 6, "seed": 5}}))
     q = s.tour_trajectory()
