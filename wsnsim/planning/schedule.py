@@ -85,9 +85,9 @@ def solve_schedule(
                 # the max-min throughput LP on few pairs settles whether (P2) is feasible at
                 # all: proving it infeasible over every pair costs seconds at K = 30, and
                 # Algorithm 2's line search asks that of many trajectories
-                eta, bound, t = _max_min(rho, order, ["highs-ipm", *solvers], 1.0 - 1e-9)
+                _, bound, t = _max_min(rho, order, ["highs-ipm", *solvers], 1.0 - 1e-9)
                 seconds += t
-                if eta < 1.0 - 1e-9:
+                if bound < 1.0 - 1e-9:  # proven by the dual bound, not by a tolerance
                     raise InfeasibleError(
                         "the data targets cannot be met on this trajectory (max-min ratio "
                         f"at most {bound:.6g})"
@@ -198,7 +198,8 @@ def _max_min(
     reaches `target`, by column generation as (P2) in `solve_schedule` (each node's
     best slots, as many as could carry twice its data, then the pairs of negative
     reduced cost): (an eta some x reaches, an upper bound on the optimum, s), stopped
-    once either settles it. `rho` (K, M) the rates over each node's target; `order`
+    once either settles it or no pair is left to add (eta and the bound then agree to
+    the solver's tolerance). `rho` (K, M) the rates over each node's target; `order`
     each row's slots, best first. Always feasible (x = 0).
 
     Any duals lam_k >= 0 of a restricted solve bound the optimum by
@@ -228,9 +229,7 @@ def _max_min(
         nu = np.zeros(m_n)
         nu[slots] = u[k_n:]
         new = ~cand & (rho > 0) & (nu[None, :] - lam[:, None] * rho < -1e-9 * max(1.0, eta))
-        if not new.any():  # the restricted optimum is the optimum
-            return eta, eta, seconds
-        if eta >= target or bound < target:
+        if not new.any() or eta >= target or bound < target:
             return eta, bound, seconds
         cand |= new
 
