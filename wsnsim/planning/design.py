@@ -47,9 +47,8 @@ Progress = Callable[[int, float], None]  # (outer iteration, theta J)
 _STALL = 1e-3  # the feasibility phase's relative progress per iteration below which it stalls
 _SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapolated
 # above this many (node, slot) pairs a line-search trial that the current schedule's pairs
-# cannot serve ends the search (`_extrapolate`); at or below, the trial is decided exactly
-# (proving (P2) infeasible takes milliseconds there, and on the first draw set the rule
-# applied to every size lost up to 0.6 % of theta on 3 of 147 designs)
+# cannot serve ends the search (`_extrapolate`); at or below, where a proof takes ms, it
+# is decided exactly (applied to every size, the rule lost up to 0.6 % on 3 of 147 designs)
 _NEAR_PAIRS = 10_000
 # The LP solver of every iterate of the feasibility phase and Algorithm 2. (P2) is
 # degenerate (many x reach the optimal theta): simplex returns a vertex, interior-point
