@@ -355,7 +355,7 @@ def clarabel_solve(problem: tuple, stop: Stop) -> Any:
 # "highs-ipm": HiGHS's interior point with crossover, not a `planner.lp_solver` choice:
 # two to four times faster than its simplex on the degenerate max-min LPs, for answers
 # that need only an optimal value and duals, not the vertex the iterates follow
-_LP = {
+_LP: dict[str, Callable[..., _Answer]] = {
     "highs": _highs,
     "highs-ipm": functools.partial(_highs, method="ipm"),
     "piqp": _piqp,
