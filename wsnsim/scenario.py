@@ -93,6 +93,17 @@ class Scenario:
         """R_k(d = H): the best rate each SN can have, bps/Hz, shape (K,)."""
         return self._rate(self.nodes_m, self.nodes_m, self.tx_power_w)
 
+    def reachable_rates(self) -> np.ndarray:
+        """Each SN's best rate in each slot over every point the UAV can be at then (within
+        m steps of V_max delta_t from q_0 and M - 1 - m from q_F), bps/Hz, (K, M): no
+        flyable trajectory has a higher R_k[m]. The acceleration limit is left out (the
+        set only grows)."""
+        steps = np.arange(self.slots) * self.max_step_m
+        d = lens_distance_m(self.nodes_m, self.start_m, steps, self.end_m, steps[::-1])
+        nodes = self.nodes_m[:, None, :]
+        uav = nodes + np.stack([d, np.zeros_like(d)], axis=2)  # a point d from each SN
+        return self._rate(uav, nodes, self.tx_power_w[:, None])
+
     def node_lower_bounds_j(self) -> np.ndarray:
         """P_k S_k / (B R_k(d=H)), (K,) J: each node's energy if it sent everything from
         straight below the UAV; no trajectory and schedule do better."""
@@ -218,6 +229,39 @@ class Scenario:
                 f"served from directly above) exceed the mission time {self.slots * self.slot_s:.4g} s"
             )
         return None
+
+
+def lens_distance_m(
+    points_m: np.ndarray, a_m: np.ndarray, ra_m: np.ndarray, b_m: np.ndarray, rb_m: np.ndarray
+) -> np.ndarray:
+    """Distance from each point (K, 2) m to the intersection of the discs (a, ra[m]) and
+    (b, rb[m]) (M,) m, (K, M) m, 0 inside; the discs must meet (|a - b| <= ra + rb).
+
+    The lens is convex, so its closest point to an outside point is on its boundary: the
+    radial projection onto one circle where that lies in the other disc, else a corner
+    (where the circles cross); the least distance to those candidates is the distance.
+    Shrunk by 1e-9 relative, so that rounding never makes it exceed the true one."""
+    p = points_m[:, None, :]
+    ra, rb = ra_m[None, :], rb_m[None, :]
+    to_a = np.linalg.norm(p - a_m, axis=2)
+    to_b = np.linalg.norm(p - b_m, axis=2)
+    out = np.where((to_a <= ra) & (to_b <= rb), 0.0, np.inf)
+    for c, n, r, o, ro in ((a_m, to_a, ra, b_m, rb), (b_m, to_b, rb, a_m, ra)):
+        unit = np.divide(p - c, n[..., None], out=np.zeros((*n.shape, 2)), where=n[..., None] > 0)
+        proj = c + r[..., None] * unit  # the closest point of the circle
+        on_lens = np.linalg.norm(proj - o, axis=2) <= ro * (1 + 1e-9) + 1e-9
+        out = np.where(on_lens, np.minimum(out, np.abs(n - r)), out)
+    gap = float(np.linalg.norm(b_m - a_m))
+    if gap > 0:  # the corners, where the two circles cross
+        e = (b_m - a_m) / gap
+        x = (gap**2 + ra_m**2 - rb_m**2) / (2 * gap)
+        h = np.sqrt(np.maximum(ra_m**2 - x**2, 0.0))
+        crosses = np.abs(ra_m - rb_m) <= gap
+        for sign in (1.0, -1.0):
+            corner = a_m + x[:, None] * e + sign * h[:, None] * np.array([-e[1], e[0]])
+            dist = np.linalg.norm(p - corner[None], axis=2)
+            out = np.where(crosses[None, :], np.minimum(out, dist), out)
+    return out * (1 - 1e-9)
 
 
 def _frozen(a: ArrayLike) -> np.ndarray:

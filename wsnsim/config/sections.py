@@ -346,7 +346,7 @@ class Planner(_Frozen):
         "(Algorithm 2), straight (flight q_0 -> q_F), static (hover over the SN centroid), "
         "adaptive (optimized, replanned in flight: simulation.replan)",
     )
-    # The iterates of the optimised design are HiGHS's whatever this says (design._ITERATE_LP),
+    # The iterates of the optimised design are HiGHS's whatever this says (feasibility.ITERATE_LP),
     # so the choice does not change the trajectory. HiGHS's dual simplex is the fastest; PIQP
     # hits its iteration limit on the max-min LPs of tight random scenarios.
     lp_solver: Literal["piqp", "highs", "clarabel"] = Field(

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,12 +17,9 @@ import numpy as np
 from wsnsim.energy.propulsion import uav_energy_j
 from wsnsim.plan import Plan
 from wsnsim.planning.errors import InfeasibleError, PlanningError
-from wsnsim.planning.schedule import (
-    block_schedule,
-    solve_schedule,
-    solve_throughput,
-    spread_schedule,
-)
+from wsnsim.planning.feasibility import ITERATE_LP as _ITERATE_LP
+from wsnsim.planning.feasibility import find_feasible_trajectory
+from wsnsim.planning.schedule import block_schedule, solve_schedule, spread_schedule
 from wsnsim.planning.step import run_sca
 from wsnsim.planning.ties import least_energy_of, least_energy_tie
 from wsnsim.planning.trajectory import (
@@ -44,21 +41,11 @@ __all__ = [
 ]
 
 Progress = Callable[[int, float], None]  # (outer iteration, theta J)
-_STALL = 1e-3  # the feasibility phase's relative progress per iteration below which it stalls
 _SLOW = 1e-3  # an outer iteration lowering theta by less than this is extrapolated
 # above this many (node, slot) pairs a line-search trial that the current schedule's pairs
 # cannot serve ends the search (`_extrapolate`); at or below, where a proof takes ms, it
 # is decided exactly (applied to every size, the rule lost up to 0.6 % on 3 of 147 designs)
 _NEAR_PAIRS = 10_000
-# The LP solver of every iterate of the feasibility phase and Algorithm 2. (P2) is
-# degenerate (many x reach the optimal theta): simplex returns a vertex, interior-point
-# solvers a point near the centre of the optimal face, and the trajectory step follows
-# whichever x it is given into a different local optimum (1 % and more apart on 11 of 146
-# random scenarios); decisions on theta at a solver's 1e-7 tolerance add their own forks.
-# HiGHS (dual simplex) is deterministic and moves only with the data, so every iterate
-# is its; `planner.lp_solver` solves (P2) on the final trajectory: the theta and schedule
-# of the plan. The design's trajectory is then the same whichever solver is chosen.
-_ITERATE_LP = "highs"
 # The schedules Algorithm 2 steps from, in turn while the steps stall: the spread schedule
 # (HiGHS's vertex of its LP), the (P2) optimum itself (other slots bind) and the spread
 # LP's interior-point solution (Clarabel: inside its optimal face, each node spread over
@@ -81,98 +68,6 @@ class Design:
     eta_history: list[float] = field(default_factory=list)
     eta_outer: list[int] = field(default_factory=list)
     solver_s: float = 0.0
-
-
-def _feasible_from(
-    scenario: Scenario, start_m: np.ndarray
-) -> tuple[np.ndarray, float, float, bool]:
-    """Max-min throughput alternation from one start: (last trajectory, its eta, seconds,
-    whether (P2) is feasible on it)."""
-    cfg = scenario.config.planner
-    # a start whose eta grows by less than 0.1 % an iteration has stalled: a crawl at that
-    # pace rarely reaches 1, and the next start or the homotopy is a better use of time
-    tol = max(cfg.tolerance, _STALL)
-    q, seconds, eta_prev, eta = start_m, 0.0, 0.0, 0.0
-    for _ in range(cfg.max_outer_iterations):
-        eta, x, t = solve_throughput(scenario, scenario.rates(q), _ITERATE_LP, spread=True)
-        seconds += t
-        # a margin so that (P2) is comfortably feasible on the returned trajectory
-        if eta >= 1.0 + 1e-6:
-            return q, eta, seconds, True
-        if eta_prev and (eta - eta_prev) / eta_prev < tol:
-            break
-        eta_prev = eta
-        q, _, t = run_sca(scenario, x, q, tol, cfg.max_inner_iterations)
-        seconds += t
-    return q, eta, seconds, False
-
-
-def _feasible_by_relaxed_targets(
-    scenario: Scenario, start_m: np.ndarray, rounds: int = 12
-) -> tuple[np.ndarray | None, float, float]:
-    """Homotopy on the data targets: (trajectory or None, best eta, s).
-
-    Where the max-min throughput alternation stalls at eta < 1, the targets
-    scaled by eta are feasible: Algorithm 2 on them minimises the energy,
-    which pulls the UAV towards every SN at once (not only the bottleneck),
-    and the max-min throughput of the full targets on its trajectory is
-    measured again; repeated while eta grows.
-    """
-    cfg = scenario.config.planner
-    # each round's design needs no tight convergence: only its trajectory is kept
-    planner = cfg.model_copy(update={"tolerance": max(cfg.tolerance, _STALL)})
-    loose = scenario.config.model_copy(update={"planner": planner})
-    q, seconds = start_m, 0.0
-    eta, _, t = solve_throughput(scenario, scenario.rates(q), _ITERATE_LP)
-    seconds += t
-    for _ in range(rounds):
-        if eta >= 1.0 + 1e-6:
-            return q, eta, seconds
-        relaxed = replace(scenario, config=loose, data_bits=scenario.data_bits * (eta * (1 - 1e-3)))
-        d = _algorithm2(relaxed, q, None, None)
-        seconds += d.solver_s
-        eta_new, _, t = solve_throughput(scenario, scenario.rates(d.trajectory_m), _ITERATE_LP)
-        seconds += t
-        if eta_new <= eta * (1 + _STALL):
-            break
-        q, eta = d.trajectory_m, eta_new
-    return (q if eta >= 1.0 + 1e-6 else None), eta, seconds
-
-
-def find_feasible_trajectory(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
-    """Feasibility phase: a trajectory on which (P2) is feasible, and seconds in solvers.
-
-    From each start in turn (`start_m`, the tour over every SN when it fits,
-    the widest zigzag that fits), alternate the max-min throughput LP and
-    Algorithm 1 until eta >= 1. Such an alternation can stall at a local
-    optimum below 1 from one start and reach 1 from another: only when every
-    start stalls is the scenario reported infeasible (InfeasibleError), with
-    the best eta reached.
-    """
-    starts = [("the given start", start_m)]
-    tour = scenario.tour_trajectory()
-    if tour is not None:
-        starts.append(("the tour", tour))
-    starts.append(("the widest zigzag", zigzag_trajectory(scenario)))
-    seconds, reached, best = 0.0, [], (-np.inf, start_m)
-    for name, q0 in starts:
-        q0 = flyable_start(scenario, q0, scenario.config.planner.qcqp_solver)
-        q, eta, t, ok = _feasible_from(scenario, q0)
-        seconds += t
-        if ok:
-            return q, seconds
-        reached.append(f"{eta:.4g} from {name}")
-        best = max(best, (eta, q), key=lambda b: b[0])
-    relaxed, eta, t = _feasible_by_relaxed_targets(scenario, best[1])
-    seconds += t
-    if relaxed is not None:
-        return relaxed, seconds
-    reached.append(f"{eta:.4g} with relaxed targets")
-    raise InfeasibleError(
-        "the max-min throughput design stalls below the data targets from every start ("
-        + ", ".join(reached)
-        + "): no feasible trajectory found (the up-front bounds do not rule one out)"
-    )
 
 
 def optimize(
@@ -225,6 +120,12 @@ def _algorithm2(
     return d
 
 
+def _relaxed_design(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algorithm 2 from `start_m` for the feasibility phase's homotopy: (trajectory, s)."""
+    d = _algorithm2(scenario, start_m, None, None)
+    return d.trajectory_m, d.solver_s
+
+
 def _default_start(scenario: Scenario) -> np.ndarray:
     """The start `planner.initial_trajectory` names (but "best"), (M, 2) m: the tour falls
     back on the straight flight where it does not fit in T."""
@@ -275,7 +176,7 @@ def _first_design(scenario: Scenario, start_m: np.ndarray, weights: np.ndarray |
         theta, x, t = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t
     except InfeasibleError:
-        q, t = find_feasible_trajectory(scenario, q)
+        q, t = find_feasible_trajectory(scenario, q, _relaxed_design)
         theta, x, t2 = solve_schedule(scenario, scenario.rates(q), _ITERATE_LP, weights)
         seconds += t + t2
     return Design(q, x, theta, converged=False, theta_history_j=[theta], solver_s=seconds)

@@ -9,7 +9,13 @@ from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.solve import interruptible, lp_order, no_stdout, solve_lp
 from wsnsim.scenario import Scenario
 
-__all__ = ["block_schedule", "solve_schedule", "solve_throughput", "spread_schedule"]
+__all__ = [
+    "block_schedule",
+    "solve_schedule",
+    "solve_throughput",
+    "spread_schedule",
+    "throughput_bound",
+]
 
 # theta (eta) of a tie-break LP is relaxed by this fraction, which keeps it feasible
 # against the solver's own tolerances
@@ -189,6 +195,17 @@ def solve_throughput(
     x = np.zeros(rho.shape)
     x[k_idx, m_idx] = np.clip(z[:n], 0.0, 1.0)
     return eta, x, seconds
+
+
+def throughput_bound(scenario: Scenario, rates: np.ndarray) -> tuple[float, float]:
+    """Whether any schedule meets every data target on rates R_k[m] (K, M) bps/Hz:
+    (an upper bound on the max-min ratio eta of `solve_throughput`, s). A bound below 1
+    proves it cannot (exactly, by LP duality); one of 1 or more says only that the
+    question was settled the other way (a schedule reaching 1 was found)."""
+    rho = _normalised(scenario, rates)
+    order = np.argsort(-rho, axis=1, kind="stable")
+    _, bound, seconds = _max_min(rho, order, ["highs-ipm", *lp_order("highs")], 1.0 - 1e-9)
+    return bound, seconds
 
 
 def _max_min(
