@@ -145,6 +145,10 @@ def test_two_uavs_on_the_paper_layout_reach_the_bound_apart(paper40) -> None:
     served = [set(d.serving_uav[k][d.serving_uav[k] >= 0].tolist()) for k in range(4)]
     assert served == [{0}, {1}, {0}, {1}]
     assert np.all(np.diff(d.theta_history_j) <= 1e-12)
+    # the trajectory steps' throughput ratios, each with its outer iteration (1, 2, ...)
+    assert len(d.eta_history) == len(d.eta_outer) > 0
+    assert set(d.eta_outer) <= set(range(1, len(d.theta_history_j) + 1))
+    assert np.all(np.diff(d.eta_outer) >= 0)
     blocks = multi_blocks(s, d)  # whole blocks: every target met, every slot row kept
     got = np.sum(blocks * d.rates_bps_hz(s), axis=(1, 2))
     assert np.all(got >= s.required_bps_hz * s.blocks_per_slot * (1 - 1e-9))

@@ -53,6 +53,7 @@ class MultiDesign:
     converged: bool = False
     theta_history_j: list[float] = field(default_factory=list)
     eta_history: list[float] = field(default_factory=list)
+    eta_outer: list[int] = field(default_factory=list)  # the outer iteration of each eta
     solver_s: float = 0.0
     solve_s: float = 0.0
 
@@ -306,6 +307,7 @@ def optimize_multi(
         theta, x, t2 = multi_schedule(s, rates_new, candidates=d.x > 0)
         d.solver_s += t0 + t + t2
         d.eta_history += etas
+        d.eta_outer += [r] * len(etas)
         # theta rose: solver noise, or the step's x (`off_ends`) was no (P2) schedule on the
         # new trajectories; either way the last design is kept, so theta never rises
         if theta > d.theta_j:

@@ -150,6 +150,8 @@ def plan_several(scenario: Scenario, scheme: str) -> Plan:
         converged=d.converged,
         outer_iterations=len(d.theta_history_j) - 1,
         theta_history_j=np.asarray(d.theta_history_j),
+        eta_history=np.asarray(d.eta_history),
+        eta_outer=np.asarray(d.eta_outer, dtype=np.int64),
         solve_s=time.perf_counter() - t0,
         solver_s=d.solver_s,
         **_uav_fields(scenario, d.trajectories_m, d.x, blocks.astype(np.int64)),
