@@ -212,7 +212,7 @@ def test_p2_is_infeasible_exactly_when_the_max_min_ratio_is_below_one(
     # the LP is homogeneous in the rates: scaling them scales its optimum
     rates *= eta / _max_min_oracle(rates / s.required_bps_hz[:, None])
     rho = rates / s.required_bps_hz[:, None]
-    reached, bound, _ = _max_min(rho, np.argsort(-rho, axis=1, kind="stable"), ["highs"], 1.0)
+    reached, bound, _ = _max_min(rho, np.argsort(-rho, axis=1, kind="stable"), 1.0, ["highs"])
     assert reached <= eta * (1 + 1e-7) and bound >= eta * (1 - 1e-7)
     assert (reached >= 1.0) == (eta > 1.0) and (bound < 1.0) == (eta < 1.0)
     if eta < 1.0:

@@ -10,7 +10,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -417,14 +417,31 @@ def plan_scheme(
         if weights is not None
         else d.theta_j,
         theta_block_j=float(energy.max()),
-        converged=d.converged,
-        outer_iterations=len(d.theta_history_j) - 1,
-        theta_history_j=np.asarray(d.theta_history_j),
-        eta_history=np.asarray(d.eta_history),
-        eta_outer=np.asarray(d.eta_outer, dtype=np.int64),
         solve_s=time.perf_counter() - t0,
-        solver_s=d.solver_s,
+        **run_fields(d),
     )
+
+
+class _Run(Protocol):
+    """What a design run records of its convergence (`Design`, `multi.MultiDesign`)."""
+
+    converged: bool
+    theta_history_j: list[float]
+    eta_history: list[float]
+    eta_outer: list[int]
+    solver_s: float
+
+
+def run_fields(d: _Run) -> dict[str, Any]:
+    """The Plan fields of a design run's convergence and its seconds in solvers."""
+    return {
+        "converged": d.converged,
+        "outer_iterations": len(d.theta_history_j) - 1,
+        "theta_history_j": np.asarray(d.theta_history_j),
+        "eta_history": np.asarray(d.eta_history),
+        "eta_outer": np.asarray(d.eta_outer, dtype=np.int64),
+        "solver_s": d.solver_s,
+    }
 
 
 _BASELINES = ("straight", "static")

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from wsnsim.plan import Plan
+from wsnsim.planning.design import run_fields
 from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.multi import (
     Ends,
@@ -147,12 +148,7 @@ def plan_several(scenario: Scenario, scheme: str) -> Plan:
         reason="",
         theta_j=float(np.max(scenario.slot_energy_j * d.x.sum(axis=(1, 2)))),
         theta_block_j=float(energy.max()),
-        converged=d.converged,
-        outer_iterations=len(d.theta_history_j) - 1,
-        theta_history_j=np.asarray(d.theta_history_j),
-        eta_history=np.asarray(d.eta_history),
-        eta_outer=np.asarray(d.eta_outer, dtype=np.int64),
         solve_s=time.perf_counter() - t0,
-        solver_s=d.solver_s,
+        **run_fields(d),
         **_uav_fields(scenario, d.trajectories_m, d.x, blocks.astype(np.int64)),
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -20,6 +22,10 @@ __all__ = [
 # theta (eta) of a tie-break LP is relaxed by this fraction, which keeps it feasible
 # against the solver's own tolerances
 _MARGIN = 1e-6
+# a max-min throughput ratio of at least this meets every data target
+_TARGETS_MET = 1.0 - 1e-9
+# the max-min LP's solvers where only its value and duals count: interior point first
+_PROOF_LPS = ("highs-ipm", *lp_order("highs"))
 
 
 def _normalised(scenario: Scenario, rates: np.ndarray) -> np.ndarray:
@@ -91,9 +97,9 @@ def solve_schedule(
                 # the max-min throughput LP on few pairs settles whether (P2) is feasible at
                 # all: proving it infeasible over every pair costs seconds at K = 30, and
                 # Algorithm 2's line search asks that of many trajectories
-                _, bound, t = _max_min(rho, order, ["highs-ipm", *solvers], 1.0 - 1e-9)
+                _, bound, t = _max_min(rho, order, _TARGETS_MET)
                 seconds += t
-                if bound < 1.0 - 1e-9:  # proven by the dual bound, not by a tolerance
+                if bound < _TARGETS_MET:  # proven by the dual bound, not by a tolerance
                     raise InfeasibleError(
                         "the data targets cannot be met on this trajectory (max-min ratio "
                         f"at most {bound:.6g})"
@@ -204,12 +210,12 @@ def throughput_bound(scenario: Scenario, rates: np.ndarray) -> tuple[float, floa
     question was settled the other way (a schedule reaching 1 was found)."""
     rho = _normalised(scenario, rates)
     order = np.argsort(-rho, axis=1, kind="stable")
-    _, bound, seconds = _max_min(rho, order, ["highs-ipm", *lp_order("highs")], 1.0 - 1e-9)
+    _, bound, seconds = _max_min(rho, order, _TARGETS_MET)
     return bound, seconds
 
 
 def _max_min(
-    rho: np.ndarray, order: np.ndarray, solvers: list[str], target: float
+    rho: np.ndarray, order: np.ndarray, target: float, solvers: Sequence[str] = _PROOF_LPS
 ) -> tuple[float, float, float]:
     """Whether max eta s.t. sum_m x_k[m] rho_k[m] >= eta, sum_k x_k[m] <= 1, x >= 0
     reaches `target`, by column generation as (P2) in `solve_schedule` (each node's
