@@ -14,7 +14,12 @@ import pytest
 
 from tests.conftest import paper_config
 from wsnsim.planning import plan_scheme
-from wsnsim.planning.schedule import solve_schedule, solve_throughput, spread_schedule
+from wsnsim.planning.schedule import (
+    interior_schedule,
+    solve_schedule,
+    solve_throughput,
+    spread_schedule,
+)
 from wsnsim.scenario import build
 
 SOLVERS = ("highs", "piqp", "clarabel")
@@ -120,3 +125,20 @@ def test_the_design_is_the_same_whichever_lp_solver(index: int) -> None:
         assert p.theta_j == pytest.approx(ref.theta_j, rel=1e-6)
         assert np.all((p.x * p.rate_bps_hz).sum(axis=1) >= sc.required_bps_hz * (1 - 1e-6))
         assert np.all(sc.slot_energy_j * p.x.sum(axis=1) <= p.theta_j * (1 + 1e-6))
+
+
+def test_interior_schedule_is_optimal_and_spreads_each_node(scenario) -> None:
+    # constant rates: node k needs its data in c_k = r_k / R_k slots, theta = max_k E_k c_k
+    # (closed form); any c_k of the many equal slots is optimal, and a vertex uses few
+    s = scenario
+    k, m = s.n_nodes, s.slots
+    per_slot = 2 * k * s.required_bps_hz / m * (1 + np.arange(k))  # node k: c_k = m/(2k(k+1))
+    rates = np.repeat(per_slot[:, None], m, axis=1)
+    theta = float(np.max(s.slot_energy_j * s.required_bps_hz / per_slot))
+    x, _ = interior_schedule(s, rates)
+    assert np.max(s.slot_energy_j * x.sum(axis=1)) == pytest.approx(theta, rel=1e-9)
+    assert np.all((x * rates).sum(axis=1) >= s.required_bps_hz * (1 - 1e-9))
+    assert np.all(x.sum(axis=0) <= 1 + 1e-9) and np.all(x >= -1e-12)
+    _, vertex, _ = solve_schedule(s, rates, "highs")
+    spread, at_vertex = (x > 1e-9).sum(axis=1), (vertex > 1e-9).sum(axis=1)
+    assert np.all(spread >= 2 * at_vertex), (spread, at_vertex)

@@ -275,6 +275,63 @@ def test_best_start_keeps_the_lower_theta() -> None:
     assert thetas["tour"] != thetas["straight"]
 
 
+# three nodes, a long mission: from the straight start the spread steps stall at 1.62 times
+# the lower bound; interior steps (as the paper's interior-point (P2) solutions) reach it
+THREE_NODES = {
+    "sensors.positions_m": [[811.6, 625.4], [-529.0, 53.4], [-657.8, 24.4]],
+    "mission.duration_s": 198.5,
+    "sensors.data_bits": 1.42e6,
+    "link.outage_target": 0.00521,
+    "link.fading.k_factor": 7.99,
+    "uav.start_m": [-800.0, 0.0],
+    "uav.end_m": [800.0, 0.0],
+    "planner.initial_trajectory": "straight",
+    "planner.schemes": ["optimized"],
+}
+
+
+def test_interior_first_steps_reach_the_bound_where_spread_steps_stall() -> None:
+    plans = {
+        steps: plan_scheme(
+            build(paper_config(**THREE_NODES, **{"planner.first_steps": steps})), "optimized"
+        )
+        for steps in ("spread", "interior")
+    }
+    bound = plans["spread"].lower_bound_j  # P_k S_k / (B R_k(H)), closed form
+    assert plans["interior"].converged
+    assert plans["interior"].theta_j == pytest.approx(bound, rel=1e-4)
+    assert plans["spread"].theta_j > 1.5 * bound
+
+
+def test_first_steps_apply_to_every_start_of_best() -> None:
+    # four random nodes, a tight mission: the tour, the zigzag and the straight flight with
+    # spread steps all end at 1.455 J; the straight flight with interior steps at 1.348 J
+    base = {
+        "sensors.random": {"count": 4, "side_m": 1942.7, "seed": 583641},
+        "mission.duration_s": 74.5,
+        "sensors.data_bits": 32.87e6,
+        "link.outage_target": 0.0191,
+        "link.fading.k_factor": 5.84,
+        "planner.schemes": ["optimized"],
+    }
+    theta = {
+        (start, steps): plan_scheme(
+            build(
+                paper_config(
+                    **base,
+                    **{"planner.initial_trajectory": start, "planner.first_steps": steps},
+                )
+            ),
+            "optimized",
+        ).theta_j
+        for start in ("straight", "best")
+        for steps in ("spread", "interior")
+    }
+    assert theta["best", "spread"] == theta["straight", "spread"]
+    assert theta["best", "interior"] <= theta["straight", "interior"]
+    assert theta["straight", "interior"] < theta["straight", "spread"] * 0.95
+
+
 def test_block_schedule_when_the_relaxed_schedule_fills_every_slot() -> None:
     # issue 7: x fills both slots, so greedy rounding has no free block to repair with;
     # N = [[1, 2], [2, 1]] meets both targets exactly (A: 3 blocks at 1, B: 3 blocks at 4)

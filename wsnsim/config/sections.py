@@ -394,6 +394,17 @@ class Planner(_Frozen):
         description="the optimised scheme's UAV propulsion energy per mission stays within "
         "this, J; null: no limit",
     )
+    # the paper solved (P2) with CVX, whose interior-point solvers return an optimum inside
+    # the optimal face; HiGHS's simplex returns a vertex, the spread LP one with surplus
+    first_steps: Literal["spread", "interior"] = Field(
+        default="spread",
+        description="the schedule Algorithm 2's first trajectory steps start from: spread "
+        "(the (P2) optimum that gives the nodes below theta surplus data) or interior (an "
+        "optimum inside (P2)'s optimal face, as the paper's interior-point solvers return, "
+        "while theta falls by at least 1 % an outer iteration; spread after). Each leads to "
+        "other local optima (with initial_trajectory best, every start takes this choice; one "
+        "UAV only: several step from their spread schedule)",
+    )
     # off by default for its cost: the extra straight start on the lower bound and the
     # least-energy steps, each a conic program about as large as a trajectory step's
     tie_break: Literal["none", "uav_energy"] = Field(

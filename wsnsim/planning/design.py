@@ -19,7 +19,12 @@ from wsnsim.plan import Plan
 from wsnsim.planning.errors import InfeasibleError, PlanningError
 from wsnsim.planning.feasibility import ITERATE_LP as _ITERATE_LP
 from wsnsim.planning.feasibility import find_feasible_trajectory
-from wsnsim.planning.schedule import block_schedule, solve_schedule, spread_schedule
+from wsnsim.planning.schedule import (
+    block_schedule,
+    interior_schedule,
+    solve_schedule,
+    spread_schedule,
+)
 from wsnsim.planning.step import run_sca
 from wsnsim.planning.ties import least_energy_of, least_energy_tie
 from wsnsim.planning.trajectory import (
@@ -54,6 +59,13 @@ _NEAR_PAIRS = 10_000
 # on random layouts never ended higher, at times much lower or feasible where the other
 # two stalled below the data targets.
 _STEP_SCHEDULES = ("spread", "vertex", "central")
+# With `planner.first_steps: interior`, before those, while an outer iteration lowers
+# theta by at least this fraction, the step is taken from an interior optimum of (P2)
+# (`interior_schedule`, as the paper's interior-point solvers return): each node's time
+# spread over all its good slots, so the step weighs every slot and moves the trajectory
+# towards all nodes at once. The first steps choose the local optimum Algorithm 2 ends
+# in, and neither choice is the better one on random layouts (`benchmarks/README.md`).
+_FAST = 1e-2
 
 
 @dataclass
@@ -100,7 +112,7 @@ def optimize(
         d = _best_of_starts(scenario, progress, weights)
     else:
         start_m = _default_start(scenario) if start_m is None else start_m
-        d = _algorithm2(scenario, start_m, progress, weights)
+        d = _algorithm2(scenario, start_m, progress, weights, cfg.first_steps)
     if cfg.tie_break == "uav_energy":
         least_energy_tie(scenario, d, weights, _ITERATE_LP)
     if cfg.lp_solver != _ITERATE_LP:  # the plan's (P2), by the chosen solver
@@ -112,17 +124,22 @@ def optimize(
 
 
 def _algorithm2(
-    scenario: Scenario, start_m: np.ndarray, progress: Progress | None, weights: np.ndarray | None
+    scenario: Scenario,
+    start_m: np.ndarray,
+    progress: Progress | None,
+    weights: np.ndarray | None,
+    first_steps: str = "spread",
 ) -> Design:
-    """Algorithm 2 from `start_m` with its iterates' LP (`_ITERATE_LP`), no tie-break."""
+    """Algorithm 2 from `start_m` with its iterates' LP (`_ITERATE_LP`), no tie-break;
+    `first_steps` as `planner.first_steps`."""
     d = _first_design(scenario, start_m, weights)
-    _iterate(scenario, d, progress, weights)
+    _iterate(scenario, d, progress, weights, interior=first_steps == "interior")
     return d
 
 
 def _relaxed_design(scenario: Scenario, start_m: np.ndarray) -> tuple[np.ndarray, float]:
     """Algorithm 2 from `start_m` for the feasibility phase's homotopy: (trajectory, s)."""
-    d = _algorithm2(scenario, start_m, None, None)
+    d = _algorithm2(scenario, start_m, None, None, scenario.config.planner.first_steps)
     return d.trajectory_m, d.solver_s
 
 
@@ -139,14 +156,16 @@ def _default_start(scenario: Scenario) -> np.ndarray:
 def _best_of_starts(
     scenario: Scenario, progress: Progress | None, weights: np.ndarray | None
 ) -> Design:
-    """The best of the designs from the tour, the straight flight and the widest zigzag,
-    with the seconds of all of them; stops early once one is on the lower bound. With
-    `planner.tie_break: uav_energy` the straight flight still runs then, and among the
-    designs whose theta ties with the lowest the one of least UAV propulsion energy wins."""
+    """The best of the designs from the tour, the straight flight and the widest zigzag
+    (each with `planner.first_steps`), with the seconds of all of them; stops early once
+    one is on the lower bound. With `planner.tie_break: uav_energy` the straight flight
+    still runs then, and among the designs whose theta ties with the lowest the one of
+    least UAV propulsion energy wins."""
     # the tour first: where it fits it often ends on the lower bound, and then no other
     # start can do better (with the paper's objective); but on the bound the designs tie
     # and the straight start's often flies on less energy
-    ties = scenario.config.planner.tie_break == "uav_energy"
+    cfg = scenario.config.planner
+    ties = cfg.tie_break == "uav_energy"
     tour = scenario.tour_trajectory()
     straight = scenario.straight_trajectory()
     starts = [] if tour is None else [tour]
@@ -154,12 +173,12 @@ def _best_of_starts(
     bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
     # the first start's verdict on feasibility stands; a further start that (P2) cannot
     # serve gets its own feasibility phase too: from it the design can end much lower
-    designs = [_algorithm2(scenario, starts[0], progress, weights)]
+    designs = [_algorithm2(scenario, starts[0], progress, weights, cfg.first_steps)]
     for q0 in starts[1:]:
         if min(d.theta_j for d in designs) <= bound and not (ties and q0 is straight):
             break
         try:
-            designs.append(_algorithm2(scenario, q0, progress, weights))
+            designs.append(_algorithm2(scenario, q0, progress, weights, cfg.first_steps))
         except InfeasibleError:
             continue
     best = least_energy_of(scenario, designs) if ties else min(designs, key=lambda d: d.theta_j)
@@ -183,10 +202,15 @@ def _first_design(scenario: Scenario, start_m: np.ndarray, weights: np.ndarray |
 
 
 def _iterate(
-    scenario: Scenario, d: Design, progress: Progress | None, weights: np.ndarray | None
+    scenario: Scenario,
+    d: Design,
+    progress: Progress | None,
+    weights: np.ndarray | None,
+    interior: bool = False,
 ) -> np.ndarray:
     """Algorithm 2's outer iterations on `d`, in place, until the stopping rule of
-    `optimize` or `planner.max_outer_iterations`; returns the rates along its trajectory."""
+    `optimize` or `planner.max_outer_iterations`; returns the rates along its trajectory.
+    `interior`: the first steps from `interior_schedule` (`planner.first_steps`)."""
     cfg = scenario.config.planner
     tol = cfg.tolerance
     rates = scenario.rates(d.trajectory_m)
@@ -194,16 +218,18 @@ def _iterate(
     if progress:
         progress(0, d.theta_j)
     floor_j = theta_floor_j(scenario, weights) * (1 + tol)
-    schedule = 0  # the step's schedule: index into _STEP_SCHEDULES
+    schedule = -1 if interior else 0  # the step's: -1 interior, else of _STEP_SCHEDULES
     for r in range(1, cfg.max_outer_iterations + 1):
         if d.theta_j <= floor_j:  # on the lower bound: a global optimum, nothing left to gain
             d.converged = True
             break
-        q_new, step_gain, rates_new, theta, x = _block_step(
-            scenario, d, rates, weights, r, _STEP_SCHEDULES[schedule]
-        )
+        name = "interior" if schedule < 0 else _STEP_SCHEDULES[schedule]
+        q_new, step_gain, rates_new, theta, x = _block_step(scenario, d, rates, weights, r, name)
         if theta > d.theta_j:  # solver noise: the next iteration would repeat this one exactly
             d.theta_history_j.append(d.theta_j)
+            if schedule < 0:  # the interior optimum is inexact to that noise: spread next
+                schedule = 0
+                continue
             d.converged = True
             break
         decrease = (d.theta_j - theta) / d.theta_j
@@ -215,6 +241,9 @@ def _iterate(
         d.theta_history_j.append(d.theta_j)
         if progress:
             progress(r, d.theta_j)
+        if schedule < 0:
+            schedule = -1 if decrease >= _FAST else 0
+            continue
         stalled = decrease < tol and step_gain < tol
         if stalled and schedule == len(_STEP_SCHEDULES) - 1:
             d.converged = True
@@ -229,13 +258,15 @@ def _block_step(
     scenario: Scenario, d: Design, rates: np.ndarray, weights: np.ndarray | None, r: int,
     schedule: str = "spread",
 ) -> tuple[np.ndarray, float, np.ndarray, float, np.ndarray]:  # fmt: skip
-    """Outer iteration r's trajectory step (Algorithm 1 from the `schedule` of
-    `_STEP_SCHEDULES`) and (P2) after it: (trajectory, the step's own gain:
+    """Outer iteration r's trajectory step (Algorithm 1 from the `schedule`: "interior" or
+    one of `_STEP_SCHEDULES`) and (P2) after it: (trajectory, the step's own gain:
     last eta over eta before the step, less 1 (the spread schedule starts above 1 by its
     margin, no gain), rates along it, theta, x); `d` records the etas and the seconds."""
     cfg = scenario.config.planner
     x_step, t0 = d.x, 0.0
-    if schedule != "vertex":
+    if schedule == "interior":
+        x_step, t0 = interior_schedule(scenario, rates, weights, support=d.x > 0)
+    elif schedule != "vertex":
         lp = _ITERATE_LP if schedule == "spread" else "clarabel"
         try:
             x_step, t0 = spread_schedule(scenario, rates, d.theta_j, weights, lp, support=d.x > 0)

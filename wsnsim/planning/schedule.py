@@ -13,6 +13,7 @@ from wsnsim.scenario import Scenario
 
 __all__ = [
     "block_schedule",
+    "interior_schedule",
     "solve_schedule",
     "solve_throughput",
     "spread_schedule",
@@ -406,6 +407,28 @@ def _trim(n: np.ndarray, rate: np.ndarray, need: float) -> None:
     if j < len(order):
         left = surplus - (loss[j - 1] if j else 0.0)
         n[order[j]] -= min(int(left // rate[order[j]]), n[order[j]])
+
+
+def interior_schedule(
+    scenario: Scenario,
+    rates: np.ndarray,
+    weights: np.ndarray | None = None,
+    support: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """An optimum of (P2) inside its optimal face: (x (K, M), seconds in the solver).
+
+    (P2) as `solve_schedule`, over each node's best slots (as many as could carry four
+    times its data, as `spread_schedule`) and `support` (K, M) bool, pairs added by the
+    duals as there, solved by HiGHS's interior point without crossover: the iterates
+    stop near the middle of the optimal face, so where a node can meet its target in many
+    ways its time is spread over all its good slots, not put into the few a vertex
+    binds. Optimal to the interior point's tolerance, not exactly.
+    """
+    keep = _best_pairs(_normalised(scenario, rates), 4.0)
+    if support is not None:
+        keep |= support
+    _, x, seconds = solve_schedule(scenario, rates, "highs-interior", weights, candidates=keep)
+    return x, seconds
 
 
 def spread_schedule(

@@ -253,6 +253,7 @@ def _highs(
     lower: np.ndarray,
     stop: Stop,
     method: str = "simplex",
+    crossover: str = "on",
 ) -> _Answer:
     # highspy itself, not scipy's linprog: its argument checks cost four times the solve
     import highspy
@@ -273,6 +274,7 @@ def _highs(
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("solver", method)
+    h.setOptionValue("run_crossover", crossover)
     h.passModel(lp)
     # HiGHS returns (status kInterrupt) within an iteration of the stop
     h.cbSimplexInterrupt += stop.poll_highs
@@ -354,10 +356,13 @@ def clarabel_solve(problem: tuple, stop: Stop) -> Any:
 
 # "highs-ipm": HiGHS's interior point with crossover, not a `planner.lp_solver` choice:
 # two to four times faster than its simplex on the degenerate max-min LPs, for answers
-# that need only an optimal value and duals, not the vertex the iterates follow
+# that need only an optimal value and duals, not the vertex the iterates follow;
+# "highs-interior" stops before crossover, at a point inside the optimal face
+# (`schedule.interior_schedule`)
 _LP: dict[str, Callable[..., _Answer]] = {
     "highs": _highs,
     "highs-ipm": functools.partial(_highs, method="ipm"),
+    "highs-interior": functools.partial(_highs, method="ipm", crossover="off"),
     "piqp": _piqp,
     "clarabel": _clarabel,
 }
