@@ -5,7 +5,8 @@
 
 On the scenarios of `bench_robust.py`'s draw sets (`--wide`: the second) where the
 optimised design is feasible, it designs with this planner from the default start and
-from the straight start (the paper's, as configs/paper.yaml), from `--random` random
+from the straight start (the paper's, as configs/paper.yaml), from it with
+`planner.first_steps: interior`, from `--random` random
 starts (two random waypoints in the layout's square, made flyable), and, in one
 subprocess on the checkout `--old` (release 2ab87ee, whose default is the straight
 start), with each LP solver. It reports the default's and the straight start's ratio to
@@ -88,6 +89,8 @@ def run_new(overrides: dict, n_random: int, seed: int) -> dict[str, float] | Non
         return None
     straight = build(config({**overrides, "planner.initial_trajectory": "straight"}))
     row["straight"], row["straight_s"] = design(straight)
+    interior = {"planner.initial_trajectory": "straight", "planner.first_steps": "interior"}
+    row["interior"], row["interior_s"] = design(build(config({**overrides, **interior})))
     rng = np.random.default_rng(seed)
     for j in range(n_random):
         try:
@@ -154,6 +157,12 @@ def report(rows: list[dict]) -> None:
           f"{(straight / best).max():.4f} |")  # fmt: skip
     print(f"| straight start / 2ab87ee straight (piqp) | {np.sum(paper <= 1.01)}/{n} | "
           f"{paper.max():.4f} |")  # fmt: skip
+    inner = np.array([r["interior"] for r in rows])
+    vs_old = inner / np.array([r["old_piqp"] for r in rows])
+    print(f"| straight, interior first steps / best of all | {np.sum(inner / best <= 1.01)}/{n} "
+          f"| {(inner / best).max():.4f} |")  # fmt: skip
+    print(f"| straight, interior first steps / 2ab87ee straight (piqp) | "
+          f"{np.sum(vs_old <= 1.01)}/{n} | {vs_old.max():.4f} |")  # fmt: skip
     # a draw 2ab87ee finds infeasible with every solver has no spread to measure
     finite = np.isfinite(lps).all(axis=1)
     spread = lps[finite].max(axis=1) / lps[finite].min(axis=1) - 1
