@@ -22,6 +22,7 @@ layouts = st.fixed_dictionaries(
         "side_m": st.sampled_from([600.0, 1000.0]),
         "duration_s": st.sampled_from([20.0, 30.0]),
         "data_bits": st.sampled_from([1e6, 3e6]),
+        "first_steps": st.sampled_from(["spread", "interior"]),
     }
 )
 
@@ -35,6 +36,7 @@ def _scenario(p: dict):
             "uav.start_m": [-400.0, 0.0],
             "uav.end_m": [400.0, 0.0],
             "planner.tolerance": 1e-3,
+            "planner.first_steps": p.get("first_steps", "spread"),
         }
     )
     return build(cfg)
