@@ -303,7 +303,7 @@ def test_interior_first_steps_reach_the_bound_where_spread_steps_stall() -> None
     assert plans["spread"].theta_j > 1.5 * bound
 
 
-def test_first_steps_apply_to_every_start_of_best() -> None:
+def test_best_start_runs_the_straight_flight_with_both_first_steps() -> None:
     # four random nodes, a tight mission: the tour, the zigzag and the straight flight with
     # spread steps all end at 1.455 J; the straight flight with interior steps at 1.348 J
     base = {
@@ -327,8 +327,8 @@ def test_first_steps_apply_to_every_start_of_best() -> None:
         for start in ("straight", "best")
         for steps in ("spread", "interior")
     }
-    assert theta["best", "spread"] == theta["straight", "spread"]
-    assert theta["best", "interior"] <= theta["straight", "interior"]
+    # best runs the straight start with both first steps on a problem this small
+    assert theta["best", "spread"] == theta["best", "interior"] == theta["straight", "interior"]
     assert theta["straight", "interior"] < theta["straight", "spread"] * 0.95
 
 

@@ -402,8 +402,9 @@ class Planner(_Frozen):
         "(the (P2) optimum that gives the nodes below theta surplus data) or interior (an "
         "optimum inside (P2)'s optimal face, as the paper's interior-point solvers return, "
         "while theta falls by at least 1 % an outer iteration; spread after). Each leads to "
-        "other local optima (with initial_trajectory best, every start takes this choice; one "
-        "UAV only: several step from their spread schedule)",
+        "other local optima: with initial_trajectory best every start takes this choice and, "
+        "up to 10,000 (node, slot) pairs, the straight start the other one too (one UAV "
+        "only: several step from their spread schedule)",
     )
     # off by default for its cost: the extra straight start on the lower bound and the
     # least-energy steps, each a conic program about as large as a trajectory step's

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from collections.abc import Callable
@@ -66,6 +67,11 @@ _STEP_SCHEDULES = ("spread", "vertex", "central")
 # towards all nodes at once. The first steps choose the local optimum Algorithm 2 ends
 # in, and neither choice is the better one on random layouts (`benchmarks/README.md`).
 _FAST = 1e-2
+# `planner.initial_trajectory: best` also runs the straight start with the other first
+# steps on problems of at most this many (node, slot) pairs, where a run takes a second
+# or less: on the first draw set it ended 7 of 147 designs lower (3 by 7 to 14 %), none
+# higher; on the second set's larger problems it doubled the time for 2 lower of 60
+_SECOND_STEPS = 10_000
 
 
 @dataclass
@@ -157,10 +163,11 @@ def _best_of_starts(
     scenario: Scenario, progress: Progress | None, weights: np.ndarray | None
 ) -> Design:
     """The best of the designs from the tour, the straight flight and the widest zigzag
-    (each with `planner.first_steps`), with the seconds of all of them; stops early once
-    one is on the lower bound. With `planner.tie_break: uav_energy` the straight flight
-    still runs then, and among the designs whose theta ties with the lowest the one of
-    least UAV propulsion energy wins."""
+    (each with `planner.first_steps`) and, on problems of at most `_SECOND_STEPS` (node,
+    slot) pairs, the straight flight with the other first steps, with the seconds of all
+    of them; stops early once one is on the lower bound. With `planner.tie_break:
+    uav_energy` the straight flight still runs then, and among the designs whose theta
+    ties with the lowest the one of least UAV propulsion energy wins."""
     # the tour first: where it fits it often ends on the lower bound, and then no other
     # start can do better (with the paper's objective); but on the bound the designs tie
     # and the straight start's often flies on less energy
@@ -169,20 +176,39 @@ def _best_of_starts(
     tour = scenario.tour_trajectory()
     straight = scenario.straight_trajectory()
     starts = [] if tour is None else [tour]
-    starts += [straight, zigzag_trajectory(scenario)]
+    runs = [(q0, cfg.first_steps) for q0 in [*starts, straight, zigzag_trajectory(scenario)]]
+    if scenario.n_nodes * scenario.slots <= _SECOND_STEPS:
+        runs.append((straight, "interior" if cfg.first_steps == "spread" else "spread"))
     bound = scenario.lower_bound_j() * (1 + 1e-4) if weights is None else -np.inf
     # the first start's verdict on feasibility stands; a further start that (P2) cannot
     # serve gets its own feasibility phase too: from it the design can end much lower
-    designs = [_algorithm2(scenario, starts[0], progress, weights, cfg.first_steps)]
-    for q0 in starts[1:]:
-        if min(d.theta_j for d in designs) <= bound and not (ties and q0 is straight):
+    designs: list[Design] = []
+    seconds = 0.0
+    firsts: dict[int, Design] = {}  # iterate 0 of each start: both straight runs share it
+    for q0, steps in runs:
+        if designs and min(d.theta_j for d in designs) <= bound and not (ties and q0 is straight):
             break
         try:
-            designs.append(_algorithm2(scenario, q0, progress, weights, cfg.first_steps))
+            shared = id(q0) in firsts
+            if not shared:
+                firsts[id(q0)] = _first_design(scenario, q0, weights)
+            d = copy.deepcopy(firsts[id(q0)])
+            if shared:  # its seconds are counted with the first run
+                d.solver_s = 0.0
+            _iterate(scenario, d, progress, weights, interior=steps == "interior")
         except InfeasibleError:
+            if not designs:
+                raise
             continue
+        # the other first steps' design only where it is lower by more than kappa, not a
+        # tie won by rounding (that would change the trajectory for nothing)
+        seconds += d.solver_s
+        if steps == cfg.first_steps or d.theta_j < min(e.theta_j for e in designs) * (
+            1 - cfg.tolerance
+        ):
+            designs.append(d)
     best = least_energy_of(scenario, designs) if ties else min(designs, key=lambda d: d.theta_j)
-    best.solver_s = sum(d.solver_s for d in designs)
+    best.solver_s = seconds
     return best
 
 
