@@ -68,9 +68,10 @@ _STEP_SCHEDULES = ("spread", "vertex", "central")
 # in, and neither choice is the better one on random layouts (`benchmarks/README.md`).
 _FAST = 1e-2
 # `planner.initial_trajectory: best` also runs the straight start with the other first
-# steps on problems of at most this many (node, slot) pairs, where a run takes a second
-# or less: on the first draw set it ended 7 of 147 designs lower (3 by 7 to 14 %), none
-# higher; on the second set's larger problems it doubled the time for 2 lower of 60
+# steps on problems of at most this many (node, slot) pairs, where a run takes about a
+# second or less: on the first draw set it ended 7 of 147 designs lower (3 by 7 to 14 %),
+# none higher, for 27 % more time in all; on all of the second set's first 77 draws it
+# took 1.75 times the time for 2 lower of 60 (those seldom stop early on the lower bound)
 _SECOND_STEPS = 10_000
 
 
