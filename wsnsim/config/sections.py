@@ -403,7 +403,7 @@ class Planner(_Frozen):
         "optimum inside (P2)'s optimal face, as the paper's interior-point solvers return, "
         "while theta falls by at least 1 % an outer iteration; spread after). Each leads to "
         "other local optima: with initial_trajectory best every start takes this choice and, "
-        "up to 10,000 (node, slot) pairs, the straight start the other one too (one UAV "
+        "up to 5,000 (node, slot) pairs, the straight start the other one too (one UAV "
         "only: several step from their spread schedule)",
     )
     # off by default for its cost: the extra straight start on the lower bound and the

@@ -68,11 +68,12 @@ _STEP_SCHEDULES = ("spread", "vertex", "central")
 # in, and neither choice is the better one on random layouts (`benchmarks/README.md`).
 _FAST = 1e-2
 # `planner.initial_trajectory: best` also runs the straight start with the other first
-# steps on problems of at most this many (node, slot) pairs, where a run takes about a
-# second or less: on the first draw set it ended 7 of 147 designs lower (3 by 7 to 14 %),
-# none higher, for 27 % more time in all; on all of the second set's first 77 draws it
-# took 1.75 times the time for 2 lower of 60 (those seldom stop early on the lower bound)
-_SECOND_STEPS = 10_000
+# steps on problems of at most this many (node, slot) pairs: on the first draw set (all of
+# it below) 7 of 147 designs ended lower (3 by 7 to 14 %), none higher, for 27 % more
+# time in all; on the second set, side by side with the run left out, 9 of 110 draws
+# below it lower (4 by 1 to 8 %) for 34 % more of their time, while the 32 between 5,000
+# and 10,000 pairs took 28 % more time, 7 more of them over 10 s, for one 0.26 % lower
+_SECOND_STEPS = 5_000
 
 
 @dataclass
