@@ -186,25 +186,33 @@ def _best_of_starts(
     # serve gets its own feasibility phase too: from it the design can end much lower
     designs: list[Design] = []
     seconds = 0.0
-    firsts: dict[int, Design] = {}  # iterate 0 of each start: both straight runs share it
+    # iterate 0 of each start, None where (P2) and its feasibility phase fail there: the
+    # two straight runs share it, so that phase runs (or fails) once
+    firsts: dict[int, Design | None] = {}
     for q0, steps in runs:
         if designs and min(d.theta_j for d in designs) <= bound and not (ties and q0 is straight):
             break
+        if id(q0) not in firsts:
+            try:
+                first: Design | None = _first_design(scenario, q0, weights)
+            except InfeasibleError:
+                if not designs:
+                    raise
+                first = None
+            firsts[id(q0)] = first
+            seconds += 0.0 if first is None else first.solver_s
+        if (first := firsts[id(q0)]) is None:
+            continue
+        d = dataclasses.replace(copy.deepcopy(first), solver_s=0.0)
         try:
-            shared = id(q0) in firsts
-            if not shared:
-                firsts[id(q0)] = _first_design(scenario, q0, weights)
-            d = copy.deepcopy(firsts[id(q0)])
-            if shared:  # its seconds are counted with the first run
-                d.solver_s = 0.0
             _iterate(scenario, d, progress, weights, interior=steps == "interior")
         except InfeasibleError:
             if not designs:
                 raise
             continue
+        seconds += d.solver_s
         # the other first steps' design only where it is lower by more than kappa, not a
         # tie won by rounding (that would change the trajectory for nothing)
-        seconds += d.solver_s
         if steps == cfg.first_steps or d.theta_j < min(e.theta_j for e in designs) * (
             1 - cfg.tolerance
         ):
